@@ -1,0 +1,35 @@
+"""Frames, rigid transforms and the pinhole camera model.
+
+Conventions (see docs/frames.md): quaternions are (w, x, y, z), as in MuJoCo;
+transforms are 4x4 matrices named ``T_<to>_<from>``.
+"""
+
+from trav_nets.geometry.camera import PinholeCamera
+from trav_nets.geometry.transforms import (
+    interpolate_poses,
+    invert_transform,
+    make_transform,
+    matrix_to_quat,
+    quat_multiply,
+    quat_slerp,
+    quat_to_matrix,
+    quat_to_yaw,
+    rotation_z,
+    transform_points,
+    yaw_to_quat,
+)
+
+__all__ = [
+    "PinholeCamera",
+    "interpolate_poses",
+    "invert_transform",
+    "make_transform",
+    "matrix_to_quat",
+    "quat_multiply",
+    "quat_slerp",
+    "quat_to_matrix",
+    "quat_to_yaw",
+    "rotation_z",
+    "transform_points",
+    "yaw_to_quat",
+]
