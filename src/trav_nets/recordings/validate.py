@@ -1,0 +1,502 @@
+"""Validation and explicit repair of recordings.
+
+``validate_recording`` collects every problem (it does not stop at the first), each naming the
+recording, the stream or file, and what is wrong, and raises one RecordingError listing them.
+``repair_recording`` is the only place that removes data, and it says how much it removed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trav_nets.recordings.format import (
+    CALIBRATION_JSON,
+    DEPTH_FORMATS,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    OUTCOMES,
+    QUAT_NORM_TOL,
+    QUATERNION_STREAMS,
+    RECORDING_JSON,
+    RGB_FORMATS,
+    STANDARD_STREAMS,
+    RecordingError,
+    dump_json,
+    read_json,
+    read_stream_csv,
+    write_stream_csv,
+    write_text,
+)
+from trav_nets.recordings.reader import Recording, read_depth, read_rgb
+
+_SIGNATURES = {
+    "png": b"\x89PNG\r\n\x1a\n",
+    "jpg": b"\xff\xd8\xff",
+    "npy": b"\x93NUMPY",
+}
+_RECORDING_KEYS = ("name", "source", "robot", "streams", "frames", "segments", "outcome")
+
+
+def bad_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows a repair would remove.
+
+    Args:
+        t: (N,) timestamps.
+        values: (N, C) values.
+
+    Returns:
+        nonfinite: (N,) bool, rows with a NaN/inf timestamp or value.
+        nonincreasing: (N,) bool, finite rows whose timestamp is not after the last kept one.
+    """
+    nonfinite = ~np.isfinite(t) | ~np.all(np.isfinite(values), axis=1)
+    nonincreasing = np.zeros_like(nonfinite)
+    last = -np.inf
+    for i in np.flatnonzero(~nonfinite):
+        if t[i] > last:
+            last = t[i]
+        else:
+            nonincreasing[i] = True
+    return nonfinite, nonincreasing
+
+
+def _check_stream(label: str, name: str, info: Any, path: Path, problems: list[str]) -> None:
+    sl = f"{label}: stream {name!r}"
+    if not isinstance(info, dict) or not {"file", "columns"} <= set(info):
+        problems.append(f"{sl}: recording.json entry must have 'file' and 'columns', got {info!r}")
+        return
+    columns = list(info["columns"])
+    units = info.get("units")
+    if units is None or len(units) != len(columns):
+        problems.append(
+            f"{sl}: recording.json 'units' must list one unit per column ({len(columns)})"
+        )
+    schema = STANDARD_STREAMS.get(name)
+    if schema is not None and tuple(columns) != schema.columns:
+        problems.append(
+            f"{sl}: columns {columns}, the standard stream {name!r} has {list(schema.columns)}"
+        )
+    try:
+        header, data = read_stream_csv(path / info["file"], sl)
+    except RecordingError as e:
+        problems.append(str(e))
+        return
+    if header != ["t", *columns]:
+        problems.append(
+            f"{sl}: file {info['file']} header {header}, recording.json declares {['t', *columns]}"
+        )
+        return
+    if data.shape[0] == 0:
+        problems.append(f"{sl}: file {info['file']} has no samples")
+        return
+    t, values = data[:, 0], data[:, 1:]
+    nonfinite, nonincreasing = bad_rows(t, values)
+    if nonfinite.any():
+        rows = np.flatnonzero(nonfinite)
+        cols = [
+            c for c, bad in zip(["t", *columns], ~np.all(np.isfinite(data[rows]), axis=0)) if bad
+        ]
+        problems.append(
+            f"{sl}: {rows.size} sample(s) with NaN/inf values (columns {cols}), first at index {rows[0]}"
+        )
+    if nonincreasing.any():
+        rows = np.flatnonzero(nonincreasing)
+        problems.append(
+            f"{sl}: timestamps not increasing at {rows.size} sample(s), first at index {rows[0]}"
+        )
+    ok = ~(nonfinite | nonincreasing)
+    if name in QUATERNION_STREAMS and schema is not None and ok.any():
+        q = values[ok][:, 3:7]
+        err = np.abs(np.linalg.norm(q, axis=1) - 1.0)
+        if err.max() > QUAT_NORM_TOL:
+            i = int(np.flatnonzero(ok)[np.argmax(err)])
+            problems.append(
+                f"{sl}: quaternion (qw, qx, qy, qz) not unit length at index {i} (|q| - 1 = {err.max():.3g})"
+            )
+    if name == "bumper" and schema is not None and ok.any():
+        contact = values[ok][:, 0]
+        if not np.all((contact == 0) | (contact == 1)):
+            problems.append(f"{sl}: column 'contact' must be 0 or 1")
+
+
+def _check_calibration(
+    label: str, rec_json: dict[str, Any], path: Path, problems: list[str]
+) -> dict | None:
+    cal_path = path / CALIBRATION_JSON
+    if not cal_path.is_file():
+        problems.append(f"{label}: calibration missing ({CALIBRATION_JSON} not found)")
+        return None
+    try:
+        cal = read_json(cal_path, label)
+    except RecordingError as e:
+        problems.append(str(e))
+        return None
+    cl = f"{label}: {CALIBRATION_JSON}"
+    if not isinstance(cal, dict):
+        problems.append(f"{cl}: expected an object")
+        return None
+
+    def matrix(section: dict, key: str, shape: tuple[int, int], where: str) -> None:
+        try:
+            m = np.asarray(section[key], dtype=np.float64)
+        except KeyError:
+            problems.append(f"{cl}: {where}.{key} missing")
+            return
+        except (TypeError, ValueError):
+            problems.append(f"{cl}: {where}.{key} is not a numeric matrix")
+            return
+        if m.shape != shape or not np.all(np.isfinite(m)):
+            problems.append(
+                f"{cl}: {where}.{key} must be a finite {shape[0]}x{shape[1]} matrix, got shape {m.shape}"
+            )
+
+    if "imu" in rec_json.get("streams", {}):
+        imu = cal.get("imu")
+        if not isinstance(imu, dict):
+            problems.append(f"{cl}: section 'imu' missing (the recording has an imu stream)")
+        else:
+            matrix(imu, "T_base_imu", (4, 4), "imu")
+    g = cal.get("gravity_m_s2", 9.81)
+    if not isinstance(g, (int, float)) or not np.isfinite(g) or g <= 0:
+        problems.append(f"{cl}: gravity_m_s2 must be a positive number, got {g!r}")
+    cam = cal.get("camera")
+    count = int((rec_json.get("frames") or {}).get("count", 0) or 0)
+    if cam is None:
+        if count:
+            problems.append(
+                f"{cl}: camera calibration missing but the recording has {count} frames"
+            )
+    elif not isinstance(cam, dict):
+        problems.append(f"{cl}: camera must be an object or null")
+    else:
+        for key in ("width", "height"):
+            if not isinstance(cam.get(key), int) or cam[key] <= 0:
+                problems.append(
+                    f"{cl}: camera.{key} must be a positive integer, got {cam.get(key)!r}"
+                )
+        matrix(cam, "K", (3, 3), "camera")
+        matrix(cam, "T_base_cam", (4, 4), "camera")
+        d = cam.get("D", [])
+        if not isinstance(d, list) or not all(isinstance(v, (int, float)) for v in d):
+            problems.append(f"{cl}: camera.D must be a list of numbers")
+    return cal
+
+
+def _check_frames(
+    label: str,
+    rec_json: dict[str, Any],
+    cal: dict | None,
+    path: Path,
+    decode: bool,
+    problems: list[str],
+) -> None:
+    info = rec_json.get("frames") or {}
+    count = info.get("count", 0)
+    if not isinstance(count, int) or count < 0:
+        problems.append(
+            f"{label}: recording.json frames.count must be a non-negative integer, got {count!r}"
+        )
+        return
+    if count == 0:
+        return
+    rgb_fmt = (info.get("rgb") or {}).get("format")
+    if rgb_fmt not in RGB_FORMATS:
+        problems.append(
+            f"{label}: recording.json frames.rgb.format {rgb_fmt!r}, expected one of {RGB_FORMATS}"
+        )
+        return
+    depth_fmt = (info.get("depth") or {}).get("format") if info.get("depth") else None
+    if info.get("depth") and depth_fmt not in DEPTH_FORMATS:
+        problems.append(
+            f"{label}: recording.json frames.depth.format {depth_fmt!r}, expected one of {DEPTH_FORMATS}"
+        )
+        return
+    csv = path / "frames" / "frames.csv"
+    if not csv.is_file():
+        problems.append(
+            f"{label}: frames file frames/frames.csv is missing ({count} frames declared)"
+        )
+        return
+    lines = csv.read_text(encoding="utf-8").splitlines()
+    if not lines or lines[0].strip() != "index,t,rgb,depth":
+        problems.append(f"{label}: frames/frames.csv header must be 'index,t,rgb,depth'")
+        return
+    rows = lines[1:]
+    if len(rows) != count:
+        problems.append(
+            f"{label}: frames/frames.csv has {len(rows)} rows, recording.json frames.count is {count}"
+        )
+    cam = (cal or {}).get("camera") or {}
+    expect_hw = (cam.get("height"), cam.get("width"))
+    last_t = -np.inf
+    bad_files: list[str] = []
+    for n, row in enumerate(rows):
+        fl = f"{label}: frames/frames.csv row {n}"
+        parts = row.split(",")
+        if len(parts) != 4:
+            problems.append(f"{fl}: expected 4 fields index,t,rgb,depth, got {len(parts)}")
+            continue
+        try:
+            index, t = int(parts[0]), float(parts[1])
+        except ValueError:
+            problems.append(f"{fl}: index/t not numbers: {row!r}")
+            continue
+        if index != n:
+            problems.append(f"{fl}: index {index}, expected {n}")
+        if not np.isfinite(t):
+            problems.append(f"{fl}: timestamp {parts[1]} not finite")
+        elif t <= last_t:
+            problems.append(f"{label}: frame timestamps not increasing at frame {n}")
+        else:
+            last_t = t
+        files = [("rgb", parts[2], rgb_fmt)]
+        if depth_fmt is not None:
+            files.append(("depth", parts[3], depth_fmt))
+        elif parts[3]:
+            problems.append(
+                f"{fl}: depth file {parts[3]!r} listed but recording.json declares no depth"
+            )
+        for kind, rel, fmt in files:
+            f = path / "frames" / rel
+            if not rel:
+                bad_files.append(f"frame {n}: {kind} file name empty")
+                continue
+            if not f.is_file():
+                bad_files.append(f"frame {n}: {kind} file frames/{rel} missing")
+                continue
+            sig = _SIGNATURES["npy" if fmt == "npy_f16" else "png" if fmt == "png16_mm" else fmt]
+            with open(f, "rb") as fh:
+                head = fh.read(len(sig))
+            if head != sig:
+                bad_files.append(
+                    f"frame {n}: {kind} file frames/{rel} unreadable (not a {fmt} file)"
+                )
+                continue
+            if decode:
+                try:
+                    img = read_rgb(f, label) if kind == "rgb" else read_depth(f, fmt, label)
+                except RecordingError as e:
+                    bad_files.append(f"frame {n}: {e}")
+                    continue
+                if expect_hw[0] is not None and img.shape[:2] != expect_hw:
+                    bad_files.append(
+                        f"frame {n}: {kind} file frames/{rel} is {img.shape[1]}x{img.shape[0]}, "
+                        f"calibration camera is {expect_hw[1]}x{expect_hw[0]}"
+                    )
+    if bad_files:
+        shown = "; ".join(bad_files[:5]) + (
+            f"; ... ({len(bad_files) - 5} more)" if len(bad_files) > 5 else ""
+        )
+        problems.append(f"{label}: {len(bad_files)} missing or unreadable frame file(s): {shown}")
+
+
+def _check_truth(label: str, path: Path, problems: list[str]) -> None:
+    truth = path / "truth"
+    if not truth.is_dir():
+        return
+    tl = f"{label}: truth"
+    try:
+        info = read_json(truth / "world.json", tl)
+        classes = {int(k) for k in info["classes"]}
+        float(info["resolution_m"])
+        if len(info["origin_xy"]) != 2:
+            raise ValueError("origin_xy must be [x, y]")
+    except RecordingError as e:
+        problems.append(str(e))
+        return
+    except (KeyError, TypeError, ValueError) as e:
+        problems.append(
+            f"{tl}: truth/world.json needs resolution_m, origin_xy [x, y], classes {{id: name}}: {e!r}"
+        )
+        return
+    try:
+        with np.load(truth / "world.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError) as e:
+        problems.append(f"{tl}: truth/world.npz missing or unreadable: {e}")
+        return
+    expected = {
+        "heights": np.float32,
+        "heights_macro": np.float32,
+        "class_map": np.uint8,
+        "obstacle_map": np.uint8,
+    }
+    shape = arrays.get("heights", np.zeros(0)).shape
+    for key, dtype in expected.items():
+        a = arrays.get(key)
+        if a is None:
+            problems.append(f"{tl}: truth/world.npz has no array {key!r}")
+        elif a.dtype != dtype or a.ndim != 2 or a.shape != shape:
+            problems.append(
+                f"{tl}: truth/world.npz {key} is {a.shape} {a.dtype}, expected {shape} {np.dtype(dtype)}"
+            )
+    for key in ("heights", "heights_macro"):
+        a = arrays.get(key)
+        if a is not None and a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            problems.append(f"{tl}: truth/world.npz {key} has NaN/inf values")
+    cm = arrays.get("class_map")
+    if cm is not None and cm.dtype == np.uint8:
+        unknown = set(np.unique(cm).tolist()) - classes
+        if unknown:
+            problems.append(
+                f"{tl}: class_map holds ids {sorted(unknown)} not in world.json classes"
+            )
+
+
+def validate_recording(
+    rec: Recording | str | Path,
+    decode_frames: bool = True,
+    name: str | None = None,
+    raise_on_error: bool = True,
+) -> list[str]:
+    """Check a recording against the format.
+
+    Checks: recording.json format/version/fields; calibration present (imu section when there is
+    an imu stream, camera when there are frames); every declared stream's file exists, has the
+    declared header (the standard columns for standard names), holds numbers, is non-empty,
+    has only finite values and strictly increasing timestamps (plus unit quaternions in pose and
+    odometry, 0/1 bumper contact); frames.csv matches frames.count, frame times increase, every
+    frame file exists with a valid signature (and, with ``decode_frames``, decodes to the
+    calibrated size and the declared dtype); segments and outcomes; truth arrays and classes.
+
+    Args:
+        rec: a Recording or a recording folder.
+        decode_frames: decode every frame (slow on long recordings) instead of checking signatures.
+        name: name used in messages (default: the folder's name).
+        raise_on_error: raise RecordingError listing all problems; else return them.
+
+    Returns:
+        the list of problems (empty when the recording is valid).
+    """
+    path = rec.path if isinstance(rec, Recording) else Path(rec)
+    label = f"recording {name or path.name!r}"
+    problems: list[str] = []
+    try:
+        rec_json = read_json(path / RECORDING_JSON, label)
+    except RecordingError as e:
+        problems.append(str(e))
+        rec_json = None
+    if rec_json is not None:
+        if not isinstance(rec_json, dict):
+            problems.append(f"{label}: {RECORDING_JSON} must hold an object")
+            rec_json = None
+        else:
+            if rec_json.get("format") != FORMAT_NAME:
+                problems.append(
+                    f"{label}: {RECORDING_JSON} format {rec_json.get('format')!r}, expected {FORMAT_NAME!r}"
+                )
+            if rec_json.get("version") != FORMAT_VERSION:
+                problems.append(
+                    f"{label}: {RECORDING_JSON} version {rec_json.get('version')!r}, this reader reads {FORMAT_VERSION}"
+                )
+            missing = [k for k in _RECORDING_KEYS if k not in rec_json]
+            if missing:
+                problems.append(f"{label}: {RECORDING_JSON} fields missing: {missing}")
+    if rec_json is not None:
+        streams = rec_json.get("streams", {})
+        if not isinstance(streams, dict):
+            problems.append(f"{label}: {RECORDING_JSON} streams must be an object")
+            streams = {}
+        if not streams:
+            problems.append(f"{label}: no streams declared")
+        for sname, info in streams.items():
+            _check_stream(label, sname, info, path, problems)
+        cal = _check_calibration(label, rec_json, path, problems)
+        _check_frames(label, rec_json, cal, path, decode_frames, problems)
+        if rec_json.get("outcome", "unknown") not in OUTCOMES:
+            problems.append(
+                f"{label}: outcome {rec_json.get('outcome')!r}, expected one of {OUTCOMES}"
+            )
+        for i, seg in enumerate(rec_json.get("segments") or []):
+            if not isinstance(seg, dict):
+                problems.append(f"{label}: segment {i} must be an object")
+                continue
+            if seg.get("outcome", "unknown") not in OUTCOMES:
+                problems.append(
+                    f"{label}: segment {i} outcome {seg.get('outcome')!r}, expected one of {OUTCOMES}"
+                )
+            try:
+                if not float(seg["t_start"]) <= float(seg["t_end"]):
+                    problems.append(f"{label}: segment {i} t_start after t_end")
+            except (KeyError, TypeError, ValueError):
+                problems.append(f"{label}: segment {i} needs numeric t_start and t_end")
+        _check_truth(label, path, problems)
+    if problems and raise_on_error:
+        raise RecordingError(
+            f"{label} is invalid ({len(problems)} problem(s)):\n  " + "\n  ".join(problems),
+            problems,
+        )
+    return problems
+
+
+def repair_recording(
+    path: str | Path,
+    streams: list[str] | None = None,
+    max_removed_fraction: float = 0.01,
+    dry_run: bool = False,
+) -> dict[str, dict[str, int]]:
+    """Remove bad samples from streams, explicitly and with a count.
+
+    A sample is removed when its timestamp or any value is NaN/inf, or when its timestamp is not
+    after the last kept sample's (duplicates, backward jumps). Files are rewritten atomically and
+    the repair is logged in recording.json ``meta.repairs``. Nothing else is changed.
+
+    Args:
+        path: recording folder.
+        streams: stream names to repair (default: all declared streams).
+        max_removed_fraction: refuse (RecordingError, nothing written) when a stream would lose
+            more than this fraction of its samples; such a stream needs a look, not a repair.
+        dry_run: only count.
+
+    Returns:
+        {stream: {"nonfinite": n, "nonincreasing": m, "kept": k}} for each stream that had bad samples.
+    """
+    path = Path(path)
+    label = f"recording {path.name!r}"
+    rec_json = read_json(path / RECORDING_JSON, label)
+    declared = rec_json.get("streams", {})
+    names = list(declared) if streams is None else list(streams)
+    plans = {}
+    for sname in names:
+        if sname not in declared:
+            raise RecordingError(
+                f"{label}: stream {sname!r} missing; the recording has streams {list(declared)}"
+            )
+        info = declared[sname]
+        header, data = read_stream_csv(path / info["file"], f"{label}: stream {sname!r}")
+        nonfinite, nonincreasing = bad_rows(data[:, 0], data[:, 1:])
+        removed = int(nonfinite.sum() + nonincreasing.sum())
+        if removed == 0:
+            continue
+        if removed > max_removed_fraction * data.shape[0]:
+            raise RecordingError(
+                f"{label}: stream {sname!r}: repair would remove {removed} of {data.shape[0]} samples "
+                f"(> max_removed_fraction {max_removed_fraction}); nothing changed"
+            )
+        plans[sname] = (
+            info,
+            header,
+            data[~(nonfinite | nonincreasing)],
+            int(nonfinite.sum()),
+            int(nonincreasing.sum()),
+        )
+    report = {
+        s: {"nonfinite": nf, "nonincreasing": ni, "kept": int(kept.shape[0])}
+        for s, (_, _, kept, nf, ni) in plans.items()
+    }
+    if dry_run or not plans:
+        return report
+    for _sname, (info, header, kept, _, _) in plans.items():
+        write_stream_csv(path / info["file"], kept[:, 0], kept[:, 1:], header[1:])
+    meta = rec_json.setdefault("meta", {})
+    meta.setdefault("repairs", []).append(
+        {
+            "utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+            "removed": report,
+        }
+    )
+    write_text(path / RECORDING_JSON, dump_json(rec_json))
+    return report
