@@ -88,6 +88,7 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "texture_image": "gravel",
         "texture_tile_m": 0.8,
         "texture_contrast": 0.22,
+        "texture_octaves": 2,
         "color_variation": 0.06,
         "variation_scale_m": 1.5,
     },
@@ -102,6 +103,7 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "texture_image": "grass",
         "texture_tile_m": 1.5,
         "texture_contrast": 0.45,
+        "texture_octaves": 2,
         "color_variation": 0.12,
         "variation_scale_m": 1.0,
     },
@@ -114,8 +116,9 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "root_density_per_m2": 0.0,
         "color": [0.66, 0.65, 0.62],
         "texture_image": "brick",
-        "texture_tile_m": 3.0,
-        "texture_contrast": 0.12,
+        "texture_tile_m": 4.0,
+        "texture_contrast": 0.1,
+        "texture_octaves": 1,
         "color_variation": 0.05,
         "variation_scale_m": 2.0,
     },
@@ -130,6 +133,7 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "texture_image": "gravel",
         "texture_tile_m": 1.2,
         "texture_contrast": 0.5,
+        "texture_octaves": 2,
         "color_variation": 0.07,
         "variation_scale_m": 1.0,
     },
@@ -144,6 +148,7 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "texture_image": "none",
         "texture_tile_m": 1.0,
         "texture_contrast": 0.0,
+        "texture_octaves": 2,
         "color_variation": 0.06,
         "variation_scale_m": 0.8,
     },
@@ -158,6 +163,7 @@ DEFAULT_CLASSES: dict[str, dict[str, Any]] = {
         "texture_image": "gravel",
         "texture_tile_m": 2.0,
         "texture_contrast": 0.55,
+        "texture_octaves": 2,
         "color_variation": 0.1,
         "variation_scale_m": 1.0,
     },
@@ -208,6 +214,8 @@ class TerrainClass:
         texture_image: photograph modulating the colour: "grass" | "gravel" | "brick" | "none".
         texture_tile_m: ground size covered by one 512 px photograph, metres.
         texture_contrast: how strongly the photograph's luminance modulates the colour.
+        texture_octaves: 1 or 2 tilings of the photograph (2 hides its repetition; 1 keeps a
+            regular pattern such as paving slabs).
         color_variation: std of the low-frequency brightness/hue variation.
         variation_scale_m: spatial scale of that variation, metres.
     """
@@ -223,6 +231,7 @@ class TerrainClass:
     texture_image: str
     texture_tile_m: float
     texture_contrast: float
+    texture_octaves: int
     color_variation: float
     variation_scale_m: float
 
@@ -547,6 +556,7 @@ def _resolve_classes(classes: Any) -> dict[str, dict]:
             )
         C.number(base["texture_tile_m"], f"{key}.texture_tile_m", 0.0, lo_open=True)
         C.number(base["texture_contrast"], f"{key}.texture_contrast", 0.0)
+        C.integer(base["texture_octaves"], f"{key}.texture_octaves", 1, 2)
         C.number(base["color_variation"], f"{key}.color_variation", 0.0)
         C.number(base["variation_scale_m"], f"{key}.variation_scale_m", 0.0)
         out[str(name)] = base
@@ -816,14 +826,30 @@ def _cell_xy(shape, res: float, origin: np.ndarray) -> tuple[np.ndarray, np.ndar
     return x, y
 
 
-def _segment_distance(x, y, pts: np.ndarray) -> np.ndarray:
-    """Distance of each (x, y) to a polyline (P, 2)."""
-    d = np.full(np.broadcast(x, y).shape, np.inf)
+def _segment_distance(x, y, pts: np.ndarray, reach: float = math.inf) -> np.ndarray:
+    """Distance of grid points (x (1, W), y (H, 1)) to a polyline (P, 2).
+
+    Only cells within ``reach`` of a segment get their true distance; the others keep ``inf``
+    (callers that threshold the distance need no more, and it keeps long strips cheap).
+    """
+    xs, ys = x[0], y[:, 0]
+    d = np.full((ys.size, xs.size), np.inf)
     for (ax, ay), (bx, by) in zip(pts[:-1], pts[1:]):
+        if math.isfinite(reach):
+            j0 = int(np.searchsorted(xs, min(ax, bx) - reach))
+            j1 = int(np.searchsorted(xs, max(ax, bx) + reach, side="right"))
+            i0 = int(np.searchsorted(ys, min(ay, by) - reach))
+            i1 = int(np.searchsorted(ys, max(ay, by) + reach, side="right"))
+        else:
+            i0, i1, j0, j1 = 0, ys.size, 0, xs.size
+        if i0 >= i1 or j0 >= j1:
+            continue
+        wx, wy = x[:, j0:j1], y[i0:i1]
         vx, vy = bx - ax, by - ay
         L2 = vx * vx + vy * vy
-        t = 0.0 if L2 == 0 else np.clip(((x - ax) * vx + (y - ay) * vy) / L2, 0.0, 1.0)
-        d = np.minimum(d, np.hypot(x - ax - t * vx, y - ay - t * vy))
+        t = 0.0 if L2 == 0 else np.clip(((wx - ax) * vx + (wy - ay) * vy) / L2, 0.0, 1.0)
+        sub = d[i0:i1, j0:j1]
+        np.minimum(sub, np.hypot(wx - ax - t * vx, wy - ay - t * vy), out=sub)
     return d
 
 
@@ -895,7 +921,8 @@ def _layer_sdf(layer, x, y, rng, shape, res, origin) -> np.ndarray:
         r = 0.25 * pts[:-1] + 0.75 * pts[1:]
         mid = np.stack([q, r], axis=1).reshape(-1, 2)[1:-1]
         pts = np.concatenate([pts[:1], mid, pts[-1:]])
-    return _segment_distance(x, y, pts) - float(layer["width_m"]) / 2
+    reach = float(layer["width_m"]) / 2 + 6.0 * float(layer.get("border_noise_m", 0.0)) + 2 * res
+    return _segment_distance(x, y, pts, reach) - float(layer["width_m"]) / 2
 
 
 def _roughness(class_map, classes, res, blend_m, seed) -> np.ndarray:

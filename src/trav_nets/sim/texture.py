@@ -85,10 +85,10 @@ def class_layer(cls, shape, texture_resolution_m: float, rng: np.random.Generato
     photo = load_photo(cls.texture_image) if cls.texture_image != "none" else None
     if photo is not None and cls.texture_contrast > 0:
         tile_px = cls.texture_tile_m / texture_resolution_m
-        # two tilings at incommensurate scales hide the repetition of a single photograph
-        lum = 0.8 * _tiled(photo, tile_px, shape, rng) + 0.6 * _tiled(
-            photo, tile_px * 1.37, shape, rng
-        )
+        lum = _tiled(photo, tile_px, shape, rng)
+        if cls.texture_octaves > 1:
+            # a second tiling at an incommensurate scale hides the repetition of one photograph
+            lum = 0.8 * lum + 0.6 * _tiled(photo, tile_px * 1.37, shape, rng)
     elif cls.texture_contrast > 0:
         lum = unit_noise(shape, 0.02 / texture_resolution_m, rng).astype(np.float32)
     sigma_px = max(cls.variation_scale_m / texture_resolution_m, 1.0)
