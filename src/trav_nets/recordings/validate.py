@@ -437,6 +437,7 @@ def repair_recording(
     streams: list[str] | None = None,
     max_removed_fraction: float = 0.01,
     dry_run: bool = False,
+    name: str | None = None,
 ) -> dict[str, dict[str, int]]:
     """Remove bad samples from streams, explicitly and with a count.
 
@@ -450,12 +451,13 @@ def repair_recording(
         max_removed_fraction: refuse (RecordingError, nothing written) when a stream would lose
             more than this fraction of its samples; such a stream needs a look, not a repair.
         dry_run: only count.
+        name: name used in messages (default: the folder's name).
 
     Returns:
         {stream: {"nonfinite": n, "nonincreasing": m, "kept": k}} for each stream that had bad samples.
     """
     path = Path(path)
-    label = f"recording {path.name!r}"
+    label = f"recording {name or path.name!r}"
     rec_json = read_json(path / RECORDING_JSON, label)
     declared = rec_json.get("streams", {})
     names = list(declared) if streams is None else list(streams)

@@ -143,6 +143,10 @@ class RecordingWriter:
         self._outcome = "unknown"
         self._has_truth = False
         self._closed = False
+        self.repair_report: dict[str, dict[str, int]] = {}
+        self.extra_fields: dict[
+            str, Any
+        ] = {}  # further top-level recording.json fields (e.g. imported_from)
 
     # ------------------------------------------------------------------ helpers
     def _label(self) -> str:
@@ -283,19 +287,46 @@ class RecordingWriter:
                 no return. Either every frame has depth or none has.
         """
         self._check_open()
-        index = len(self._frames)
-        label = f"{self._label()}: frame {index}"
+        label = f"{self._label()}: frame {len(self._frames)}"
         rgb = np.asarray(rgb)
         if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
             raise RecordingError(
                 f"{label}: rgb must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}"
             )
+        params = [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality] if self.rgb_format == "jpg" else []
+        ok, buf = cv2.imencode(f".{self.rgb_format}", np.ascontiguousarray(rgb[:, :, ::-1]), params)
+        if not ok:
+            raise RecordingError(f"{label}: could not encode rgb as {self.rgb_format}")
+        return self._write_frame(t, buf.tobytes(), rgb.shape[:2], depth, label)
+
+    def add_frame_encoded(self, t: float, rgb_bytes: bytes, depth: np.ndarray | None = None) -> int:
+        """Like ``add_frame`` but with the RGB image already encoded in this writer's rgb_format.
+
+        Used by importers to keep JPEG bytes from a bag unchanged (no second lossy encoding).
+        """
+        self._check_open()
+        label = f"{self._label()}: frame {len(self._frames)}"
+        img = cv2.imdecode(np.frombuffer(rgb_bytes, np.uint8), cv2.IMREAD_UNCHANGED)
+        sig = b"\x89PNG" if self.rgb_format == "png" else b"\xff\xd8\xff"
+        if img is None or img.ndim != 3 or img.shape[2] != 3 or not rgb_bytes.startswith(sig):
+            raise RecordingError(f"{label}: rgb bytes are not a 3-channel {self.rgb_format} image")
+        return self._write_frame(t, bytes(rgb_bytes), img.shape[:2], depth, label)
+
+    def _write_frame(
+        self,
+        t: float,
+        rgb_bytes: bytes,
+        shape: tuple[int, int],
+        depth: np.ndarray | None,
+        label: str,
+    ) -> int:
+        index = len(self._frames)
         if self._frame_shape is None:
-            self._frame_shape = rgb.shape[:2]
+            self._frame_shape = tuple(shape)
             self._frame_has_depth = depth is not None
-        elif rgb.shape[:2] != self._frame_shape:
+        elif tuple(shape) != self._frame_shape:
             raise RecordingError(
-                f"{label}: rgb shape {rgb.shape[:2]}, earlier frames {self._frame_shape}"
+                f"{label}: rgb shape {tuple(shape)}, earlier frames {self._frame_shape}"
             )
         if (depth is not None) != self._frame_has_depth:
             raise RecordingError(
@@ -307,30 +338,28 @@ class RecordingWriter:
             raise RecordingError(
                 f"{label}: timestamp {t!r} not finite or not after the previous {prev!r}"
             )
-        frames_dir = self.tmp_path / "frames"
-        rgb_rel = f"rgb/{index:06d}.{self.rgb_format}"
-        (frames_dir / "rgb").mkdir(parents=True, exist_ok=True)
-        params = [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality] if self.rgb_format == "jpg" else []
-        ok, buf = cv2.imencode(f".{self.rgb_format}", np.ascontiguousarray(rgb[:, :, ::-1]), params)
-        if not ok:
-            raise RecordingError(f"{label}: could not encode rgb as {self.rgb_format}")
-        (frames_dir / rgb_rel).write_bytes(buf.tobytes())
-        depth_rel = ""
+        depth_stored = None
         if depth is not None:
             depth = np.asarray(depth)
             if depth.shape != self._frame_shape:
                 raise RecordingError(f"{label}: depth shape {depth.shape}, rgb {self._frame_shape}")
+            depth_stored = encode_depth(depth, self.depth_format)
+        frames_dir = self.tmp_path / "frames"
+        rgb_rel = f"rgb/{index:06d}.{self.rgb_format}"
+        (frames_dir / "rgb").mkdir(parents=True, exist_ok=True)
+        (frames_dir / rgb_rel).write_bytes(rgb_bytes)
+        depth_rel = ""
+        if depth_stored is not None:
             (frames_dir / "depth").mkdir(parents=True, exist_ok=True)
-            stored = encode_depth(depth, self.depth_format)
             if self.depth_format == "png16_mm":
                 depth_rel = f"depth/{index:06d}.png"
-                ok, buf = cv2.imencode(".png", stored)
+                ok, buf = cv2.imencode(".png", depth_stored)
                 if not ok:
                     raise RecordingError(f"{label}: could not encode depth as 16-bit PNG")
                 (frames_dir / depth_rel).write_bytes(buf.tobytes())
             else:
                 depth_rel = f"depth/{index:06d}.npy"
-                np.save(frames_dir / depth_rel, stored, allow_pickle=False)
+                np.save(frames_dir / depth_rel, depth_stored, allow_pickle=False)
         self._frames.append((index, t, rgb_rel, depth_rel))
         return index
 
@@ -458,10 +487,16 @@ class RecordingWriter:
             "outcome": self._outcome,
             "truth": self._has_truth,
             "meta": self.meta,
+            **to_jsonable(self.extra_fields),
         }
 
-    def close(self) -> Path:
+    def close(self, repair: bool = False, max_removed_fraction: float = 0.01) -> Path:
         """Finish the recording: write the index files, validate, rename into place.
+
+        Args:
+            repair: before validating, remove bad stream samples with ``repair_recording``
+                (the counts are in ``self.repair_report`` and in recording.json meta.repairs).
+            max_removed_fraction: passed to ``repair_recording``.
 
         Returns:
             the final recording folder ``out_dir/name``.
@@ -483,6 +518,12 @@ class RecordingWriter:
                 write_text(self.tmp_path / "frames" / "frames.csv", "\n".join(lines) + "\n")
             write_text(self.tmp_path / CALIBRATION_JSON, dump_json(self._calibration))
             write_text(self.tmp_path / RECORDING_JSON, dump_json(self.recording_json()))
+            if repair:
+                from trav_nets.recordings.validate import repair_recording
+
+                self.repair_report = repair_recording(
+                    self.tmp_path, max_removed_fraction=max_removed_fraction, name=self.name
+                )
             if self.validate:
                 from trav_nets.recordings.validate import validate_recording
 
