@@ -337,14 +337,16 @@ def test_obstacles_inside_map_grounded_and_typed(park):
     rigid = [o for o in park.obstacles if o.rigid]
     veg = [o for o in park.obstacles if not o.rigid]
     assert len(rigid) >= 5 and len(veg) >= 50
-    for ob in rigid:
-        assert (
-            park.obstacle_map[
-                int(round((ob.pos[1] - park.origin_xy[1]) / RES)),
-                int(round((ob.pos[0] - park.origin_xy[0]) / RES)),
-            ]
-            == 1
-        )
+    at = {
+        id(ob): park.obstacle_map[
+            int(round((ob.pos[1] - park.origin_xy[1]) / RES)),
+            int(round((ob.pos[0] - park.origin_xy[0]) / RES)),
+        ]
+        for ob in park.obstacles
+    }
+    assert all(at[id(ob)] == 1 for ob in rigid)
+    # vegetation marks its cells 2, unless a rigid geom stands there
+    assert all(at[id(ob)] in (1, 2) for ob in veg)
     # footprints stay inside the map: no footprint cell on the map border
     om = park.obstacle_map
     assert not (om[0].any() or om[-1].any() or om[:, 0].any() or om[:, -1].any())

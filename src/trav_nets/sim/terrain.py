@@ -266,7 +266,7 @@ class Obstacle:
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
 
-@dataclass
+@dataclass(eq=False)
 class World:
     """A generated world: the truth a recording is made on.
 
@@ -1076,21 +1076,26 @@ def _yaw_tilt_quat(yaw: float, tilt: float) -> tuple[float, float, float, float]
     return (cy * ct, -sy * st, cy * st, sy * ct)
 
 
-def _footprint(kind, size, yaw, tilt, x, y, gx, gy) -> np.ndarray:
-    """Bool mask of the geom's vertical projection on the grid points (gx (1, w), gy (h, 1))."""
+def _footprint(kind, size, yaw, tilt, x, y, gx, gy, res: float) -> np.ndarray:
+    """Bool mask of the geom's vertical projection on the grid points (gx (1, w), gy (h, 1)).
+
+    Footprints are widened to at least one cell, so that a 1 cm grass blade still marks the
+    cell it stands in.
+    """
     dx, dy = gx - x, gy - y
     u = dx * math.cos(yaw) + dy * math.sin(yaw)
     v = -dx * math.sin(yaw) + dy * math.cos(yaw)
     if kind == "box":
-        return (np.abs(u) <= size[0]) & (np.abs(v) <= size[1])
+        return (np.abs(u) <= max(size[0], res / 2)) & (np.abs(v) <= max(size[1], res / 2))
+    r_min = res / math.sqrt(2.0)  # a disc this wide always holds a cell centre
     if kind == "ellipsoid":
-        return (u / size[0]) ** 2 + (v / size[1]) ** 2 <= 1.0
+        return (u / max(size[0], r_min)) ** 2 + (v / max(size[1], r_min)) ** 2 <= 1.0
     if kind == "sphere":
-        return u * u + v * v <= size[0] ** 2
+        return u * u + v * v <= max(size[0], r_min) ** 2
     # capsule / cylinder: the axis projects onto a segment along the yaw heading
     half = size[1] * math.sin(tilt)
     along = np.clip(u, -half, half)
-    return (u - along) ** 2 + v * v <= size[0] ** 2
+    return (u - along) ** 2 + v * v <= max(size[0], r_min) ** 2
 
 
 def _xy_radius(kind, size, tilt) -> float:
@@ -1147,7 +1152,9 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
             ):
                 return False
         i0, i1, j0, j1 = _window(shape, origin, res, x, y, r)
-        mask = _footprint(kind, size, yaw, tilt, x, y, cx_grid[None, j0:j1], cy_grid[i0:i1, None])
+        mask = _footprint(
+            kind, size, yaw, tilt, x, y, cx_grid[None, j0:j1], cy_grid[i0:i1, None], res
+        )
         ground = (
             float(heights[i0:i1, j0:j1][mask].min())
             if mask.any()
@@ -1194,6 +1201,12 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
                     quat=_yaw_tilt_quat(yaw, 0.0),
                 )
             )
+            i0, i1, j0, j1 = _window(shape, origin, res, x, y, rc)
+            crown = _footprint(
+                "sphere", (rc,), 0.0, 0.0, x, y, cx_grid[None, j0:j1], cy_grid[i0:i1, None], res
+            )
+            sub = omap[i0:i1, j0:j1]
+            sub[crown & (sub != OBSTACLE_RIGID)] = OBSTACLE_COMPLIANT
         return True
 
     max_tries = 50

@@ -1,0 +1,11 @@
+# Seed 004's classifier: logistic regression on six patch statistics (trav_nets.baselines).
+_target_: trav_nets.tasks.ClassicalTask
+_convert_: all
+learner: LogisticRegression
+learner_kwargs:
+  l2: 1.0e-4
+  standardize: true
+features: heightmap_stats
+patch_size: ${data.patch_size}
+resolution_m: ${data.patch_resolution_m}
+stride: 4

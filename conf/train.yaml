@@ -1,0 +1,24 @@
+# python train.py [model=...] [data=...] [trainer=cpu|gpu|ddp] [experiment=...] [debug=fdr|overfit|limit]
+# The default job: the heightmap-patch traversability CNN (seed 004's successor) on
+# simulated straight runs over procedural heightmaps.
+defaults:
+  - _self_
+  - data: heightmap_sim
+  - model: heightmap_cnn
+  - trainer: cpu
+  - logger: tensorboard
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - experiment: null
+  - debug: null
+
+task_name: train
+seed: 0
+# resume an interrupted run: ckpt_path=<run>/checkpoints/last.ckpt
+ckpt_path: null
+test: true
+export:
+  enabled: true
+  formats: [ts, pt2]
+  tolerance: 1.0e-4

@@ -1,0 +1,10 @@
+_target_: lightning.pytorch.trainer.Trainer
+default_root_dir: ${paths.output_dir}
+max_epochs: 12
+accelerator: cpu
+devices: 1
+precision: 32
+log_every_n_steps: 20
+check_val_every_n_epoch: 1
+deterministic: false
+enable_model_summary: true

@@ -1,0 +1,410 @@
+"""Heightmap-patch traversal data (seed 004 and Chavez-Garcia et al. 2018).
+
+Pipeline, from configured folder to batches:
+
+1. **Recordings.** ``recordings_dir`` holds one recording per map. When it holds none, they
+   are produced first: by the physics simulator (``source: simulator``, through
+   ``trav_nets.sim.simulate_recordings``) or by the kinematic stand-in
+   (``source: kinematic``, :mod:`trav_nets.data_modules.kinematic`). Both calls live in
+   :func:`ensure_recordings`, the one place to adjust if the simulator's signature moves.
+2. **Labels.** Every ``straight_runs`` segment of the ``pose`` stream is labelled by
+   advancement (:func:`trav_nets.labels.advancement_labels`); the threshold is derived
+   from the segment's ``speed_m_s`` (falling back to the configured speed).
+3. **Patches.** For every labelled step, the oriented patch around the robot is cut from
+   the recording's heightmap and centred on the height under the robot. Seed 004 assumes
+   the terrain map is known beforehand (an aerial or prior elevation map); in simulation
+   that map is ``truth/heights``, read here and nowhere in the labels.
+4. **Cache.** The built tensors are saved in ``cache_dir`` under a hash of everything that
+   produced them (recording names and sizes, label and patch settings), so a second run
+   with the same config loads them in a second.
+5. **Split by map.** Whole recordings (maps) go to train, val or test, never single
+   patches, so no terrain seen in training is tested on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from trav_nets.features import centre_heights
+from trav_nets.labels import advancement_labels, up_z_from_quat
+from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
+from trav_nets.maps.grid import extract_patches
+from trav_nets.recordings import list_recordings, open_recording
+
+log = logging.getLogger(__name__)
+
+BUILD_VERSION = 1
+
+
+def ensure_recordings(
+    recordings_dir: Path, source: str, simulate: dict[str, Any] | None
+) -> list[Path]:
+    """Recordings in ``recordings_dir``, simulating them first when there are none."""
+    recordings_dir = Path(recordings_dir)
+    if recordings_dir.is_dir():
+        found = list_recordings(recordings_dir, problems=[])
+        if found:
+            return found
+    if not simulate:
+        raise FileNotFoundError(
+            f"data.recordings_dir={recordings_dir} holds no recordings and data.simulate is empty"
+        )
+    sim = dict(simulate)
+    log.info(
+        "no recordings in %s: producing them with the %s source (%s)", recordings_dir, source, sim
+    )
+    if source == "simulator":
+        from trav_nets.sim import simulate_recordings
+
+        simulate_recordings(
+            recordings_dir,
+            runs=int(sim["maps"]),
+            seed=int(sim.get("seed", 0)),
+            world=sim.get("world", "heightmap_mix"),
+            robot=sim.get("robot", "pioneer3at"),
+            driver=dict(sim.get("driver", {})),
+            camera=False,
+            workers=int(sim.get("workers", 2)),
+            progress=bool(sim.get("progress", True)),
+        )
+    elif source == "kinematic":
+        from trav_nets.data_modules.kinematic import write_kinematic_recordings
+
+        driver = dict(sim.get("driver", {}))
+        write_kinematic_recordings(
+            recordings_dir,
+            maps=int(sim["maps"]),
+            seed=int(sim.get("seed", 0)),
+            size_m=float(sim.get("size_m", 10.0)),
+            resolution_m=float(sim.get("resolution_m", 0.02)),
+            runs_per_recording=int(driver.get("runs_per_recording", 50)),
+            speed_m_s=float(driver.get("speed_m_s", 0.15)),
+            run_duration_s=float(driver.get("run_duration_s", 10.0)),
+        )
+    else:
+        raise ValueError(f"data.source={source!r}: expected 'simulator' or 'kinematic'")
+    return list_recordings(recordings_dir, problems=[])
+
+
+def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dict[str, np.ndarray]:
+    """Advancement labels of every straight run of one recording, concatenated."""
+    rec = open_recording(path)
+    pose = rec.stream("pose")
+    xy = pose[["x", "y"]]
+    q = pose[["qw", "qx", "qy", "qz"]]
+    yaw = np.arctan2(
+        2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2)
+    )
+    up_z = up_z_from_quat(q)
+    ratio = float(labels.get("progress_ratio", PAPER_PROGRESS_RATIO))
+    window_s = float(labels["window_s"])
+    parts = []
+    for seg in rec.segments:
+        if seg.get("driver") not in labels.get("drivers", ["straight_runs"]):
+            continue
+        speed = float(seg.get("speed_m_s", speed_m_s))
+        thr = labels.get("threshold_m")
+        thr = progress_threshold_m(speed, window_s, ratio) if thr is None else float(thr)
+        lab = advancement_labels(
+            pose.t,
+            xy,
+            yaw,
+            up_z,
+            t_start=float(seg["t_start"]),
+            t_end=float(seg["t_end"]),
+            window_s=window_s,
+            threshold_m=thr,
+            skip_start_s=float(labels.get("skip_start_s", 1.0)),
+            skip_end_s=float(labels.get("skip_end_s", 1.0)),
+            stride_s=float(labels.get("stride_s", 0.25)),
+            max_tilt_deg=float(labels.get("max_tilt_deg", 70.0)),
+        )
+        if len(lab):
+            parts.append(lab)
+    keys = ("x", "y", "yaw", "advancement_m", "label")
+    if not parts:
+        return {k: np.zeros(0) for k in keys}
+    return {k: np.concatenate([getattr(p, k) for p in parts]) for k in keys}
+
+
+def build_heightmap_dataset(
+    paths: list[Path],
+    labels: dict[str, Any],
+    patch_size: int,
+    patch_resolution_m: float,
+    speed_m_s: float,
+) -> dict[str, Any]:
+    """Patches and labels of all recordings (see the module docstring).
+
+    Returns:
+        dict with patches (N, 1, S, S) float16 centred heights, metres; label (N,) float32;
+        map_index (N,) int64 into ``maps`` (recording names); advancement_m (N,);
+        pose (N, 3) float32 x, y, yaw.
+    """
+    out: dict[str, list] = {
+        "patches": [],
+        "label": [],
+        "map_index": [],
+        "advancement_m": [],
+        "pose": [],
+    }
+    maps = []
+    for m, path in enumerate(paths):
+        lab = label_recording(path, labels, speed_m_s)
+        truth = open_recording(path).truth
+        if truth is None:
+            raise ValueError(f"recording '{path.name}': no truth/ heightmap to cut patches from")
+        p, inside = extract_patches(
+            truth.heights,
+            truth.resolution_m,
+            truth.origin_xy,
+            lab["x"],
+            lab["y"],
+            lab["yaw"],
+            patch_size,
+            patch_resolution_m,
+        )
+        keep = inside.numpy()
+        p = p[inside]
+        p = p - centre_heights(p)
+        out["patches"].append(p.to(torch.float16))
+        out["label"].append(torch.as_tensor(lab["label"][keep], dtype=torch.float32))
+        out["map_index"].append(torch.full((int(keep.sum()),), m, dtype=torch.int64))
+        out["advancement_m"].append(
+            torch.as_tensor(lab["advancement_m"][keep], dtype=torch.float32)
+        )
+        out["pose"].append(
+            torch.as_tensor(
+                np.column_stack([lab["x"], lab["y"], lab["yaw"]])[keep], dtype=torch.float32
+            )
+        )
+        maps.append(path.name)
+    data = {k: torch.cat(v) if v else torch.zeros(0) for k, v in out.items()}
+    data["maps"] = maps
+    return data
+
+
+def split_maps(n_maps: int, val_maps: float, test_maps: float, seed: int) -> dict[str, list[int]]:
+    """Assign whole maps to train/val/test; fractions or (if >= 1) counts of maps."""
+
+    def count(f: float) -> int:
+        return int(f) if f >= 1 else int(round(f * n_maps))
+
+    n_test, n_val = count(test_maps), count(val_maps)
+    if n_maps >= 3:
+        n_test, n_val = max(n_test, 1), max(n_val, 1)
+    if n_test + n_val >= n_maps:
+        raise ValueError(
+            f"split: {n_maps} maps cannot give {n_val} val and {n_test} test maps and keep one for training"
+        )
+    order = np.random.default_rng(seed).permutation(n_maps).tolist()
+    return {
+        "test": sorted(order[:n_test]),
+        "val": sorted(order[n_test : n_test + n_val]),
+        "train": sorted(order[n_test + n_val :]),
+    }
+
+
+class PatchDataset(Dataset):
+    """(patch (1, S, S) float32, label ()) pairs; fetches whole batches via ``__getitems__``."""
+
+    def __init__(self, patches: torch.Tensor, labels: torch.Tensor) -> None:
+        self.patches = patches
+        self.labels = labels
+
+    def __len__(self) -> int:
+        return int(self.labels.shape[0])
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.patches[i].float(), self.labels[i]
+
+    def __getitems__(self, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        ii = torch.as_tensor(idx)
+        return self.patches[ii].float(), self.labels[ii]
+
+
+def _batch_collate(batch: Any) -> Any:
+    return batch
+
+
+class HeightmapTraversalDataModule(L.LightningDataModule):
+    """Oriented heightmap patches labelled by simulated traversal, split by map.
+
+    Args:
+        recordings_dir: folder of recordings, one per map (simulated first when empty).
+        source: what produces missing recordings: "simulator" or "kinematic".
+        simulate: how to produce them: maps, seed, world, robot, driver {speed_m_s,
+            run_duration_s, runs_per_recording, ...}, workers.
+        cache_dir: where built tensors are cached; None disables the cache.
+        patch_size: S, cells per patch side.
+        patch_resolution_m: patch cell size, metres.
+        labels: window_s, progress_ratio, threshold_m (None: derived), skip_start_s,
+            skip_end_s, stride_s, max_tilt_deg, drivers.
+        val_maps, test_maps: fractions (< 1) or counts of maps held out.
+        split_seed: seed of the map shuffle.
+        test_all_maps: put every map in the test split (evaluating on a new folder).
+        batch_size, num_workers, pin_memory: DataLoader settings.
+    """
+
+    def __init__(
+        self,
+        recordings_dir: str,
+        source: str = "simulator",
+        simulate: dict[str, Any] | None = None,
+        cache_dir: str | None = None,
+        patch_size: int = 60,
+        patch_resolution_m: float = 0.02,
+        labels: dict[str, Any] | None = None,
+        val_maps: float = 0.15,
+        test_maps: float = 0.15,
+        split_seed: int = 0,
+        test_all_maps: bool = False,
+        batch_size: int = 128,
+        num_workers: int = 0,
+        pin_memory: bool = False,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(logger=False)
+        self.recordings_dir = Path(recordings_dir)
+        self.simulate = dict(simulate or {})
+        self.labels_cfg = dict(labels or {"window_s": 0.75})
+        self.labels_cfg.setdefault("window_s", 0.75)
+        self.data: dict[str, Any] | None = None
+        self.splits: dict[str, list[int]] = {}
+        self.datasets: dict[str, PatchDataset] = {}
+        self.recording_paths: list[Path] = []
+
+    @property
+    def speed_m_s(self) -> float:
+        return float(self.simulate.get("driver", {}).get("speed_m_s", 0.15))
+
+    def cache_key(self, paths: list[Path]) -> str:
+        """Hash of everything the built tensors depend on."""
+        recs = []
+        for p in paths:
+            files = sorted(
+                (f.relative_to(p).as_posix(), f.stat().st_size) for f in p.rglob("*") if f.is_file()
+            )
+            recs.append([p.name, files])
+        blob = {
+            "version": BUILD_VERSION,
+            "recordings": recs,
+            "labels": self.labels_cfg,
+            "patch_size": int(self.hparams.patch_size),
+            "patch_resolution_m": float(self.hparams.patch_resolution_m),
+            "speed_m_s": self.speed_m_s,
+        }
+        return hashlib.sha1(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def prepare_data(self) -> None:
+        self._load()
+
+    def _load(self) -> dict[str, Any]:
+        if self.data is not None:
+            return self.data
+        paths = ensure_recordings(self.recordings_dir, self.hparams.source, self.simulate)
+        self.recording_paths = paths
+        key = self.cache_key(paths)
+        cache = (
+            Path(self.hparams.cache_dir) / f"heightmap_{key}.pt" if self.hparams.cache_dir else None
+        )
+        if cache is not None and cache.is_file():
+            log.info("loading cached heightmap dataset %s", cache)
+            data = torch.load(cache, weights_only=True)
+        else:
+            data = build_heightmap_dataset(
+                paths,
+                self.labels_cfg,
+                int(self.hparams.patch_size),
+                float(self.hparams.patch_resolution_m),
+                self.speed_m_s,
+            )
+            if cache is not None:
+                cache.parent.mkdir(parents=True, exist_ok=True)
+                tmp = cache.with_suffix(".tmp")
+                torch.save(data, tmp)
+                tmp.replace(cache)
+                log.info("cached heightmap dataset in %s", cache)
+        data["cache_key"] = key
+        self.data = data
+        return data
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.datasets:
+            return
+        data = self._load()
+        n_maps = len(data["maps"])
+        if self.hparams.test_all_maps:
+            self.splits = {"train": [], "val": [], "test": list(range(n_maps))}
+        else:
+            self.splits = split_maps(
+                n_maps, self.hparams.val_maps, self.hparams.test_maps, self.hparams.split_seed
+            )
+        for name, maps in self.splits.items():
+            mask = torch.isin(data["map_index"], torch.as_tensor(maps, dtype=torch.int64))
+            self.datasets[name] = PatchDataset(data["patches"][mask], data["label"][mask])
+        log.info("heightmap data: %s", json.dumps(self.summary()))
+
+    def summary(self) -> dict[str, Any]:
+        """Samples, maps and positive fraction per split (the class balance report)."""
+        out = {}
+        for name, ds in self.datasets.items():
+            n = len(ds)
+            out[name] = {
+                "maps": len(self.splits[name]),
+                "samples": n,
+                "positive_fraction": float(ds.labels.mean()) if n else float("nan"),
+            }
+        return out
+
+    @property
+    def pos_weight(self) -> float:
+        """Negatives per positive in the training split (BCE ``pos_weight`` that balances them)."""
+        y = self.datasets["train"].labels
+        pos = float(y.sum())
+        return float((len(y) - pos) / pos) if pos > 0 else 1.0
+
+    def map_names(self, split: str) -> list[str]:
+        return [self.data["maps"][i] for i in self.splits[split]]
+
+    def heightmap(
+        self, split: str = "val", index: int = 0
+    ) -> tuple[np.ndarray, float, tuple[float, float]]:
+        """(heights (H, W) float32, resolution_m, origin_xy) of one map of a split."""
+        names = self.map_names(split) or self.map_names("test")
+        truth = open_recording(self.recordings_dir / names[index]).truth
+        return (
+            np.asarray(truth.heights, dtype=np.float32),
+            float(truth.resolution_m),
+            truth.origin_xy,
+        )
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        return DataLoader(
+            self.datasets[split],
+            batch_size=int(self.hparams.batch_size),
+            shuffle=shuffle,
+            drop_last=False,
+            num_workers=int(self.hparams.num_workers),
+            pin_memory=bool(self.hparams.pin_memory),
+            collate_fn=_batch_collate,
+            persistent_workers=int(self.hparams.num_workers) > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", shuffle=False)

@@ -1,0 +1,23 @@
+"""The metric table of binary traversability (the same numbers the tasks log)."""
+
+from __future__ import annotations
+
+import torch
+from torchmetrics.functional.classification import (
+    binary_accuracy,
+    binary_auroc,
+    binary_average_precision,
+    binary_f1_score,
+)
+
+
+def binary_metrics(p: torch.Tensor, y: torch.Tensor, prefix: str = "") -> dict[str, float]:
+    """AUC, accuracy (p >= 0.5), F1 and average precision of probabilities ``p`` (N,) for labels ``y`` (N,)."""
+    p = torch.as_tensor(p).float()
+    y = torch.as_tensor(y).long()
+    return {
+        f"{prefix}auc": float(binary_auroc(p, y)),
+        f"{prefix}acc": float(binary_accuracy(p, y)),
+        f"{prefix}f1": float(binary_f1_score(p, y)),
+        f"{prefix}ap": float(binary_average_precision(p, y)),
+    }

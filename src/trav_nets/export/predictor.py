@@ -1,0 +1,151 @@
+"""The heightmap patch predictor: the object that leaves the training run.
+
+Contract (docs/predictors.md)::
+
+    heights: (N, 1, S, S) float32, metres, absolute heights sampled at ``resolution_m``,
+             centred on the robot, heading along increasing column index, the robot's
+             left toward row 0.
+    returns: (N,) float32 probability that the robot gets across (advances at least the
+             training threshold along its heading).
+
+``dense(heights (1, 1, H, W))`` evaluates every patch of a larger, already rotated map in
+one pass and returns (1, 1, (H - S) // stride + 1, (W - S) // stride + 1) probabilities,
+cell (u, v) being the patch whose top-left cell is (stride u, stride v); ``stride`` and
+``patch_size`` are attributes of the module and fields of its meta.json.
+
+The same module is scripted (``.ts``) and exported (``.pt2``). It checks its input and
+fails with a message naming the argument and what was expected.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from trav_nets.features.heightmap import centre_heights, heightmap_stats, heightmap_stats_dense
+
+
+class CNNScorer(nn.Module):
+    """Probabilities from a fully convolutional net with ``dense_logits``."""
+
+    def __init__(self, net: nn.Module) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, heights: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(self.net.dense_logits(heights).flatten(1)[:, 0])
+
+    @torch.jit.export
+    def dense(self, heights: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(self.net.dense_logits(heights))
+
+
+class LinearProbability(nn.Module):
+    """(N, D) -> (N,) sigmoid(x w + b): an eager copy of a fitted linear learner."""
+
+    def __init__(self, coef: torch.Tensor, intercept: torch.Tensor) -> None:
+        super().__init__()
+        self.register_buffer("coef", coef.reshape(-1).to(torch.float32).clone())
+        self.register_buffer("intercept", intercept.reshape(-1)[:1].to(torch.float32).clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(x @ self.coef + self.intercept)
+
+
+class StatsScorer(nn.Module):
+    """Probabilities of a classical learner on seed 004's six statistics."""
+
+    def __init__(
+        self, learner: nn.Module, patch_size: int, resolution_m: float, stride: int
+    ) -> None:
+        super().__init__()
+        self.learner = learner
+        self.patch_size = int(patch_size)
+        self.resolution_m = float(resolution_m)
+        self.stride = int(stride)
+
+    def forward(self, heights: torch.Tensor) -> torch.Tensor:
+        return self.learner(heightmap_stats(heights, self.resolution_m)).reshape(-1)
+
+    @torch.jit.export
+    def dense(self, heights: torch.Tensor) -> torch.Tensor:
+        f = heightmap_stats_dense(heights, self.patch_size, self.resolution_m, self.stride)
+        n, d, h, w = f.shape
+        p = self.learner(f.permute(0, 2, 3, 1).reshape(n * h * w, d))
+        return p.reshape(n, 1, h, w)
+
+
+class HeightmapPatchPredictor(nn.Module):
+    """Input checks + centring + a scorer; see the module docstring for the contract."""
+
+    def __init__(
+        self, scorer: nn.Module, patch_size: int, resolution_m: float, stride: int, meta_json: str
+    ) -> None:
+        super().__init__()
+        self.scorer = scorer
+        self.patch_size = int(patch_size)
+        self.resolution_m = float(resolution_m)
+        self.stride = int(stride)
+        self.meta_json = str(meta_json)
+
+    def _check(self, heights: torch.Tensor, name: str, square: bool) -> None:
+        s = self.patch_size
+        if heights.dim() != 4:
+            raise ValueError(
+                name + ": expected a rank-4 tensor (N, 1, H, W), got rank " + str(heights.dim())
+            )
+        if heights.dtype != torch.float32:
+            raise ValueError(
+                name + ": expected float32 heights in metres, got " + str(heights.dtype)
+            )
+        if heights.shape[1] != 1:
+            raise ValueError(name + ": expected 1 channel, got " + str(heights.shape[1]))
+        if square:
+            if heights.shape[2] != s or heights.shape[3] != s:
+                raise ValueError(
+                    name
+                    + ": expected patches of "
+                    + str(s)
+                    + "x"
+                    + str(s)
+                    + " cells at "
+                    + str(self.resolution_m)
+                    + " m, got "
+                    + str(heights.shape[2])
+                    + "x"
+                    + str(heights.shape[3])
+                )
+        elif heights.shape[2] < s or heights.shape[3] < s:
+            raise ValueError(
+                name
+                + ": map of "
+                + str(heights.shape[2])
+                + "x"
+                + str(heights.shape[3])
+                + " cells is smaller than one patch ("
+                + str(s)
+                + "x"
+                + str(s)
+                + ")"
+            )
+        if torch.jit.is_scripting():
+            if not bool(torch.isfinite(heights).all()):
+                raise ValueError(name + ": contains NaN or infinite heights")
+        else:
+            torch._assert_async(
+                torch.isfinite(heights).all(), name + ": contains NaN or infinite heights"
+            )
+
+    def forward(self, heights: torch.Tensor) -> torch.Tensor:
+        self._check(heights, "heights", True)
+        return self.scorer(heights - centre_heights(heights))
+
+    @torch.jit.export
+    def dense(self, heights: torch.Tensor) -> torch.Tensor:
+        """Probabilities of every patch of a (1, 1, H, W) map (see module docstring)."""
+        self._check(heights, "heights", False)
+        return self.scorer.dense(heights - heights.mean())
+
+    @torch.jit.export
+    def meta(self) -> str:
+        return self.meta_json

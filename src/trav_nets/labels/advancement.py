@@ -1,0 +1,131 @@
+"""Traversal labels from advancement (Chavez-Garcia et al. 2018, seed 004's successor).
+
+For a straight, constant-velocity run, the *advancement* at time t is the robot's
+displacement over a fixed window, projected on its heading at t:
+
+    a(t) = (p(t + window_s) - p(t)) . (cos yaw(t), sin yaw(t))
+
+and a time step is *traversable* when a(t) >= threshold_m. The paper used 0.10 m for a
+Pioneer 3-AT at 0.15 m/s over 0.75 s, i.e. 89 % of the commanded progress
+(0.15 * 0.75 = 0.1125 m); :func:`progress_threshold_m` derives the threshold the same way
+for any configured speed and window. The first and last seconds of a run (acceleration,
+end of command) and the steps where the robot has flipped are dropped.
+
+Only the pose stream is used: the labeller runs the same on simulated and real drives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PAPER_PROGRESS_RATIO = 0.10 / (0.15 * 0.75)
+
+
+def progress_threshold_m(speed_m_s: float, window_s: float, ratio: float) -> float:
+    """Advancement threshold: ``ratio`` of the progress a run at ``speed_m_s`` makes in ``window_s``."""
+    return float(ratio) * float(speed_m_s) * float(window_s)
+
+
+def up_z_from_quat(q: np.ndarray) -> np.ndarray:
+    """z component of the body's up axis in the world, from (..., 4) quaternions (w, x, y, z)."""
+    q = np.asarray(q, dtype=np.float64)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.where(n > 0, n, 1.0)
+    return 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
+
+
+@dataclass(frozen=True)
+class AdvancementLabels:
+    """Labelled time steps of one run (all arrays (M,))."""
+
+    t: np.ndarray  # float64 s, start of each window
+    x: np.ndarray  # float64 m, world position at t
+    y: np.ndarray
+    yaw: np.ndarray  # float64 rad, heading at t
+    advancement_m: np.ndarray  # float64 m
+    label: np.ndarray  # bool, advancement_m >= threshold_m
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+def _empty() -> AdvancementLabels:
+    z = np.zeros(0, dtype=np.float64)
+    return AdvancementLabels(z, z, z, z, z, np.zeros(0, dtype=bool))
+
+
+def advancement_labels(
+    t: np.ndarray,
+    xy: np.ndarray,
+    yaw: np.ndarray,
+    up_z: np.ndarray,
+    *,
+    t_start: float,
+    t_end: float,
+    window_s: float,
+    threshold_m: float,
+    skip_start_s: float = 1.0,
+    skip_end_s: float = 1.0,
+    stride_s: float = 0.25,
+    max_tilt_deg: float = 70.0,
+) -> AdvancementLabels:
+    """Label the time steps of one straight run by advancement.
+
+    Args:
+        t: (N,) float64 seconds, increasing: pose timestamps (may extend beyond the run).
+        xy: (N, 2) world positions, metres.
+        yaw: (N,) headings, radians (any wrapping).
+        up_z: (N,) z of the body's up axis (1 upright, < 0 upside down).
+        t_start, t_end: the run's command interval, seconds.
+        window_s: advancement window, seconds.
+        threshold_m: minimum advancement of a traversable step, metres.
+        skip_start_s, skip_end_s: dropped at the start and end of the run.
+        stride_s: time between labelled steps.
+        max_tilt_deg: steps where the robot is tilted more than this (at t or t + window)
+            count as flipped and are dropped.
+
+    Returns:
+        The labelled steps; empty when the run is too short.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    xy = np.asarray(xy, dtype=np.float64)
+    if t.ndim != 1 or xy.shape != (t.shape[0], 2):
+        raise ValueError(
+            f"advancement_labels: expected t (N,) and xy (N, 2), got {t.shape}, {xy.shape}"
+        )
+    if t.shape[0] < 2:
+        return _empty()
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("advancement_labels: pose timestamps are not strictly increasing")
+    if window_s <= 0 or stride_s <= 0:
+        raise ValueError("advancement_labels: window_s and stride_s must be positive")
+    first = max(t_start + skip_start_s, t[0])
+    last = min(t_end - skip_end_s, t[-1]) - window_s
+    if last < first:
+        return _empty()
+    ts = first + stride_s * np.arange(int(np.floor((last - first) / stride_s + 1e-9)) + 1)
+    yaw_u = np.unwrap(np.asarray(yaw, dtype=np.float64))
+    up_z = np.asarray(up_z, dtype=np.float64)
+    x0 = np.interp(ts, t, xy[:, 0])
+    y0 = np.interp(ts, t, xy[:, 1])
+    x1 = np.interp(ts + window_s, t, xy[:, 0])
+    y1 = np.interp(ts + window_s, t, xy[:, 1])
+    h = np.interp(ts, t, yaw_u)
+    adv = (x1 - x0) * np.cos(h) + (y1 - y0) * np.sin(h)
+    cos_max = np.cos(np.deg2rad(max_tilt_deg))
+    upright = (np.interp(ts, t, up_z) >= cos_max) & (np.interp(ts + window_s, t, up_z) >= cos_max)
+    # a flip anywhere inside the window also disqualifies the step
+    inside = np.searchsorted(t, ts), np.searchsorted(t, ts + window_s, side="right")
+    upright &= np.array([up_z[a:b].min() if b > a else 1.0 for a, b in zip(*inside)]) >= cos_max
+    keep = upright
+    wrapped = np.arctan2(np.sin(h), np.cos(h))
+    return AdvancementLabels(
+        t=ts[keep],
+        x=x0[keep],
+        y=y0[keep],
+        yaw=wrapped[keep],
+        advancement_m=adv[keep],
+        label=adv[keep] >= threshold_m,
+    )

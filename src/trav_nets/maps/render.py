@@ -1,0 +1,152 @@
+"""Pictures of heightmaps and traversability maps: hillshade and overlays (matplotlib)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from trav_nets.maps.oriented import OrientedMaps  # noqa: E402
+
+
+def hillshade(
+    heights: np.ndarray, resolution_m: float, azimuth_deg: float = 315.0, altitude_deg: float = 45.0
+) -> np.ndarray:
+    """(H, W) shading in [0, 1] of a world-grid heightmap lit from ``azimuth_deg`` (from north, clockwise)."""
+    gy, gx = np.gradient(np.asarray(heights, dtype=np.float64), resolution_m)
+    az = np.deg2rad(azimuth_deg)
+    alt = np.deg2rad(altitude_deg)
+    light = np.array(
+        [np.sin(az) * np.cos(alt), np.cos(az) * np.cos(alt), np.sin(alt)]
+    )  # x east, y north, z up
+    n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.clip(n @ light, 0.0, 1.0)
+
+
+def _arrow(ax, yaw: float, extent: tuple[float, float, float, float]) -> None:
+    x0, x1, y0, y1 = extent
+    L = 0.08 * (x1 - x0)
+    cx, cy = x0 + 0.1 * (x1 - x0), y1 - 0.1 * (y1 - y0)
+    ax.annotate(
+        "",
+        xy=(cx + L * np.cos(yaw), cy + L * np.sin(yaw)),
+        xytext=(cx, cy),
+        arrowprops={"arrowstyle": "->", "color": "blue", "lw": 2},
+    )
+
+
+def overlay_figure(
+    heights: np.ndarray,
+    resolution_m: float,
+    origin_xy: tuple[float, float],
+    maps: OrientedMaps,
+    title: str = "",
+    alpha: float = 0.55,
+) -> plt.Figure:
+    """One panel per heading plus the minimum, probability (red 0, green 1) over hillshade."""
+    shade = hillshade(heights, resolution_m)
+    hh, ww = heights.shape
+    ext = (
+        origin_xy[0],
+        origin_xy[0] + (ww - 1) * resolution_m,
+        origin_xy[1],
+        origin_xy[1] + (hh - 1) * resolution_m,
+    )
+    mh, mw = maps.probability.shape[1:]
+    mext = (
+        maps.origin_xy[0] - maps.resolution_m / 2,
+        maps.origin_xy[0] + (mw - 0.5) * maps.resolution_m,
+        maps.origin_xy[1] - maps.resolution_m / 2,
+        maps.origin_xy[1] + (mh - 0.5) * maps.resolution_m,
+    )
+    panels = [
+        (maps.probability[k], f"heading {np.rad2deg(a):.0f} deg", a)
+        for k, a in enumerate(maps.headings_rad)
+    ]
+    panels.append((maps.minimum, "minimum over headings", None))
+    cols = min(len(panels), 5)
+    rows = int(np.ceil(len(panels) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.2 * rows + 0.4), squeeze=False)
+    im = None
+    for ax, (p, name, yaw) in zip(axes.flat, panels):
+        ax.imshow(shade, cmap="gray", origin="lower", extent=ext, vmin=0, vmax=1)
+        im = ax.imshow(
+            np.ma.masked_invalid(p),
+            cmap="RdYlGn",
+            origin="lower",
+            extent=mext,
+            vmin=0,
+            vmax=1,
+            alpha=alpha,
+        )
+        if yaw is not None:
+            _arrow(ax, float(yaw), ext)
+        ax.set_title(name, fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.axis("off")
+    if im is not None:
+        fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.6, label="P(traversable)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def save_map_outputs(
+    heights: np.ndarray,
+    resolution_m: float,
+    origin_xy: tuple[float, float],
+    maps: OrientedMaps,
+    out_dir: str | Path,
+    name: str,
+) -> list[Path]:
+    """Write ``<name>_maps.npz``, ``<name>_overview.png`` and ``<name>_minimum.png``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / f"{name}_maps.npz"]
+    maps.save_npz(paths[0])
+    fig = overlay_figure(heights, resolution_m, origin_xy, maps, title=name)
+    paths.append(out_dir / f"{name}_overview.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    # the minimum panel alone, larger
+    shade = hillshade(heights, resolution_m)
+    hh, ww = heights.shape
+    ext = (
+        origin_xy[0],
+        origin_xy[0] + (ww - 1) * resolution_m,
+        origin_xy[1],
+        origin_xy[1] + (hh - 1) * resolution_m,
+    )
+    mh, mw = maps.minimum.shape
+    mext = (
+        maps.origin_xy[0] - maps.resolution_m / 2,
+        maps.origin_xy[0] + (mw - 0.5) * maps.resolution_m,
+        maps.origin_xy[1] - maps.resolution_m / 2,
+        maps.origin_xy[1] + (mh - 0.5) * maps.resolution_m,
+    )
+    fig, ax = plt.subplots(figsize=(7, 6.5))
+    ax.imshow(shade, cmap="gray", origin="lower", extent=ext)
+    im = ax.imshow(
+        np.ma.masked_invalid(maps.minimum),
+        cmap="RdYlGn",
+        origin="lower",
+        extent=mext,
+        vmin=0,
+        vmax=1,
+        alpha=0.55,
+    )
+    fig.colorbar(im, ax=ax, label="min over headings of P(traversable)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{name}: minimum over {len(maps.headings_rad)} headings")
+    paths.append(out_dir / f"{name}_minimum.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return paths

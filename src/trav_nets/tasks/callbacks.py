@@ -1,0 +1,105 @@
+"""Callbacks that put pictures in TensorBoard: ROC, confusion, example patches, a map."""
+
+from __future__ import annotations
+
+import logging
+
+import lightning as L
+import matplotlib.pyplot as plt
+import torch
+from lightning.pytorch.loggers import TensorBoardLogger
+
+from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
+
+log = logging.getLogger(__name__)
+
+
+def _tensorboard(trainer: L.Trainer):
+    for lg in trainer.loggers:
+        if isinstance(lg, TensorBoardLogger):
+            return lg.experiment
+    return None
+
+
+class TraversabilityFigures(L.Callback):
+    """Log figures of the validation (every ``every_n_epochs`` and at the end of fit) and test epochs.
+
+    Args:
+        every_n_epochs: validation epochs between ROC/confusion figures.
+        n_patches: example patches in the grid.
+        map_headings: headings of the oriented traversability map of a validation
+            heightmap (0 disables the map).
+    """
+
+    def __init__(self, every_n_epochs: int = 1, n_patches: int = 16, map_headings: int = 8) -> None:
+        self.every_n_epochs = int(every_n_epochs)
+        self.n_patches = int(n_patches)
+        self.map_headings = int(map_headings)
+
+    def _curves(self, tb, pl_module, split: str, step: int) -> None:
+        p, y = pl_module.predictions(split)
+        if len(y) == 0 or y.min() == y.max():
+            return
+        for tag, fig in (
+            (f"{split}/roc", roc_figure({split: (p, y)})),
+            (f"{split}/confusion", confusion_figure(p, y)),
+        ):
+            tb.add_figure(tag, fig, global_step=step)
+            plt.close(fig)
+
+    def _examples(self, tb, trainer, pl_module, split: str, step: int) -> None:
+        dm = trainer.datamodule
+        ds = getattr(dm, "datasets", {}).get(split)
+        if ds is None or len(ds) == 0:
+            return
+        g = torch.Generator().manual_seed(0)
+        idx = torch.randperm(len(ds), generator=g)[: self.n_patches].tolist()
+        x, y = ds.__getitems__(idx)
+        with torch.no_grad():
+            p = pl_module.predict_proba(x.to(pl_module.device)).cpu()
+        fig = patch_grid_figure(
+            x, y, p, resolution_m=float(getattr(pl_module.hparams, "resolution_m", 0.02))
+        )
+        tb.add_figure(f"{split}/patches", fig, global_step=step)
+        plt.close(fig)
+        if (
+            self.map_headings > 0
+            and hasattr(dm, "heightmap")
+            and hasattr(pl_module, "build_predictor")
+        ):
+            from trav_nets.maps import oriented_traversability_maps
+            from trav_nets.maps.render import overlay_figure
+
+            try:
+                heights, res, origin = dm.heightmap(split)
+                predictor = pl_module.build_predictor()
+                maps = oriented_traversability_maps(
+                    predictor, heights, res, origin, self.map_headings
+                )
+            except (ValueError, RuntimeError, FileNotFoundError) as e:
+                log.warning("no traversability map figure: %s", e)
+                return
+            fig = overlay_figure(
+                heights, res, origin, maps, title=f"{split} map {dm.map_names(split)[0]}"
+            )
+            tb.add_figure(f"{split}/traversability_map", fig, global_step=step)
+            plt.close(fig)
+
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is None or trainer.sanity_checking:
+            return
+        if (trainer.current_epoch + 1) % self.every_n_epochs == 0:
+            self._curves(tb, pl_module, "val", trainer.global_step)
+
+    def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is not None and not trainer.fast_dev_run:
+            self._examples(tb, trainer, pl_module, "val", trainer.global_step)
+
+    def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is not None:
+            self._curves(tb, pl_module, "test", trainer.global_step)
+            if not trainer.fast_dev_run:
+                self._examples(tb, trainer, pl_module, "test", trainer.global_step)
