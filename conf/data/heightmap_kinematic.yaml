@@ -1,0 +1,12 @@
+# Same data module, recordings from the kinematic stand-in rover (seconds, not minutes):
+# for tests, laptops and when MuJoCo is not available. Not the simulator's labels.
+defaults:
+  - heightmap_sim
+  - _self_
+
+recordings_dir: ${paths.data_dir}/heightmap_kinematic
+source: kinematic
+simulate:
+  maps: 12
+  size_m: 10.0
+  resolution_m: 0.02
