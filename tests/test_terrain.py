@@ -475,3 +475,17 @@ def test_bad_seed_and_missing_config():
         generate_world(small(), -1)
     with pytest.raises(FileNotFoundError, match="no_such_world"):
         load_world_config("no_such_world")
+
+
+def test_builtin_classes_always_present_and_new_class_added():
+    from trav_nets.sim.terrain import DEFAULT_CLASSES
+
+    mud = {**DEFAULT_CLASSES["sand"], "id": 9, "friction": 0.3, "color": [0.3, 0.25, 0.2]}
+    layers = [{"type": "strips_y", "classes": ["grass", "mud"]}]
+    w = generate_world(
+        small(classes={"mud": mud}, regions={"background": "grass", "layers": layers}), 0
+    )
+    names = w.class_names()
+    assert names[9] == "mud" and names[0] == "road" and names[5] == "woodchip"
+    assert w.class_by_name("mud").friction == 0.3
+    assert names[int(w.class_at(0.0, 3.0))] == "mud"  # strips_y: second strip is the northern one

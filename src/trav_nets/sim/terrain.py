@@ -179,7 +179,7 @@ DEFAULT_WORLD: dict[str, Any] = {
     "zero_mean": True,
     "roughness_blend_m": 0.08,
     "relief": [],
-    "classes": None,  # None: all DEFAULT_CLASSES
+    "classes": {},  # overrides of DEFAULT_CLASSES (and new classes)
     "regions": {"background": "grass", "layers": []},
     "stones": {
         "height_m": [0.04, 0.08],
@@ -527,10 +527,12 @@ def resolve_world_config(config: Mapping) -> dict:
 
 
 def _resolve_classes(classes: Any) -> dict[str, dict]:
-    if classes is None:
-        return copy.deepcopy(DEFAULT_CLASSES)
-    classes = C.mapping(classes, "classes")
+    # the built-ins are always there (ids mean the same in every world); the config overrides
+    # their fields and may add classes
+    classes = C.mapping(classes or {}, "classes")
     out: dict[str, dict] = {}
+    for name in DEFAULT_CLASSES:
+        classes.setdefault(name, {})
     for name, over in classes.items():
         key = f"classes.{name}"
         over = C.mapping(over or {}, key)
