@@ -43,10 +43,12 @@ obstacles:
   - {label: wall, kind: box, rigid: true, count: 1, classes: [grass, concrete],
      size_m: {min: [1.5, 0.1, 0.4], max: [2.5, 0.15, 0.6]}, min_spacing_m: 1.5,
      rgba: [0.60, 0.55, 0.50, 1.0]}
-  - {label: grass_tuft, kind: capsule, rigid: false, classes: [grass], tilt_deg: [0.0, 20.0],
-     clusters: {count: [5, 7], radius_m: [0.6, 1.2], members: [20, 35]},
-     size_m: {min: [0.008, 0.12], max: [0.015, 0.3]}, sink_m: 0.02,
-     rgba: [0.30, 0.50, 0.15, 1.0], rgba_variation: 0.15}
+  # tall-grass clumps (3-6 cm thick, 0.4-0.8 m tall), dense enough in a patch to look like an
+  # obstacle to the camera and depth sensor while the rover drives through them
+  - {label: grass_tuft, kind: capsule, rigid: false, classes: [grass], tilt_deg: [0.0, 25.0],
+     clusters: {count: [5, 7], radius_m: [0.5, 1.0], members: [25, 40]},
+     size_m: {min: [0.03, 0.15], max: [0.06, 0.35]}, sink_m: 0.05,
+     rgba: [0.33, 0.50, 0.16, 1.0], rgba_variation: 0.15}
   - {label: sapling, kind: cylinder, rigid: false, count: [4, 6], classes: [grass],
      size_m: {min: [0.012, 0.4], max: [0.02, 0.75]}, rgba: [0.35, 0.27, 0.18, 1.0],
      crown: {radius_m: [0.25, 0.4], rgba: [0.22, 0.45, 0.15, 1.0]}}
