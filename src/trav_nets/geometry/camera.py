@@ -47,7 +47,9 @@ class PinholeCamera:
         uv = (p[:, :2] / zs[:, None]) @ self.K[:2, :2].T + self.K[:2, 2]
         return uv, in_front
 
-    def project_world(self, T_world_cam: np.ndarray, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def project_world(
+        self, T_world_cam: np.ndarray, points_world: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Project world points (N, 3) through the camera pose ``T_world_cam``; see ``project``."""
         T_cam_world = invert_transform(T_world_cam)
         p = np.asarray(points_world, dtype=np.float64).reshape(-1, 3)
@@ -62,4 +64,9 @@ class PinholeCamera:
 
     def in_image(self, uv: np.ndarray) -> np.ndarray:
         """(N,) bool, True where pixel coordinates fall inside the image."""
-        return (uv[:, 0] >= -0.5) & (uv[:, 0] < self.width - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] < self.height - 0.5)
+        return (
+            (uv[:, 0] >= -0.5)
+            & (uv[:, 0] < self.width - 0.5)
+            & (uv[:, 1] >= -0.5)
+            & (uv[:, 1] < self.height - 0.5)
+        )

@@ -1,0 +1,33 @@
+# trav_nets: `make train` and `make test` work on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+
+.PHONY: train test test-all lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+train: $(STAMP)
+	if [ -f train.py ]; then $(PY) train.py $(ARGS); else $(PY) simulate.py $(ARGS); fi
+
+test: $(STAMP)
+	$(PY) -m pytest -q $(ARGS)
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q -m "" $(ARGS)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks *.py
+	$(VENV)/bin/ruff format --check src tests benchmarks *.py
+
+bench: $(STAMP)
+	$(PY) benchmarks/sim.py
+
+clean:
+	rm -rf outputs .pytest_cache .ruff_cache

@@ -1,0 +1,13 @@
+# Constant-velocity straight runs from random poses and headings: the heightmap-patch labels
+# of seed 004's successor (Pioneer 3-AT at 0.15 m/s). One segment per run.
+type: straight_runs
+runs_per_recording: 50
+run_duration_s: 10.0
+speed_m_s: 0.15
+settle_s: 0.5                # at rest after placement, before the run starts
+stuck_window_s: 3.0          # a run ends early after this long without progress
+stuck_min_progress_m: 0.03
+capsize_deg: 60.0
+clearance_m: 0.5
+max_start_slope_deg: 90.0    # start anywhere (the labels decide what is traversable)
+edge_margin_m: 0.4

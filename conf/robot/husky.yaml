@@ -1,0 +1,85 @@
+# Clearpath Husky A200: the robot behind the BorealTC recordings (990 x 670 x 390 mm, 50 kg).
+name: husky
+mass_kg: 50.0
+wheel_radius_m: 0.1651
+wheel_width_m: 0.11
+wheel_mass_kg: 2.0
+track_m: 0.555
+wheelbase_m: 0.512
+footprint_m: [0.990, 0.670]
+body_size_m: [0.80, 0.42, 0.22]
+ground_clearance_m: 0.13
+max_speed_m_s: 1.0
+max_wheel_torque_nm: 25.0
+wheel_velocity_gain: 120.0
+wheel_shape: sphere           # sphere | cylinder | ellipsoid (spheres give the smoothest contact on a height field)
+friction_cone: pyramidal
+tyre:
+  solref: [0.02, 1.0]
+  solimp: [0.9, 0.95, 0.002]
+  friction_torsional: 0.01
+  friction_rolling: 0.001
+bumper:
+  size_m: [0.04, 0.60, 0.12]
+  height_m: 0.24
+  force_threshold_n: 2.0
+
+sensors:
+  imu:
+    rate_hz: 100.0                    # BorealTC's IMU rate
+    T_base_imu:
+      translation: [0.0, 0.0, 0.30]
+      rpy_deg: [0.0, 0.0, 0.0]
+    accel_noise_std_m_s2: 0.03
+    gyro_noise_std_rad_s: 0.003
+    accel_bias_std_m_s2: 0.03
+    gyro_bias_std_rad_s: 0.002
+  wheels:
+    rate_hz: 50.0
+    ticks_per_rev: 78000
+    velocity_noise_std_rad_s: 0.01
+  odometry:
+    rate_hz: 50.0
+    radius_scale_std: 0.01
+    track_scale: 2.5
+    track_scale_std: 0.03
+  pose:
+    rate_hz: 50.0
+  bumper:
+    rate_hz: 50.0
+  cmd:
+    rate_hz: 10.0
+  camera:
+    enabled: true
+    rate_hz: 4.0
+    width: 320
+    height: 240
+    fovy_deg: 60.0
+    T_base_cam:
+      translation: [0.35, 0.0, 0.75]
+      pitch_down_deg: 20.0
+    depth: true
+    depth_format: png16_mm
+    rgb_format: png
+    near_m: 0.05
+    far_m: 40.0
+
+topics:
+  imu: /imu/data
+  odometry: /husky_velocity_controller/odom
+  pose: /ground_truth/odom
+  wheels: /joint_states
+  bumper: /bumper
+  cmd: /husky_velocity_controller/cmd_vel
+  rgb: /camera/color/image_raw
+  depth: /camera/depth/image_raw
+  camera_info: /camera/color/camera_info
+  tf_static: /tf_static
+  metadata: /trav_nets/recording
+frames:
+  base: base_link
+  odom: odom
+  world: map
+  camera: camera_color_optical_frame
+  imu: imu_link
+wheel_joints: [front_left_wheel, front_right_wheel, rear_left_wheel, rear_right_wheel]

@@ -1,0 +1,77 @@
+"""Finding and loading the project's YAML configs without Hydra.
+
+Hydra composes these files for the command-line entry points; library users and tests
+load them directly with these helpers.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+def conf_dir() -> Path:
+    """The project's ``conf/`` folder (``TRAV_NETS_CONF_DIR`` overrides it)."""
+    override = os.environ.get("TRAV_NETS_CONF_DIR")
+    if override:
+        return Path(override)
+    return Path(__file__).resolve().parents[3] / "conf"
+
+
+def load_yaml(path: Path) -> dict[str, Any]:
+    """Read a YAML mapping, failing with the file's name when it is missing or not a mapping."""
+    if not path.is_file():
+        raise FileNotFoundError(f"config file not found: {path}")
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ValueError(
+            f"config file {path}: expected a mapping at the top level, got {type(data).__name__}"
+        )
+    return data
+
+
+def load_group(group: str, name: str) -> dict[str, Any]:
+    """Load ``conf/<group>/<name>.yaml``, listing the available names when it does not exist."""
+    folder = conf_dir() / group
+    path = folder / f"{name}.yaml"
+    if not path.is_file():
+        names = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+        raise FileNotFoundError(f"no {group} config named '{name}' in {folder}; available: {names}")
+    return load_yaml(path)
+
+
+def load_robot_config(robot: str | Mapping[str, Any]) -> dict[str, Any]:
+    """A robot description: the name of a file in ``conf/robot`` or an already loaded mapping."""
+    if isinstance(robot, Mapping):
+        return to_plain(robot)
+    return load_group("robot", robot)
+
+
+def to_plain(cfg: Any) -> Any:
+    """Convert OmegaConf containers (or nested mappings) to plain dicts and lists."""
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig | ListConfig):
+            return OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
+        pass
+    if isinstance(cfg, Mapping):
+        return {k: to_plain(v) for k, v in cfg.items()}
+    if isinstance(cfg, list | tuple):
+        return [to_plain(v) for v in cfg]
+    return cfg
+
+
+def require(cfg: Mapping[str, Any], key: str, where: str) -> Any:
+    """``cfg[key]`` or a KeyError that names the config and the missing key."""
+    if key not in cfg:
+        raise KeyError(f"{where}: missing required key '{key}' (have: {sorted(cfg)})")
+    return cfg[key]

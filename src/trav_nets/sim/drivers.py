@@ -1,0 +1,310 @@
+"""Drivers: the controllers that decide where the simulated rover goes.
+
+A driver is called at the command rate with the rover and the time; it returns the
+velocity command ``(v, omega)``. It splits the drive into segments (one per goal or per
+straight run) and records each segment's outcome:
+
+- ``reached``: the goal was reached (straight runs: the run ended without failing);
+- ``stuck``: no progress within the progress window;
+- ``capsized``: roll or pitch beyond the configured limit (the recording ends);
+- ``timeout``: the time limit passed while still making progress.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from trav_nets.geometry import quat_to_yaw
+
+OUTCOMES = ("reached", "stuck", "capsized", "timeout")
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+class ProgressMonitor:
+    """Detects a stuck rover: less than ``min_progress_m`` travelled over ``window_s``."""
+
+    def __init__(self, window_s: float, min_progress_m: float) -> None:
+        self.window_s = window_s
+        self.min_progress_m = min_progress_m
+        self._hist: deque[tuple[float, np.ndarray]] = deque()
+
+    def reset(self) -> None:
+        self._hist.clear()
+
+    def update(self, t: float, xy: np.ndarray) -> bool:
+        """Add a position; True when the rover has been stuck for a whole window."""
+        self._hist.append((t, xy.copy()))
+        while self._hist and t - self._hist[0][0] > self.window_s:
+            self._hist.popleft()
+        t0, xy0 = self._hist[0]
+        return (
+            t - t0 >= self.window_s * 0.999
+            and float(np.linalg.norm(xy - xy0)) < self.min_progress_m
+        )
+
+
+class Driver:
+    """Base class: segment bookkeeping and the failure checks every driver shares."""
+
+    name = "driver"
+
+    def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
+        self.cfg = dict(config)
+        self.rng = rng
+        self.segments: list[dict[str, Any]] = []
+        self.done = False
+        self.capsize_deg = float(self.cfg.get("capsize_deg", 60.0))
+        self.monitor = ProgressMonitor(
+            float(self.cfg.get("stuck_window_s", 3.0)),
+            float(self.cfg.get("stuck_min_progress_m", 0.05)),
+        )
+        self.edge_margin_m = float(self.cfg.get("edge_margin_m", 0.6))
+        self._open: dict[str, Any] | None = None
+
+    def start(self, rover: Any) -> None:
+        """Place the rover and open the first segment."""
+        raise NotImplementedError
+
+    def _start_pose(
+        self, rover: Any, clearance_m: float, max_slope_deg: float = 15.0
+    ) -> tuple[float, float, float]:
+        """``start_pose: [x, y, yaw]`` from the config (used once), else a random free pose."""
+        pose = self.cfg.pop("start_pose", None)
+        if pose is not None:
+            if len(pose) != 3:
+                raise ValueError(f"driver.start_pose must be [x, y, yaw_rad], got {pose}")
+            return float(pose[0]), float(pose[1]), float(pose[2])
+        return rover.world.sample_free_pose(
+            self.rng, clearance_m=clearance_m, max_slope_deg=max_slope_deg
+        )
+
+    def command(self, rover: Any) -> tuple[float, float]:
+        raise NotImplementedError
+
+    # -- helpers ---------------------------------------------------------------------
+    def _open_segment(self, rover: Any, **extra: Any) -> None:
+        p, q = rover.pose()
+        self._open = {
+            "index": len(self.segments),
+            "t_start": rover.t,
+            "driver": self.name,
+            "start_xy": [float(p[0]), float(p[1])],
+            "start_yaw": float(quat_to_yaw(q)),
+            **extra,
+        }
+        self.monitor.reset()
+
+    def _close_segment(self, rover: Any, outcome: str) -> None:
+        if self._open is None:
+            return
+        p, _ = rover.pose()
+        seg = self._open
+        seg["t_end"] = rover.t
+        seg["outcome"] = outcome
+        seg["end_xy"] = [float(p[0]), float(p[1])]
+        self.segments.append(seg)
+        self._open = None
+
+    def finish(self, rover: Any) -> None:
+        """Close an open segment at the end of the recording's time budget."""
+        if self._open is not None:
+            self._close_segment(rover, self._end_of_time_outcome(rover))
+
+    def _end_of_time_outcome(self, rover: Any) -> str:
+        return "timeout"
+
+    def _failure(self, rover: Any) -> str | None:
+        """``capsized`` / ``stuck`` when the rover has failed, else None."""
+        if rover.tilt_deg() > self.capsize_deg:
+            return "capsized"
+        p, _ = rover.pose()
+        if self.monitor.update(rover.t, p[:2]):
+            return "stuck"
+        return None
+
+    def _near_edge(self, rover: Any, xy: np.ndarray) -> bool:
+        w = rover.world
+        lo = np.asarray(w.origin_xy) + self.edge_margin_m
+        hi = (
+            np.asarray(w.origin_xy)
+            + (np.array(w.heights.shape[::-1]) - 1) * w.resolution_m
+            - self.edge_margin_m
+        )
+        return bool(np.any(xy < lo) or np.any(xy > hi))
+
+
+class GoalSeeking(Driver):
+    """Seed 004's controller: drive to a goal at distance ``goal_distance_m`` ahead,
+    correcting the heading (bounded yaw rate), within ``time_limit_s``.
+
+    With ``goals > 1`` (the ``random_goals`` driver) it keeps choosing new goals in free
+    space, at ``goal_distance_m`` ranges, for exploratory drives; after getting stuck it
+    backs up for ``recovery_s`` before heading to the next goal.
+    """
+
+    name = "goal_seeking"
+
+    def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
+        super().__init__(config, rng)
+        self.speed = float(self.cfg.get("speed_m_s", 0.4))
+        d = self.cfg.get("goal_distance_m", 4.0)
+        self.goal_range = (float(d), float(d)) if np.isscalar(d) else (float(d[0]), float(d[1]))
+        self.goal_radius = float(self.cfg.get("goal_radius_m", 0.3))
+        self.time_limit = float(self.cfg.get("time_limit_s", 20.0))
+        self.max_goals = int(self.cfg.get("goals", 1))
+        self.heading_gain = float(self.cfg.get("heading_gain", 2.0))
+        self.max_yaw_rate = float(self.cfg.get("max_yaw_rate_rad_s", 1.2))
+        self.recovery_s = float(self.cfg.get("recovery_s", 1.5))
+        self.goal: np.ndarray | None = None
+        self._recover_until = -1.0
+
+    def start(self, rover: Any) -> None:
+        x, y, yaw = self._start_pose(rover, float(self.cfg.get("clearance_m", 1.0)))
+        rover.place(x, y, yaw)
+        self._next_goal(rover, first=True)
+
+    def _next_goal(self, rover: Any, first: bool = False) -> None:
+        if len(self.segments) >= self.max_goals:
+            self.done = True
+            return
+        p, q = rover.pose()
+        yaw = float(quat_to_yaw(q))
+        for _ in range(50):
+            dist = self.rng.uniform(*self.goal_range)
+            # The first goal (and seed 004's single goal) lies straight ahead.
+            ang = (
+                yaw
+                if (first or self.max_goals == 1)
+                else yaw + self.rng.uniform(-np.pi * 0.75, np.pi * 0.75)
+            )
+            goal = p[:2] + dist * np.array([np.cos(ang), np.sin(ang)])
+            if not self._near_edge(rover, goal):
+                break
+        else:
+            goal = (
+                np.asarray(rover.world.origin_xy)
+                + 0.5 * (np.array(rover.world.heights.shape[::-1]) - 1) * rover.world.resolution_m
+            )
+        self.goal = goal
+        self._open_segment(rover, goal_xy=[float(goal[0]), float(goal[1])], speed_m_s=self.speed)
+
+    def command(self, rover: Any) -> tuple[float, float]:
+        if self.done or self.goal is None:
+            return 0.0, 0.0
+        t = rover.t
+        if t < self._recover_until:
+            return -0.5 * self.speed, 0.0
+        p, q = rover.pose()
+        to_goal = self.goal - p[:2]
+        outcome = None
+        if float(np.linalg.norm(to_goal)) < self.goal_radius:
+            outcome = "reached"
+        else:
+            outcome = self._failure(rover)
+            if outcome is None and t - self._open["t_start"] > self.time_limit:
+                outcome = "timeout"
+        if outcome is not None:
+            self._close_segment(rover, outcome)
+            if outcome == "capsized":
+                self.done = True
+                return 0.0, 0.0
+            if outcome == "stuck":
+                self._recover_until = t + self.recovery_s
+            self._next_goal(rover)
+            return 0.0, 0.0
+        err = _wrap(np.arctan2(to_goal[1], to_goal[0]) - float(quat_to_yaw(q)))
+        omega = float(np.clip(self.heading_gain * err, -self.max_yaw_rate, self.max_yaw_rate))
+        # Slow down for sharp turns so the rover turns nearly in place.
+        v = self.speed * max(0.0, float(np.cos(err))) ** 2
+        return v, omega
+
+
+class StraightRuns(Driver):
+    """Constant-velocity straight runs from random poses and headings (the heightmap
+    labels of seed 004's successor). Before each run the rover is placed and allowed to
+    settle for ``settle_s``; the segment starts when the command starts and lasts
+    ``run_duration_s`` unless the rover capsizes, leaves the map or stays stuck for
+    ``stuck_window_s``.
+    """
+
+    name = "straight_runs"
+
+    def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
+        super().__init__(config, rng)
+        self.speed = float(self.cfg.get("speed_m_s", 0.15))
+        self.run_duration = float(self.cfg.get("run_duration_s", 10.0))
+        self.settle_s = float(self.cfg.get("settle_s", 0.5))
+        self.runs = int(self.cfg.get("runs_per_recording", 50))
+        self.clearance = float(self.cfg.get("clearance_m", 0.5))
+        self.max_slope_deg = float(self.cfg.get("max_start_slope_deg", 90.0))
+        self._run_start = 0.0
+        self._started = 0
+
+    def start(self, rover: Any) -> None:
+        self._place(rover)
+
+    def _place(self, rover: Any) -> None:
+        if self._started >= self.runs:
+            self.done = True
+            return
+        x, y, yaw = self._start_pose(rover, self.clearance, self.max_slope_deg)
+        rover.place(x, y, yaw)
+        self._run_start = rover.t + self.settle_s
+        self._started += 1
+
+    def command(self, rover: Any) -> tuple[float, float]:
+        if self.done:
+            return 0.0, 0.0
+        t = rover.t
+        if t < self._run_start - 1e-9:
+            return 0.0, 0.0
+        if self._open is None:
+            self._open_segment(rover, speed_m_s=self.speed)
+        p, _ = rover.pose()
+        outcome = None
+        if rover.tilt_deg() > self.capsize_deg:
+            outcome = "capsized"
+        elif self.monitor.update(t, p[:2]):
+            outcome = "stuck"
+        elif self._near_edge(rover, p[:2]) or t - self._open["t_start"] >= self.run_duration - 1e-9:
+            outcome = self._run_outcome(rover)
+        if outcome is not None:
+            self._close_segment(rover, outcome)
+            self._place(rover)
+            return 0.0, 0.0
+        return self.speed, 0.0
+
+    def _run_outcome(self, rover: Any) -> str:
+        seg = self._open
+        p, _ = rover.pose()
+        heading = np.array([np.cos(seg["start_yaw"]), np.sin(seg["start_yaw"])])
+        advance = float((p[:2] - np.asarray(seg["start_xy"])) @ heading)
+        expected = self.speed * (rover.t - seg["t_start"])
+        return "reached" if advance >= 0.5 * expected else "stuck"
+
+    def _end_of_time_outcome(self, rover: Any) -> str:
+        return self._run_outcome(rover)
+
+
+DRIVERS: dict[str, type[Driver]] = {
+    "goal_seeking": GoalSeeking,
+    "random_goals": GoalSeeking,
+    "straight_runs": StraightRuns,
+}
+
+
+def make_driver(config: Mapping[str, Any], rng: np.random.Generator) -> Driver:
+    """Instantiate the driver named by ``config['type']``."""
+    kind = config.get("type")
+    if kind not in DRIVERS:
+        raise ValueError(f"driver.type '{kind}' unknown; expected one of {sorted(DRIVERS)}")
+    driver = DRIVERS[kind](config, rng)
+    driver.name = kind
+    return driver

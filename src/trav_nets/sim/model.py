@@ -1,0 +1,427 @@
+"""Build the MuJoCo model of a rover on a generated world.
+
+The terrain is two height fields: a fine, invisible one the wheels collide with (the
+world's ``heights`` at full resolution) and a coarser, textured one the camera sees
+(rendering cost grows with the number of triangles, physics cost does not). Rigid
+obstacles collide; vegetation only renders (``contype = conaffinity = 0``), so the camera
+and depth see it while the rover drives through it.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import mujoco
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from trav_nets.geometry import make_transform
+
+# Geom groups: which ones the camera renders is chosen in the renderer.
+GROUP_VISUAL = 0  # textured terrain, robot body
+GROUP_COLLISION_TERRAIN = 3  # fine collision height field (never rendered)
+GROUP_OBSTACLE = 1
+GROUP_VEGETATION = 2
+
+WHEELS = ("fl", "fr", "rl", "rr")
+
+LIGHTING_MODES = ("uniform", "nonuniform")
+
+
+@dataclass
+class Lighting:
+    """Lighting of one recording.
+
+    Attributes:
+        mode: ``uniform`` (overcast, diffuse, no cast shadows) or ``nonuniform`` (low sun
+            with cast shadows, intensity and colour varying, exposure changes between frames).
+        sun_azimuth_deg: compass direction the sun shines from (0 = from +x, counter-clockwise).
+        sun_elevation_deg: sun height above the horizon.
+        sun_rgb: (3,) diffuse colour of the sun.
+        ambient: ambient light level.
+    """
+
+    mode: str = "uniform"
+    sun_azimuth_deg: float = 45.0
+    sun_elevation_deg: float = 25.0
+    sun_rgb: tuple[float, float, float] = (1.0, 0.95, 0.85)
+    ambient: float = 0.35
+
+    def __post_init__(self) -> None:
+        if self.mode not in LIGHTING_MODES:
+            raise ValueError(
+                f"lighting mode '{self.mode}' unknown; expected one of {LIGHTING_MODES}"
+            )
+
+    @property
+    def sun_dir(self) -> np.ndarray:
+        """(3,) unit direction the sunlight travels (from the sun towards the ground)."""
+        az, el = np.deg2rad(self.sun_azimuth_deg), np.deg2rad(self.sun_elevation_deg)
+        d = -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        return d / np.linalg.norm(d)
+
+    @classmethod
+    def sample(cls, mode: str, rng: np.random.Generator) -> Lighting:
+        """Random lighting of the given mode."""
+        if mode == "uniform":
+            return cls(
+                mode=mode,
+                sun_azimuth_deg=0.0,
+                sun_elevation_deg=90.0,
+                sun_rgb=(0.5, 0.5, 0.5),
+                ambient=0.45,
+            )
+        warm = rng.uniform(0.0, 0.25)
+        return cls(
+            mode=mode,
+            sun_azimuth_deg=float(rng.uniform(0, 360)),
+            sun_elevation_deg=float(rng.uniform(12, 35)),
+            sun_rgb=(1.0, float(0.95 - 0.4 * warm), float(0.85 - 0.8 * warm)),
+            ambient=float(rng.uniform(0.12, 0.22)),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "mode": self.mode,
+            "sun_azimuth_deg": self.sun_azimuth_deg,
+            "sun_elevation_deg": self.sun_elevation_deg,
+            "sun_rgb": list(self.sun_rgb),
+            "ambient": self.ambient,
+        }
+
+
+@dataclass
+class ModelOptions:
+    """Physics and rendering options of the built model."""
+
+    timestep_s: float = 0.005
+    visual_resolution_m: float = 0.08
+    shadow_size: int = 2048
+    texture_max_px: int = 2048
+    camera: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | None) -> ModelOptions:
+        cfg = dict(cfg or {})
+        unknown = set(cfg) - {"timestep_s", "visual_resolution_m", "shadow_size", "texture_max_px"}
+        if unknown:
+            raise KeyError(f"physics/render options: unknown keys {sorted(unknown)}")
+        opts = cls(**cfg)
+        if not 0 < opts.timestep_s <= 0.02:
+            raise ValueError(f"timestep_s must be in (0, 0.02] s, got {opts.timestep_s}")
+        return opts
+
+
+def camera_transform(cam_cfg: Mapping[str, Any]) -> np.ndarray:
+    """``T_base_cam`` (OpenCV optical frame) from ``translation`` and ``pitch_down_deg`` (+ optional ``yaw_deg``)."""
+    pitch = np.deg2rad(float(cam_cfg.get("pitch_down_deg", 0.0)))
+    yaw = np.deg2rad(float(cam_cfg.get("yaw_deg", 0.0)))
+    # Columns: camera x (right), y (down), z (optical axis) expressed in the base frame.
+    z_cam = np.array([np.cos(pitch), 0.0, -np.sin(pitch)])
+    x_cam = np.array([0.0, -1.0, 0.0])
+    y_cam = np.cross(z_cam, x_cam)
+    R = np.stack([x_cam, y_cam, z_cam], axis=1)
+    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
+    return make_transform(Rz @ R, cam_cfg["translation"])
+
+
+def imu_transform(imu_cfg: Mapping[str, Any]) -> np.ndarray:
+    """``T_base_imu`` from ``translation`` and ``rpy_deg`` (roll, pitch, yaw about x, y, z)."""
+    r, p, y = np.deg2rad(np.asarray(imu_cfg.get("rpy_deg", [0, 0, 0]), dtype=float))
+    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    return make_transform(Rz @ Ry @ Rx, imu_cfg["translation"])
+
+
+def _fmt(values: Any) -> str:
+    return " ".join(f"{float(v):.9g}" for v in np.atleast_1d(values))
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q
+
+
+def _hfield_geometry(
+    heights: np.ndarray, resolution_m: float, origin_xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """MuJoCo hfield ``size`` (4,), geom position (3,) and normalised data (H, W) for a height grid."""
+    h, w = heights.shape
+    h_min = float(heights.min())
+    h_range = max(float(heights.max()) - h_min, 1e-3)
+    sx = (w - 1) * resolution_m / 2
+    sy = (h - 1) * resolution_m / 2
+    size = np.array([sx, sy, h_range, 0.5])
+    pos = np.array([origin_xy[0] + sx, origin_xy[1] + sy, h_min])
+    data = ((heights.astype(np.float64) - h_min) / h_range).astype(np.float32)
+    return size, pos, data
+
+
+def visual_heights(
+    heights: np.ndarray, resolution_m: float, visual_resolution_m: float
+) -> tuple[np.ndarray, float]:
+    """Resample a height grid to a coarser one with the same corners; returns (heights, resolution)."""
+    h, w = heights.shape
+    factor = max(1.0, visual_resolution_m / resolution_m)
+    wv = max(2, int(round((w - 1) / factor)) + 1)
+    hv = max(2, int(round((h - 1) / factor)) + 1)
+    rows = np.linspace(0, h - 1, hv)
+    cols = np.linspace(0, w - 1, wv)
+    rr, cc = np.meshgrid(rows, cols, indexing="ij")
+    out = map_coordinates(heights.astype(np.float64), [rr, cc], order=1, mode="nearest")
+    return out.astype(np.float32), (w - 1) * resolution_m / (wv - 1)
+
+
+def _png_bytes(rgb: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError("could not encode the terrain texture as PNG")
+    return io.BytesIO(buf.tobytes()).getvalue()
+
+
+@dataclass
+class BuiltModel:
+    """A compiled MuJoCo model with the indices the simulation needs."""
+
+    model: mujoco.MjModel
+    robot: dict[str, Any]
+    lighting: Lighting
+    T_base_cam: np.ndarray
+    T_base_imu: np.ndarray
+    terrain_geom: int
+    wheel_geoms: np.ndarray
+    wheel_joints: np.ndarray
+    wheel_dofs: np.ndarray
+    actuators: np.ndarray
+    chassis_body: int
+    free_qpos: int
+    free_dof: int
+    sensor_adr: dict[str, tuple[int, int]]
+    sun_light: int
+    xml: str = ""
+    texture_png: bytes = b""
+    visual_data: np.ndarray | None = None
+
+    def render_model(self) -> mujoco.MjModel:
+        """The same model with a 2x2 collision height field, for the renderer.
+
+        The renderer uploads every height field to OpenGL although the collision one is
+        never drawn; this copy has the same bodies, geoms and lights (so the physics'
+        ``MjData`` drives it) without the cost of uploading the fine surface.
+        """
+        flat = np.zeros((2, 2), np.float32)
+        return _compile(self.xml, self.texture_png, flat, self.visual_data, "render model")
+
+
+def _compile(
+    xml: str, texture_png: bytes, data: np.ndarray, vdata: np.ndarray, label: str
+) -> mujoco.MjModel:
+    text = xml.replace("{collision_rows}", str(data.shape[0])).replace(
+        "{collision_cols}", str(data.shape[1])
+    )
+    try:
+        model = mujoco.MjModel.from_xml_string(text, assets={"terrain.png": texture_png})
+    except ValueError as err:
+        raise ValueError(f"MuJoCo could not compile the model of {label}: {err}") from err
+    hid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain_collision")
+    model.hfield_data[model.hfield_adr[hid] : model.hfield_adr[hid] + data.size] = data.ravel()
+    vid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain_visual")
+    model.hfield_data[model.hfield_adr[vid] : model.hfield_adr[vid] + vdata.size] = vdata.ravel()
+    return model
+
+
+def build_model(
+    world: Any, robot: Mapping[str, Any], lighting: Lighting, options: ModelOptions | None = None
+) -> BuiltModel:
+    """Compile the MuJoCo model of ``robot`` on ``world``.
+
+    Args:
+        world: a ``trav_nets.sim.terrain.World``.
+        robot: robot description (``conf/robot/*.yaml``).
+        lighting: the recording's lighting.
+        options: physics and rendering options.
+    """
+    options = options or ModelOptions()
+    r = float(robot["wheel_radius_m"])
+    ww = float(robot["wheel_width_m"])
+    track = float(robot["track_m"])
+    base = float(robot["wheelbase_m"])
+    blen, bwid, bhei = (float(v) for v in robot["body_size_m"])
+    clearance = float(robot["ground_clearance_m"])
+    m_wheel = float(robot["wheel_mass_kg"])
+    m_body = float(robot["mass_kg"]) - 4 * m_wheel
+    if m_body <= 0:
+        raise ValueError(f"robot '{robot.get('name')}': mass_kg must exceed 4 * wheel_mass_kg")
+    tyre = robot.get("tyre", {})
+    bumper = robot["bumper"]
+    sensors = robot["sensors"]
+    cam_cfg = sensors["camera"]
+    T_base_cam = camera_transform(cam_cfg["T_base_cam"])
+    T_base_imu = imu_transform(sensors["imu"]["T_base_imu"])
+
+    size, pos, data = _hfield_geometry(
+        world.heights, world.resolution_m, np.asarray(world.origin_xy)
+    )
+    vis_h, vis_res = visual_heights(world.heights, world.resolution_m, options.visual_resolution_m)
+    vsize, vpos, vdata = _hfield_geometry(vis_h, vis_res, np.asarray(world.origin_xy))
+    extent = float(np.hypot(size[0], size[1]))
+
+    texture = np.asarray(world.texture)
+    if max(texture.shape[:2]) > options.texture_max_px:
+        scale = options.texture_max_px / max(texture.shape[:2])
+        texture = cv2.resize(texture, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    # MuJoCo maps image row 0 to the +y edge of a height field; our texture row 0 is at min y.
+    texture_png = _png_bytes(np.ascontiguousarray(texture[::-1]))
+
+    # Camera in MuJoCo's convention: looks along -z, y up. x_gl = x_cv, y_gl = -y_cv.
+    R_cv = T_base_cam[:3, :3]
+    cam_xyaxes = np.concatenate([R_cv[:, 0], -R_cv[:, 1]])
+    imu_quat = _quat_wxyz(T_base_imu[:3, :3])
+    width, height = int(cam_cfg["width"]), int(cam_cfg["height"])
+    near = float(cam_cfg.get("near_m", 0.05))
+    far = float(cam_cfg.get("far_m", 40.0))
+
+    sun = lighting.sun_dir
+    uniform = lighting.mode == "uniform"
+    head_amb = lighting.ambient if uniform else lighting.ambient
+    head_dif = 0.25 if uniform else 0.05
+    sun_dif = _fmt(np.asarray(lighting.sun_rgb) * (0.35 if uniform else 0.9))
+    sun_pos = _fmt(-sun * 15.0)
+
+    wheel_shape = str(robot.get("wheel_shape", "sphere"))
+    if wheel_shape not in ("sphere", "cylinder", "ellipsoid"):
+        raise ValueError(
+            f"robot '{robot.get('name')}': wheel_shape must be sphere, cylinder or ellipsoid, got '{wheel_shape}'"
+        )
+    wheel_size = {
+        "sphere": f"{r:.6g}",
+        "cylinder": f"{r:.6g} {ww / 2:.6g}",
+        "ellipsoid": f"{r:.6g} {r:.6g} {ww / 2:.6g}",
+    }[wheel_shape]
+    wheel_xml = []
+    for name, sx_, sy_ in (("fl", 1, 1), ("fr", 1, -1), ("rl", -1, 1), ("rr", -1, -1)):
+        wheel_xml.append(
+            f"""
+      <body name="wheel_{name}" pos="{sx_ * base / 2:.6g} {sy_ * track / 2:.6g} {r:.6g}">
+        <joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.02" armature="0.005"/>
+        <geom name="wheel_{name}" type="{wheel_shape}" size="{wheel_size}" euler="90 0 0" mass="{m_wheel:.6g}"
+              priority="1" friction="1.0 {tyre.get("friction_torsional", 0.01)} {tyre.get("friction_rolling", 0.001)}"
+              solref="{_fmt(tyre.get("solref", [0.01, 0.8]))}" solimp="{_fmt(tyre.get("solimp", [0.9, 0.95, 0.002]))}"
+              rgba="0.1 0.1 0.1 1" group="0"/>
+      </body>"""
+        )
+    actuator_xml = "\n".join(
+        f'    <velocity name="motor_{n}" joint="wheel_{n}" kv="{robot["wheel_velocity_gain"]}" '
+        f'forcelimited="true" forcerange="-{robot["max_wheel_torque_nm"]} {robot["max_wheel_torque_nm"]}"/>'
+        for n in WHEELS
+    )
+
+    obstacle_xml = []
+    for i, ob in enumerate(world.obstacles):
+        quat = ob.quat
+        if ob.rigid:
+            collide = f'group="{GROUP_OBSTACLE}" friction="0.8 0.01 0.001"'
+        else:
+            collide = f'group="{GROUP_VEGETATION}" contype="0" conaffinity="0"'
+        obstacle_xml.append(
+            f'    <geom name="obstacle_{i}" type="{ob.kind}" pos="{_fmt(ob.pos)}" size="{_fmt(ob.size)}" '
+            f'quat="{_fmt(quat)}" rgba="{_fmt(ob.rgba)}" {collide}/>'
+        )
+
+    bx, by, bz = (float(v) for v in bumper["size_m"])
+    bumper_x = blen / 2 + bx / 2
+    cone = str(robot.get("friction_cone", "pyramidal"))
+    impratio = float(robot.get("impratio", 1.0))
+    xml = f"""
+<mujoco model="{robot.get("name", "rover")}_on_{world.name}">
+  <compiler angle="degree" autolimits="true"/>
+  <option timestep="{options.timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="{cone}" impratio="{impratio}"/>
+  <statistic extent="{extent:.6g}" center="0 0 0"/>
+  <visual>
+    <global offwidth="{max(width, 640)}" offheight="{max(height, 480)}"/>
+    <quality shadowsize="{options.shadow_size}" offsamples="0"/>
+    <map znear="{near / extent:.6g}" zfar="{far / extent:.6g}" shadowclip="0.6" haze="0.3" fogstart="0.8" fogend="2.0"/>
+    <headlight ambient="{head_amb} {head_amb} {head_amb}" diffuse="{head_dif} {head_dif} {head_dif}" specular="0 0 0"/>
+    <rgba fog="0.75 0.8 0.85 1" haze="0.8 0.85 0.9 1"/>
+  </visual>
+  <asset>
+    <hfield name="terrain_collision" nrow="{{collision_rows}}" ncol="{{collision_cols}}" size="{_fmt(size)}"/>
+    <hfield name="terrain_visual" nrow="{vdata.shape[0]}" ncol="{vdata.shape[1]}" size="{_fmt(vsize)}"/>
+    <texture name="terrain" type="2d" file="terrain.png"/>
+    <material name="terrain" texture="terrain" texrepeat="1 1" texuniform="false" specular="0" shininess="0" reflectance="0"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" rgb2="0.9 0.92 0.95" width="256" height="256"/>
+  </asset>
+  <worldbody>
+    <geom name="terrain_collision" type="hfield" hfield="terrain_collision" pos="{_fmt(pos)}" group="{GROUP_COLLISION_TERRAIN}"
+          friction="0 0 0" rgba="0.5 0.5 0.5 1"/>
+    <geom name="terrain_visual" type="hfield" hfield="terrain_visual" pos="{_fmt(vpos)}" material="terrain"
+          contype="0" conaffinity="0" group="{GROUP_VISUAL}"/>
+{chr(10).join(obstacle_xml)}
+    <body name="chassis" pos="0 0 0">
+      <freejoint name="base"/>
+      <geom name="chassis" type="box" size="{blen / 2:.6g} {bwid / 2:.6g} {bhei / 2:.6g}" pos="0 0 {clearance + bhei / 2:.6g}"
+            mass="{m_body:.6g}" rgba="0.75 0.1 0.1 1" friction="0.5 0.01 0.001"/>
+      <geom name="bumper" type="box" size="{bx / 2:.6g} {by / 2:.6g} {bz / 2:.6g}" pos="{bumper_x:.6g} 0 {bumper["height_m"]}"
+            mass="0.05" rgba="0.15 0.15 0.15 1" friction="0.5 0.01 0.001"/>
+      <site name="bumper" type="box" size="{bx / 2 + 0.01:.6g} {by / 2 + 0.01:.6g} {bz / 2 + 0.01:.6g}"
+            pos="{bumper_x:.6g} 0 {bumper["height_m"]}" rgba="0 0 0 0"/>
+      <site name="imu" pos="{_fmt(T_base_imu[:3, 3])}" quat="{_fmt(imu_quat)}" size="0.01"/>
+      <camera name="front" pos="{_fmt(T_base_cam[:3, 3])}" xyaxes="{_fmt(cam_xyaxes)}" fovy="{cam_cfg["fovy_deg"]}"/>
+      <light name="sun" mode="track" directional="true" castshadow="{"false" if uniform else "true"}"
+             pos="{sun_pos}" dir="{_fmt(sun)}" diffuse="{sun_dif}" specular="0 0 0" ambient="0 0 0"/>
+{"".join(wheel_xml)}
+    </body>
+  </worldbody>
+  <actuator>
+{actuator_xml}
+  </actuator>
+  <sensor>
+    <accelerometer name="accel" site="imu"/>
+    <gyro name="gyro" site="imu"/>
+    <touch name="bumper" site="bumper"/>
+  </sensor>
+</mujoco>
+"""
+    label = f"robot '{robot.get('name')}' on world '{world.name}'"
+    model = _compile(xml, texture_png, data, vdata, label)
+
+    def gid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+    def jid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+    def sensor(name: str) -> tuple[int, int]:
+        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        return int(model.sensor_adr[s]), int(model.sensor_dim[s])
+
+    wheel_joints = np.array([jid(f"wheel_{n}") for n in WHEELS])
+    base_joint = jid("base")
+    return BuiltModel(
+        model=model,
+        robot=dict(robot),
+        lighting=lighting,
+        T_base_cam=T_base_cam,
+        T_base_imu=T_base_imu,
+        terrain_geom=gid("terrain_collision"),
+        wheel_geoms=np.array([gid(f"wheel_{n}") for n in WHEELS]),
+        wheel_joints=wheel_joints,
+        wheel_dofs=model.jnt_dofadr[wheel_joints].copy(),
+        actuators=np.array(
+            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor_{n}") for n in WHEELS]
+        ),
+        chassis_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "chassis"),
+        free_qpos=int(model.jnt_qposadr[base_joint]),
+        free_dof=int(model.jnt_dofadr[base_joint]),
+        sensor_adr={n: sensor(n) for n in ("accel", "gyro", "bumper")},
+        sun_light=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, "sun"),
+        xml=xml,
+        texture_png=texture_png,
+        visual_data=vdata,
+    )

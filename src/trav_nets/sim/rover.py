@@ -1,0 +1,131 @@
+"""The rover in MuJoCo: placing it, commanding it, reading its state.
+
+The chassis body's frame is the robot's ``base`` frame (x forward, y left, z up, origin on
+the ground between the wheels), so the free joint's pose is ``T_world_base``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from trav_nets.geometry import quat_to_matrix
+from trav_nets.sim.model import BuiltModel
+
+
+class Rover:
+    """A skid-steer rover simulated on a world.
+
+    Args:
+        built: the compiled model (``build_model``).
+        world: the world it was built on (for per-class wheel friction and placement).
+    """
+
+    def __init__(self, built: BuiltModel, world: Any) -> None:
+        self.built = built
+        self.world = world
+        self.model = built.model
+        self.data = mujoco.MjData(self.model)
+        robot = built.robot
+        self.wheel_radius_m = float(robot["wheel_radius_m"])
+        self.track_m = float(robot["track_m"])
+        self.max_wheel_speed = float(robot["max_speed_m_s"]) / self.wheel_radius_m * 1.5
+        self._friction_by_class = np.zeros(256)
+        for c in world.classes:
+            self._friction_by_class[c.id] = c.friction
+        self.cmd = np.zeros(2)
+
+    @property
+    def t(self) -> float:
+        return float(self.data.time)
+
+    # -- state -------------------------------------------------------------------------
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Base position (3,) and orientation quaternion (w, x, y, z) in the world frame."""
+        q = self.data.qpos[self.built.free_qpos : self.built.free_qpos + 7]
+        return q[:3].copy(), q[3:].copy()
+
+    def velocity_base(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear velocity of the base origin in the world frame (3,) and angular velocity in base (3,)."""
+        v = self.data.qvel[self.built.free_dof : self.built.free_dof + 6]
+        # MuJoCo's free joint: linear velocity in world frame, angular velocity in body frame.
+        return v[:3].copy(), v[3:].copy()
+
+    def tilt_deg(self) -> float:
+        """Angle between the base z axis and world up, degrees (covers roll and pitch)."""
+        _, q = self.pose()
+        z = quat_to_matrix(q)[:, 2]
+        return float(np.degrees(np.arccos(np.clip(z[2], -1.0, 1.0))))
+
+    def roll_pitch_deg(self) -> tuple[float, float]:
+        _, q = self.pose()
+        R = quat_to_matrix(q)
+        pitch = np.degrees(np.arcsin(np.clip(-R[2, 0], -1, 1)))
+        roll = np.degrees(np.arctan2(R[2, 1], R[2, 2]))
+        return float(roll), float(pitch)
+
+    def wheel_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Wheel angles (4,) rad and speeds (4,) rad/s, order fl, fr, rl, rr, positive = forward."""
+        qadr = self.model.jnt_qposadr[self.built.wheel_joints]
+        return self.data.qpos[qadr].copy(), self.data.qvel[self.built.wheel_dofs].copy()
+
+    # -- control -------------------------------------------------------------------------
+    def command(self, v: float, omega: float) -> None:
+        """Skid-steer velocity command: forward speed (m/s) and yaw rate (rad/s)."""
+        self.cmd[:] = (v, omega)
+        half = self.track_m / 2
+        left = (v - omega * half) / self.wheel_radius_m
+        right = (v + omega * half) / self.wheel_radius_m
+        speeds = np.clip(
+            np.array([left, right, left, right]), -self.max_wheel_speed, self.max_wheel_speed
+        )
+        self.data.ctrl[self.built.actuators] = speeds
+
+    def update_wheel_friction(self) -> None:
+        """Give each wheel the friction of the terrain class under it."""
+        xy = self.data.geom_xpos[self.built.wheel_geoms, :2]
+        w = self.world
+        j = np.clip(
+            np.rint((xy[:, 0] - w.origin_xy[0]) / w.resolution_m).astype(int),
+            0,
+            w.class_map.shape[1] - 1,
+        )
+        i = np.clip(
+            np.rint((xy[:, 1] - w.origin_xy[1]) / w.resolution_m).astype(int),
+            0,
+            w.class_map.shape[0] - 1,
+        )
+        self.model.geom_friction[self.built.wheel_geoms, 0] = self._friction_by_class[
+            w.class_map[i, j]
+        ]
+
+    # -- placement -----------------------------------------------------------------------
+    def place(self, x: float, y: float, yaw: float, drop_m: float = 0.02) -> None:
+        """Put the rover at rest at (x, y) with heading ``yaw``, just above the ground under it."""
+        w = self.world
+        robot = self.built.robot
+        length, width = robot["footprint_m"]
+        reach = 0.5 * float(np.hypot(length, width))
+        n = max(3, int(np.ceil(2 * reach / w.resolution_m)))
+        gx, gy = np.meshgrid(
+            np.linspace(x - reach, x + reach, n), np.linspace(y - reach, y + reach, n)
+        )
+        z = float(np.max(w.height_at(gx.ravel(), gy.ravel()))) + drop_m
+        # Start level, at the highest point of the footprint, so nothing starts inside the ground.
+        qadr = self.built.free_qpos
+        self.data.qpos[qadr : qadr + 3] = (x, y, z)
+        self.data.qpos[qadr + 3 : qadr + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        self.data.qvel[:] = 0.0
+        self.data.qacc_warmstart[:] = 0.0
+        self.command(0.0, 0.0)
+        mujoco.mj_forward(self.model, self.data)
+        self.update_wheel_friction()
+
+    def step(self, n: int = 1) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=n)
+
+    def bumper_force(self) -> float:
+        adr, _ = self.built.sensor_adr["bumper"]
+        return float(self.data.sensordata[adr])
