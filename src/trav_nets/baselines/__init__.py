@@ -6,13 +6,33 @@ Every learner has the same interface: ``fit(X, y=None, sample_weight=None) -> se
 :mod:`trav_nets.baselines.io`) and ``to_torchscript()``. Inputs may be numpy arrays or
 torch tensors (float32/float64, CPU or CUDA); outputs come back in the input's kind.
 See docs/baselines.md for the equations and the comparison with scikit-learn.
+
+- ``AdaBoost``: boosted stumps, seed 000's one-vs-all scheme (eq. 6-8) or SAMME.
+- ``GaussianProcess``: SE/ARD GP regression (seed 001 eq. 15-23), sparse beyond 5,000.
+- ``KMeans``, ``KMeansRegressor``: k-means++/Lloyd/mini-batch; seed 003 section 4.1.
+- ``OnlineClusters``: seed 002's fixed-radius assign-or-create clustering (eq. 1).
+- ``GaussianMixture``, ``MixtureDiscriminant``: EM mixtures; seed 003 section 4.2.
+- ``LogisticRegression``: L2 logistic regression (seed 004's patch-statistics baseline).
 """
 
-from trav_nets.baselines.io import BaselineModel, load
+from trav_nets.baselines.adaboost import AdaBoost
+from trav_nets.baselines.gaussian_process import GaussianProcess
+from trav_nets.baselines.io import FORMAT_VERSION, BaselineModel, load
+from trav_nets.baselines.kmeans import KMeans, KMeansRegressor
 from trav_nets.baselines.logistic import LogisticRegression
+from trav_nets.baselines.mixture import GaussianMixture, MixtureDiscriminant
+from trav_nets.baselines.online_clusters import OnlineClusters
 
 __all__ = [
+    "FORMAT_VERSION",
+    "AdaBoost",
     "BaselineModel",
+    "GaussianMixture",
+    "GaussianProcess",
+    "KMeans",
+    "KMeansRegressor",
     "LogisticRegression",
+    "MixtureDiscriminant",
+    "OnlineClusters",
     "load",
 ]
