@@ -489,3 +489,29 @@ def test_builtin_classes_always_present_and_new_class_added():
     assert names[9] == "mud" and names[0] == "road" and names[5] == "woodchip"
     assert w.class_by_name("mud").friction == 0.3
     assert names[int(w.class_at(0.0, 3.0))] == "mud"  # strips_y: second strip is the northern one
+
+
+def test_hydra_composes_the_world_group_with_overrides():
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    overrides = [
+        "+world=flat_test",
+        "world.regions.layers=[{type:strips_x,classes:[gravel,road,grass,concrete]}]",
+        "world.size_m=[8.0,4.0]",
+    ]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(conf), version_base=None):
+            cfg = compose(overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+    w = generate_world(cfg.world, 0)
+    names = w.class_names()
+    assert [names[int(w.class_at(x, 0.0))] for x in (-3.0, -1.0, 1.0, 3.0)] == [
+        "gravel",
+        "road",
+        "grass",
+        "concrete",
+    ]
