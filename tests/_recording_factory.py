@@ -1,10 +1,13 @@
 """A small synthetic recording with every stream, frames with a test pattern, and truth.
 
 The drive is hand-made so that tests know the answers: the robot drives along +x at
-``SPEED_M_S`` from x = 0, level, yaw 0; the truth map has class 0 ("grass") for x < 1 m and
-class 1 ("gravel") for x >= 1 m; the IMU's vertical specific force is g plus a sine of
-amplitude ``AMPLITUDE[class]`` at ``FREQ_HZ``, so the gravity-removed vertical acceleration on
-each class has standard deviation amplitude / sqrt(2) (integer number of periods per class).
+``SPEED_M_S`` from x = 0, level, yaw 0; the truth map (0.1 m cells centred at x = -1.0,
+-0.9, ...) has class 0 ("grass") in the cells up to x = 0.9 and class 1 ("gravel") from the
+cell centred at x = 1.0, so the boundary is at x = 0.95 m, t = 1.9 s. IMU samples are at
+t = (i + 0.5) / 100 s; the vertical specific force is g plus a sine of amplitude
+``AMPLITUDE[class]`` at ``FREQ_HZ`` (10 samples a period): 190 samples (19 periods) on grass,
+210 (21 periods) on gravel, so the gravity-removed vertical acceleration has mean 0 and
+standard deviation amplitude / sqrt(2) on each class, exactly.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ G = 9.81
 SPEED_M_S = 0.5
 DURATION_S = 4.0  # x goes 0 -> 2 m: 2 s on grass, 2 s on gravel
 IMU_RATE_HZ = 100.0
-FREQ_HZ = 5.0
+FREQ_HZ = 10.0
+BOUNDARY_X_M = 0.95
 AMPLITUDE = {0: 0.5, 1: 2.0}
 CLASSES = {0: "grass", 1: "gravel"}
 WIDTH, HEIGHT = 32, 24
@@ -109,8 +113,8 @@ def drive_arrays() -> dict[str, tuple[np.ndarray, np.ndarray]]:
         ]
     )
     out["odometry"] = (t_pose, odo)
-    t_imu = np.arange(0, int(DURATION_S * IMU_RATE_HZ)) / IMU_RATE_HZ
-    cls = (SPEED_M_S * t_imu >= 1.0).astype(int)
+    t_imu = (np.arange(0, int(DURATION_S * IMU_RATE_HZ)) + 0.5) / IMU_RATE_HZ
+    cls = (SPEED_M_S * t_imu >= BOUNDARY_X_M).astype(int)
     amp = np.where(cls == 1, AMPLITUDE[1], AMPLITUDE[0])
     az = G + amp * np.sin(2 * np.pi * FREQ_HZ * t_imu)
     z = np.zeros_like(t_imu)
@@ -127,7 +131,7 @@ def drive_arrays() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def truth_arrays() -> dict:
-    """Truth maps: 4 m x 2 m at 0.1 m, origin (-1, -1); class 1 where x >= 1 m."""
+    """Truth maps: 4 m x 2 m at 0.1 m, origin (-1, -1); class 1 in cells centred at x >= 1 m."""
     res = 0.1
     origin = (-1.0, -1.0)
     h, w = 21, 41
@@ -135,7 +139,7 @@ def truth_arrays() -> dict:
     ys = origin[1] + np.arange(h) * res
     X, Y = np.meshgrid(xs, ys)
     heights = (0.01 * X + 0.02 * Y).astype(np.float32)
-    class_map = (X >= 1.0 - 1e-9).astype(np.uint8)
+    class_map = (X >= BOUNDARY_X_M).astype(np.uint8)
     obstacle_map = np.zeros((h, w), np.uint8)
     obstacle_map[0, 0] = 1
     return {

@@ -653,6 +653,18 @@ def import_bag(
         raise RecordingError(f"{label}: cannot be read as a ROS 1/ROS 2 bag: {e}") from e
     try:
         bag_topics = {c.topic: c.msgtype for c in reader.connections}
+        exported_robot = _exported_robot(reader, topics_map["metadata"])
+        if exported_robot is not None:
+            # a bag written by export_bag: its topics, frames and joints are those of the
+            # robot config it was exported with
+            topics_map = resolve_topics(exported_robot, topics)
+            frames = resolve_frames(exported_robot)
+            joints = list(exported_robot.get("wheel_joints") or DEFAULT_WHEEL_JOINTS)
+            if exported_robot.get("name") != robot.get("name"):
+                notes.append(
+                    f"topics, frames and wheel joints from the bag's metadata (robot {exported_robot.get('name')!r}), "
+                    f"not from robot {robot.get('name')!r}"
+                )
         listing = ", ".join(f"{t} ({bag_topics[t]})" for t in sorted(bag_topics)) or "none"
         chosen: dict[str, str] = {}
         for key, topic in topics_map.items():
@@ -693,6 +705,25 @@ def import_bag(
         reader.close()
 
 
+def _exported_robot(reader: Any, topic: str) -> dict[str, Any] | None:
+    """The robot config stored by ``export_bag`` on the metadata topic, or None."""
+    conns = [
+        c for c in reader.connections if c.topic == topic and c.msgtype == "std_msgs/msg/String"
+    ]
+    if not conns:  # rosbags reads every topic when given no connections
+        return None
+    for conn, _, raw in reader.messages(connections=conns):
+        try:
+            meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
+        except json.JSONDecodeError:
+            return None
+        if isinstance(meta, dict) and meta.get("format") == METADATA_FORMAT:
+            robot = (meta.get("recording") or {}).get("robot")
+            return robot if isinstance(robot, dict) else None
+        return None
+    return None
+
+
 def _read_and_write(
     reader, bag, label, ros1, robot, chosen, extra_streams, frames, joints, notes, out_dir, name,
     overwrite, repair, max_removed_fraction, depth_tolerance_s, bumper_threshold_n,
@@ -711,6 +742,7 @@ def _read_and_write(
 
     conns = [c for c in reader.connections if c.topic in by_topic or c.topic in extra_by_topic]
     image_keys = {"rgb", "depth"}
+    # rosbags reads every topic when given no connections; there is at least one here
     for conn, log_ns, raw in reader.messages(connections=conns):
         key = by_topic.get(conn.topic)
         msg = reader.deserialize(raw, conn.msgtype)

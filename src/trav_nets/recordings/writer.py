@@ -161,7 +161,7 @@ class RecordingWriter:
             )
             raise RecordingError(
                 f"{self._label()}: {self.final_path} already exists ({what}); "
-                "pass overwrite=True to replace it"
+                "pass overwrite=True (--overwrite) to replace it"
             )
 
     def _check_open(self) -> None:

@@ -1,0 +1,230 @@
+"""Command-line commands for recordings: ``bag export|import``, ``import borealtc``, ``inspect``,
+``validate``, ``repair``. Registered by ``trav_nets.__main__``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from trav_nets.recordings.format import RecordingError
+
+
+def _key_value(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    k, v = text.split("=", 1)
+    return k.strip(), v.strip()
+
+
+def _robot_arg(text: str) -> str:
+    name = text.split("=", 1)[1] if text.startswith("robot=") else text
+    if not name or "/" in name:
+        raise argparse.ArgumentTypeError(
+            f"expected robot=<name> (a file conf/robot/<name>.yaml), got {text!r}"
+        )
+    return name
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add this package's commands to the top-level parser's subparsers."""
+    bag = sub.add_parser("bag", help="export a recording to a ROS 2 bag, or import a ROS 1/2 bag")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True, metavar="{export,import}")
+    ex = bag_sub.add_parser("export", help="recording -> ROS 2 bag (MCAP)")
+    ex.add_argument("recording", type=Path, help="recording folder")
+    ex.add_argument(
+        "out", type=Path, help="output: OUT.mcap (one file) or a folder name (ROS 2 bag folder)"
+    )
+    ex.add_argument("--storage", choices=["mcap", "sqlite3", "ros1"], default="mcap")
+    ex.add_argument(
+        "--topic",
+        type=_key_value,
+        action="append",
+        default=[],
+        metavar="KEY=TOPIC",
+        help="override a topic, e.g. imu=/imu/raw",
+    )
+    ex.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    ex.set_defaults(func=_bag_export)
+    im = bag_sub.add_parser("import", help="ROS bag (.bag, ROS 2 folder, .mcap, .db3) -> recording")
+    im.add_argument("bag", type=Path)
+    im.add_argument("out_dir", type=Path, help="folder that receives the recording folder")
+    im.add_argument(
+        "robot",
+        type=_robot_arg,
+        metavar="robot=<name>",
+        help="robot config conf/robot/<name>.yaml (topics, frames, wheel joints)",
+    )
+    im.add_argument(
+        "--conf-dir",
+        type=Path,
+        default=None,
+        help="config folder holding robot/<name>.yaml (default: the repository's conf/)",
+    )
+    im.add_argument("--name", default=None, help="recording name (default: from the bag)")
+    im.add_argument("--topic", type=_key_value, action="append", default=[], metavar="KEY=TOPIC")
+    im.add_argument("--overwrite", action="store_true")
+    im.add_argument(
+        "--repair",
+        action="store_true",
+        help="remove NaN/inf and non-increasing samples, with a count",
+    )
+    im.add_argument("--max-removed-fraction", type=float, default=0.01)
+    im.add_argument("--depth-tolerance-s", type=float, default=0.02)
+    im.set_defaults(func=_bag_import)
+
+    imp = sub.add_parser("import", help="import a dataset in another format")
+    imp_sub = imp.add_subparsers(dest="import_command", required=True, metavar="{borealtc}")
+    bt = imp_sub.add_parser("borealtc", help="BorealTC CSV folders -> one recording per run")
+    bt.add_argument("src_dir", type=Path)
+    bt.add_argument("out_dir", type=Path)
+    bt.add_argument("--overwrite", action="store_true")
+    bt.add_argument("--repair", action="store_true")
+    bt.add_argument("--max-removed-fraction", type=float, default=0.01)
+    bt.set_defaults(func=_import_borealtc)
+
+    ins = sub.add_parser("inspect", help="summarise a recording or a folder of recordings")
+    ins.add_argument("path", type=Path)
+    ins.add_argument(
+        "--json", action="store_true", help="print a JSON list, one object per recording"
+    )
+    ins.add_argument(
+        "--min-speed",
+        type=float,
+        default=0.05,
+        help="m/s; samples slower than this are not 'driving'",
+    )
+    ins.set_defaults(func=_inspect)
+
+    val = sub.add_parser("validate", help="check recordings; exit status 1 when any is invalid")
+    val.add_argument("path", type=Path)
+    val.add_argument(
+        "--decode-frames",
+        action="store_true",
+        help="decode every frame (slow) instead of checking signatures",
+    )
+    val.set_defaults(func=_validate)
+
+    rep = sub.add_parser(
+        "repair", help="remove bad stream samples (NaN/inf, non-increasing time) with a count"
+    )
+    rep.add_argument("recording", type=Path)
+    rep.add_argument(
+        "--stream", action="append", default=None, help="stream to repair (repeatable; default all)"
+    )
+    rep.add_argument("--max-removed-fraction", type=float, default=0.01)
+    rep.add_argument("--dry-run", action="store_true", help="only count")
+    rep.set_defaults(func=_repair)
+
+
+def _bag_export(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.bag import export_bag
+
+    out = export_bag(
+        args.recording,
+        args.out,
+        topics=dict(args.topic),
+        storage=args.storage,
+        overwrite=args.overwrite,
+    )
+    print(f"wrote {out}")
+    return 0
+
+
+def _bag_import(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.bag import import_bag, load_robot_config
+
+    robot = load_robot_config(args.robot, args.conf_dir)
+    result = import_bag(
+        args.bag,
+        args.out_dir,
+        robot,
+        name=args.name,
+        topics=dict(args.topic),
+        overwrite=args.overwrite,
+        repair=args.repair,
+        max_removed_fraction=args.max_removed_fraction,
+        depth_tolerance_s=args.depth_tolerance_s,
+    )
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"wrote {result.path}")
+    return 0
+
+
+def _import_borealtc(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.borealtc import import_borealtc
+
+    result = import_borealtc(
+        args.src_dir,
+        args.out_dir,
+        overwrite=args.overwrite,
+        repair=args.repair,
+        max_removed_fraction=args.max_removed_fraction,
+    )
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+    for s in result.skipped:
+        print(f"skipped: {s}", file=sys.stderr)
+    print(
+        f"wrote {len(result.paths)} recording(s) to {args.out_dir}; skipped {len(result.skipped)} run(s) without IMU data"
+    )
+    return 0
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.inspect import format_summary, inspect_path
+
+    summaries, stray = inspect_path(args.path, min_speed_m_s=args.min_speed)
+    for s in stray:
+        print(f"warning: {s}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summaries, indent=2))
+    else:
+        print("\n".join(format_summary(s) for s in summaries))
+    return 0 if all(s["valid"] for s in summaries) and not stray else 1
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.reader import list_recordings
+    from trav_nets.recordings.validate import validate_recording
+
+    stray: list[str] = []
+    paths = list_recordings(args.path, stray)
+    bad = len(stray)
+    for s in stray:
+        print(f"INVALID {s}")
+    for p in paths:
+        problems = validate_recording(p, decode_frames=args.decode_frames, raise_on_error=False)
+        bad += bool(problems)
+        print(f"{'ok     ' if not problems else 'INVALID'} {p}")
+        for pr in problems:
+            print(f"  {pr}")
+    print(f"{len(paths) + len(stray) - bad} valid, {bad} invalid")
+    return 1 if bad else 0
+
+
+def _repair(args: argparse.Namespace) -> int:
+    from trav_nets.recordings.validate import repair_recording
+
+    report = repair_recording(
+        args.recording, args.stream, args.max_removed_fraction, dry_run=args.dry_run
+    )
+    verb = "would remove" if args.dry_run else "removed"
+    for s, c in report.items():
+        print(
+            f"{s}: {verb} {c['nonfinite']} NaN/inf and {c['nonincreasing']} non-increasing sample(s), kept {c['kept']}"
+        )
+    if not report:
+        print("nothing to repair")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a parsed command, turning RecordingError into a message and exit status 2."""
+    try:
+        return args.func(args)
+    except RecordingError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2

@@ -1,0 +1,132 @@
+"""BorealTC CSV import: a tiny synthetic folder, and the real data when /work/shared has it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trav_nets.__main__ import main
+from trav_nets.recordings import RecordingError, open_recording
+from trav_nets.recordings.borealtc import import_borealtc
+
+REAL = Path("/work/shared/data/borealtc")
+
+
+def _write_run(
+    folder: Path,
+    run: str,
+    n_imu: int = 50,
+    n_pro: int = 4,
+    imu: bool = True,
+    nan_at: int | None = None,
+):
+    folder.mkdir(parents=True, exist_ok=True)
+    if imu:
+        t = np.arange(n_imu) / 100
+        rows = ["time,wx,wy,wz,ax,ay,az"]
+        for i, ti in enumerate(t.tolist()):
+            az = "nan" if i == nan_at else repr(9.8 + 0.01 * i)
+            rows.append(f"{ti!r},{0.1 * i!r},0.2,0.3,-1.5,2.5,{az}")
+        (folder / f"imu_{run}.csv").write_text("\n".join(rows) + "\n")
+    rows = ["time,curL,curR,velL,velR"] + [
+        f"{i / 6.5!r},{1.0 + i},2.0,0.5,{0.25 * i!r}" for i in range(n_pro)
+    ]
+    (folder / f"pro_{run}.csv").write_text("\n".join(rows) + "\n")
+
+
+def test_synthetic_folder(tmp_path: Path):
+    src = tmp_path / "borealtc"
+    _write_run(src / "ASPHALT", "00")
+    _write_run(src / "SNOW", "03")
+    _write_run(src / "SNOW", "04", imu=False)
+    result = import_borealtc(src, tmp_path / "recs", robot={"name": "husky"})
+    assert [p.name for p in result.paths] == ["borealtc-asphalt-00", "borealtc-snow-03"]
+    assert result.skipped == ["SNOW/pro_04.csv: no imu_04.csv, run skipped"]
+    rec = open_recording(result.paths[1])
+    assert (
+        rec.source == "borealtc"
+        and rec.user_meta["terrain"] == "SNOW"
+        and rec.user_meta["run"] == "03"
+    )
+    assert rec.streams() == ["imu", "motors"] and not rec.has_camera
+    imu = rec.stream("imu")
+    # columns reordered from time,wx,wy,wz,ax,ay,az to ax,ay,az,wx,wy,wz
+    assert imu.values[7].tolist() == [-1.5, 2.5, 9.8 + 0.07, 0.1 * 7, 0.2, 0.3]
+    assert np.array_equal(imu.t, np.arange(50) / 100)
+    motors = rec.stream("motors")
+    assert motors.columns == ("cur_l", "cur_r", "vel_l", "vel_r") and motors.units == (
+        "A",
+        "A",
+        "m/s",
+        "m/s",
+    )
+    assert motors.values[3].tolist() == [4.0, 2.0, 0.5, 0.75]
+    assert rec.meta["streams"]["motors"]["rate_hz"] == pytest.approx(6.5)
+
+
+def test_single_terrain_folder_and_cli(tmp_path: Path, capsys):
+    _write_run(tmp_path / "ICE", "01")
+    _write_run(tmp_path / "ICE", "02", imu=False)
+    assert main(["import", "borealtc", str(tmp_path / "ICE"), str(tmp_path / "recs")]) == 0
+    captured = capsys.readouterr()
+    assert "wrote 1 recording(s)" in captured.out and "skipped 1 run(s)" in captured.out
+    assert "skipped: ICE/pro_02.csv: no imu_02.csv, run skipped" in captured.err
+    assert open_recording(tmp_path / "recs" / "borealtc-ice-01").user_meta["terrain"] == "ICE"
+
+
+def test_bad_header(tmp_path: Path):
+    _write_run(tmp_path / "ASPHALT", "00")
+    f = tmp_path / "ASPHALT" / "imu_00.csv"
+    f.write_text(f.read_text().replace("time,wx", "t,wx", 1))
+    with pytest.raises(
+        RecordingError,
+        match=r"BorealTC import: file .*imu_00.csv: header \['t', 'wx'.*expected \['time', 'wx'",
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+
+
+def test_nan_needs_repair(tmp_path: Path):
+    _write_run(tmp_path / "ASPHALT", "00", n_imu=200, nan_at=17)
+    with pytest.raises(
+        RecordingError,
+        match=r"(?s)BorealTC run ASPHALT/00: .*stream 'imu': 1 sample\(s\) with NaN.*--repair",
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+    assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
+    result = import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"}, repair=True)
+    assert result.notes == [
+        "borealtc-asphalt-00: repair removed 1 NaN/inf and 0 non-increasing sample(s) from 'imu', kept 199"
+    ]
+    rec = open_recording(result.paths[0])
+    assert (
+        len(rec.stream("imu")) == 199
+        and rec.user_meta["repairs"][0]["removed"]["imu"]["nonfinite"] == 1
+    )
+
+
+def test_empty_source(tmp_path: Path):
+    with pytest.raises(RecordingError, match="no imu_NN.csv / pro_NN.csv files"):
+        import_borealtc(tmp_path, tmp_path / "recs")
+
+
+@pytest.mark.skipif(
+    not REAL.is_dir(), reason="BorealTC data not available (/work/shared/data/borealtc)"
+)
+def test_real_borealtc_flooring(tmp_path: Path):
+    result = import_borealtc(REAL / "FLOORING", tmp_path / "recs")
+    # FLOORING: 8 runs with IMU, imu_04 and imu_06 were not copied (only pro_*.csv)
+    assert len(result.paths) == 8
+    assert sorted(result.skipped) == [
+        "FLOORING/pro_04.csv: no imu_04.csv, run skipped",
+        "FLOORING/pro_06.csv: no imu_06.csv, run skipped",
+    ]
+    rec = open_recording(result.paths[0])
+    assert rec.robot["name"] == "husky" and rec.user_meta["terrain"] == "FLOORING"
+    imu = rec.stream("imu")
+    rate = (len(imu) - 1) / imu.duration_s
+    assert rate == pytest.approx(100.0, rel=0.02)
+    # the vertical specific force of a robot on a floor averages to about g
+    assert np.mean(imu["az"]) == pytest.approx(9.81, abs=0.3)
+    assert rec.meta["streams"]["motors"]["rate_hz"] == pytest.approx(6.5, rel=0.1)
