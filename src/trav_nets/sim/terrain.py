@@ -1119,6 +1119,12 @@ def _vertical_half(kind, size, tilt) -> float:
     return size[1] * math.cos(tilt) + size[0]
 
 
+def _draw_int(rng: np.random.Generator, value) -> int:
+    """An int, or a uniform draw from an inclusive [min, max] (validated before)."""
+    lo, hi = C.int_range(value, "count")
+    return int(rng.integers(lo, hi + 1))
+
+
 def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
     shape = heights.shape
     omap = np.zeros(shape, np.uint8)
@@ -1142,9 +1148,13 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
         tilt = math.radians(rng.uniform(*C.value_range(item["tilt_deg"], "tilt_deg")))
         yaw = float(rng.uniform(-math.pi, math.pi))
         r = _xy_radius(kind, size, tilt)
+        rc = 0.0
+        if item["crown"] is not None:
+            rc = float(rng.uniform(*C.value_range(item["crown"]["radius_m"], "crown.radius_m")))
         if not class_ok(item, x, y):
             return False
-        if np.any(np.array([x, y]) - r < lo_xy) or np.any(np.array([x, y]) + r > hi_xy):
+        reach = max(r, rc + size[1] * math.sin(tilt) if rc else 0.0)
+        if np.any(np.array([x, y]) - reach < lo_xy) or np.any(np.array([x, y]) + reach > hi_xy):
             return False
         spacing = item["min_spacing_m"]
         for px, py, pr, prigid in placed:
@@ -1189,12 +1199,15 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
         if item["crown"] is not None:
             # a sapling's crown: an ellipsoid around the top of the stem, never colliding
             cr = item["crown"]
-            rc = float(rng.uniform(*C.value_range(cr["radius_m"], "crown.radius_m")))
-            top = z + _vertical_half(kind, size, tilt)
+            axis = np.array(
+                [math.sin(tilt) * math.cos(yaw), math.sin(tilt) * math.sin(yaw), math.cos(tilt)]
+            )
+            top = np.array([x, y, z]) + size[1] * axis
+            tx, ty = float(top[0]), float(top[1])
             obstacles.append(
                 Obstacle(
                     kind="ellipsoid",
-                    pos=(float(x), float(y), float(top + 0.6 * rc)),
+                    pos=(tx, ty, float(top[2] + 0.6 * rc)),
                     size=(rc, rc, 1.3 * rc),
                     yaw=yaw,
                     rigid=False,
@@ -1203,9 +1216,9 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
                     quat=_yaw_tilt_quat(yaw, 0.0),
                 )
             )
-            i0, i1, j0, j1 = _window(shape, origin, res, x, y, rc)
+            i0, i1, j0, j1 = _window(shape, origin, res, tx, ty, rc)
             crown = _footprint(
-                "sphere", (rc,), 0.0, 0.0, x, y, cx_grid[None, j0:j1], cy_grid[i0:i1, None], res
+                "sphere", (rc,), 0.0, 0.0, tx, ty, cx_grid[None, j0:j1], cy_grid[i0:i1, None], res
             )
             sub = omap[i0:i1, j0:j1]
             sub[crown & (sub != OBSTACLE_RIGID)] = OBSTACLE_COMPLIANT
@@ -1216,26 +1229,26 @@ def _place_obstacles(items, heights, class_map, res, origin, seed, by_name):
         rng = _rng(seed, _STREAM_OBSTACLES, idx)
         if item["clusters"] is not None:
             cl = item["clusters"]
-            n_cl = int(rng.integers(*np.add(C.int_range(cl["count"], "count"), (0, 1))))
+            n_cl = _draw_int(rng, cl["count"])
             for _ in range(n_cl):
                 for _ in range(max_tries):
-                    c = rng.uniform(-0.9 * half, 0.9 * half)
+                    c = rng.uniform(lo_xy + 0.05 * 2 * half, hi_xy - 0.05 * 2 * half)
                     if class_ok(item, *c):
                         break
                 else:
                     continue
                 radius = float(rng.uniform(*C.value_range(cl["radius_m"], "radius_m")))
-                members = int(rng.integers(*np.add(C.int_range(cl["members"], "members"), (0, 1))))
+                members = _draw_int(rng, cl["members"])
                 for _ in range(members):
                     off = rng.normal(0.0, radius / 2, 2)
                     norm = np.hypot(*off)
                     if norm > radius:
                         off *= radius / norm
                     try_place(item, rng, c[0] + off[0], c[1] + off[1])
-        n = int(rng.integers(*np.add(C.int_range(item["count"], "count"), (0, 1))))
+        n = _draw_int(rng, item["count"])
         for _ in range(n):
             for _ in range(max_tries):
-                x, y = rng.uniform(-half, half)
+                x, y = rng.uniform(lo_xy, hi_xy)
                 if try_place(item, rng, x, y):
                     break
     return obstacles, omap
