@@ -12,7 +12,7 @@ from typing import Any, overload
 import cv2
 import numpy as np
 
-from trav_nets.geometry import PinholeCamera, interpolate_poses, make_transform
+from trav_nets.geometry import PinholeCamera, interpolate_poses, quat_to_matrix
 from trav_nets.recordings.format import (
     CALIBRATION_JSON,
     DEPTH_PNG_SCALE_M,
@@ -365,10 +365,18 @@ class Recording:
             raise RecordingError(
                 f"{label}: file {info['file']} header {header}, recording.json declares {expected}"
             )
+        return self._cache_stream(name, data)
+
+    def _cache_stream(self, name: str, data: np.ndarray) -> Stream:
+        info = self.meta["streams"][name]
+        t, values = np.array(data[:, 0]), np.array(data[:, 1:])
+        # cached and shared by every caller: read-only so that nobody edits them for the others
+        t.setflags(write=False)
+        values.setflags(write=False)
         s = Stream(
             name=name,
-            t=np.ascontiguousarray(data[:, 0]),
-            values=np.ascontiguousarray(data[:, 1:]),
+            t=t,
+            values=values,
             columns=tuple(info["columns"]),
             units=tuple(info.get("units", [""] * len(info["columns"]))),
             frame=str(info.get("frame", "")),
@@ -450,7 +458,10 @@ class Recording:
             )
         except ValueError as e:
             raise RecordingError(f"{self.label}: stream 'pose': {e}") from e
-        T = np.stack([make_transform(qi, pi) for pi, qi in zip(p, q)])
+        T = np.zeros((p.shape[0], 4, 4))
+        T[:, :3, :3] = quat_to_matrix(q)
+        T[:, :3, 3] = p
+        T[:, 3, 3] = 1.0
         return T[0] if scalar else T
 
     def T_world_cam(self, t: float | np.ndarray) -> np.ndarray:

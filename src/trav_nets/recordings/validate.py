@@ -53,17 +53,19 @@ def bad_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         nonincreasing: (N,) bool, finite rows whose timestamp is not after the last kept one.
     """
     nonfinite = ~np.isfinite(t) | ~np.all(np.isfinite(values), axis=1)
-    nonincreasing = np.zeros_like(nonfinite)
-    last = -np.inf
-    for i in np.flatnonzero(~nonfinite):
-        if t[i] > last:
-            last = t[i]
-        else:
-            nonincreasing[i] = True
+    # a finite sample is kept when it is after every earlier finite sample: the last kept
+    # timestamp is always the running maximum
+    tf = np.where(nonfinite, -np.inf, t)
+    prev_max = np.concatenate([[-np.inf], np.maximum.accumulate(tf)[:-1]]) if t.size else tf
+    nonincreasing = ~nonfinite & (tf <= prev_max)
     return nonfinite, nonincreasing
 
 
-def _check_stream(label: str, name: str, info: Any, path: Path, problems: list[str]) -> None:
+def _check_stream(
+    label: str, name: str, info: Any, path: Path, problems: list[str]
+) -> np.ndarray | None:
+    """Append the stream's problems; return its (N, 1 + C) table when it has none."""
+    n_before = len(problems)
     sl = f"{label}: stream {name!r}"
     if not isinstance(info, dict) or not {"file", "columns"} <= set(info):
         problems.append(f"{sl}: recording.json entry must have 'file' and 'columns', got {info!r}")
@@ -120,6 +122,7 @@ def _check_stream(label: str, name: str, info: Any, path: Path, problems: list[s
         contact = values[ok][:, 0]
         if not np.all((contact == 0) | (contact == 1)):
             problems.append(f"{sl}: column 'contact' must be 0 or 1")
+    return data if len(problems) == n_before else None
 
 
 def _check_calibration(
@@ -403,7 +406,9 @@ def validate_recording(
         if not streams:
             problems.append(f"{label}: no streams declared")
         for sname, info in streams.items():
-            _check_stream(label, sname, info, path, problems)
+            data = _check_stream(label, sname, info, path, problems)
+            if data is not None and isinstance(rec, Recording):
+                rec._cache_stream(sname, data)  # open_recording(validate=True) parses once
         cal = _check_calibration(label, rec_json, path, problems)
         _check_frames(label, rec_json, cal, path, decode_frames, problems)
         if rec_json.get("outcome", "unknown") not in OUTCOMES:
