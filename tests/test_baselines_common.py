@@ -17,6 +17,16 @@ from trav_nets.baselines import (
     load,
 )
 
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 RNG = np.random.default_rng(0)
 X = RNG.random((120, 5))
 Y_CLASS = (X[:, 0] + 0.5 * X[:, 1] > 0.8).astype(np.int64) + (X[:, 2] > 0.7)

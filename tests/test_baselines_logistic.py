@@ -10,6 +10,15 @@ from sklearn.preprocessing import StandardScaler
 from trav_nets.baselines import LogisticRegression, load
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _datasets():
     x1, y1 = make_classification(400, 6, n_informative=4, random_state=0)
     x2, y2 = make_classification(300, 10, n_informative=5, n_classes=3, random_state=1)
