@@ -80,6 +80,8 @@ def test_base_speed_and_group_stats():
     xyz = np.column_stack([0.3 * t, 0.4 * t, np.zeros_like(t)])
     assert np.allclose(base_speed(t, xyz, np.array([0.55, 1.5])), 0.5)
     assert np.isnan(base_speed(t, xyz, np.array([3.0]))[0])
+    bounce = np.column_stack([np.zeros((21, 2)), np.sin(5 * t)])  # settling in place is not driving
+    assert np.allclose(base_speed(t, bounce, t), 0.0)
     stats = group_stats(
         np.array([1.0, 3.0, 10.0, np.nan, 7.0]), np.array([0, 0, 1, 1, -1]), {0: "a"}, 0.1
     )

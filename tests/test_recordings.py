@@ -412,6 +412,18 @@ def test_frame_dtype_and_shape_mismatch(rec_path: Path):
     )
 
 
+def test_first_frame_checked_against_calibration_on_open(tmp_path: Path):
+    import cv2
+
+    rec = make_recording(tmp_path)
+    cv2.imwrite(
+        str(rec / "frames" / "rgb" / "000000.png"), np.zeros((HEIGHT, WIDTH + 2, 3), np.uint8)
+    )
+    _expect_invalid(
+        rec, r"frame 0: rgb file frames/rgb/000000.png is 34x24, calibration camera is 32x24"
+    )
+
+
 def test_frames_csv_count_mismatch(rec_path: Path):
     lines = (rec_path / "frames" / "frames.csv").read_text().splitlines()
     (rec_path / "frames" / "frames.csv").write_text("\n".join(lines[:-1]) + "\n")

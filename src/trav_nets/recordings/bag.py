@@ -840,9 +840,11 @@ def _read_and_write(
             label, camera_info, tf, frames, imu_frame, robot, rgb_stamps, rows, notes
         )
     if bumper_threshold_n is None:
+        robot_bumper = robot.get("bumper") if isinstance(robot.get("bumper"), dict) else {}
         bumper_threshold_n = float(
             (calibration.get("bumper") or {}).get(
-                "force_threshold_n", robot.get("bumper_force_threshold_n", 0.0)
+                "force_threshold_n",
+                robot_bumper.get("force_threshold_n", robot.get("bumper_force_threshold_n", 0.0)),
             )
         )
     calibration.setdefault("bumper", {"force_threshold_n": bumper_threshold_n})

@@ -63,13 +63,17 @@ def vertical_acceleration(
 
 
 def base_speed(pose_t: np.ndarray, pose_xyz: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(len(t),) base speed (m/s, 3-D norm of the finite-difference velocity of the pose stream)
-    interpolated at ``t``; NaN outside the pose stream's span."""
+    """(len(t),) horizontal base speed (m/s, norm of the finite-difference x-y velocity of the
+    pose stream) interpolated at ``t``; NaN outside the pose stream's span.
+
+    Horizontal, so that a robot settling or bouncing in place does not count as driving.
+    """
     pose_t = np.asarray(pose_t, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     if pose_t.size < 2:
         return np.full(t.shape, np.nan)
-    v = np.linalg.norm(np.gradient(np.asarray(pose_xyz, np.float64), pose_t, axis=0), axis=1)
+    xy = np.asarray(pose_xyz, np.float64)[:, :2]
+    v = np.linalg.norm(np.gradient(xy, pose_t, axis=0), axis=1)
     return np.where(_inside(t, pose_t), np.interp(t, pose_t, v), np.nan)
 
 
@@ -106,7 +110,7 @@ def accel_z_by_class(rec: Recording, min_speed_m_s: float = 0.05) -> dict[str, d
     """Vertical-acceleration statistics per terrain class while the robot drives.
 
     Each IMU sample gets the truth class of the cell under the base position at its time; only
-    samples with base speed > ``min_speed_m_s`` count. Needs truth, pose and imu; returns {}
+    samples with horizontal base speed > ``min_speed_m_s`` count. Needs truth, pose and imu; returns {}
     for a recording without them (e.g. real data).
 
     Returns:

@@ -278,7 +278,7 @@ def _check_frames(
                     f"frame {n}: {kind} file frames/{rel} unreadable (not a {fmt} file)"
                 )
                 continue
-            if decode:
+            if decode or n == 0:  # the first frame is always decoded: sizes vs calibration
                 try:
                     img = read_rgb(f, label) if kind == "rgb" else read_depth(f, fmt, label)
                 except RecordingError as e:
@@ -367,7 +367,8 @@ def validate_recording(
 
     Args:
         rec: a Recording or a recording folder.
-        decode_frames: decode every frame (slow on long recordings) instead of checking signatures.
+        decode_frames: decode every frame (slow on long recordings); otherwise frame files are
+            checked for existence and signature, and only frame 0 is decoded.
         name: name used in messages (default: the folder's name).
         raise_on_error: raise RecordingError listing all problems; else return them.
 
