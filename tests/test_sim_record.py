@@ -295,3 +295,43 @@ def test_bad_arguments_name_what_is_wrong(tmp_path):
 
         stride_for(30.0, 0.005, "imu")
     assert not any(p.name.startswith(".tmp") for p in tmp_path.iterdir())
+
+
+def test_robots_are_config_the_husky_drives_too(tmp_path):
+    path = simulate_recording(
+        tmp_path,
+        0,
+        seed=0,
+        world=_straight_world(),
+        robot="husky",
+        driver={
+            "type": "goal_seeking",
+            "start_pose": [-8.0, 0.0, 0.0],
+            "goal_distance_m": 6.0,
+            "speed_m_s": 0.8,
+        },
+        duration_s=5.0,
+        camera=False,
+    )
+    rec = open_recording(path)
+    assert rec.robot["name"] == "husky"
+    assert len(rec.stream("imu")) == pytest.approx(
+        5.0 * 100, abs=1
+    )  # the Husky's IMU runs at 100 Hz
+    pose = rec.stream("pose")
+    late = pose.t > 2.0
+    speed = np.linalg.norm(pose.values[late][-1, :2] - pose.values[late][0, :2]) / (
+        pose.t[late][-1] - pose.t[late][0]
+    )
+    assert speed == pytest.approx(0.8, rel=0.1)
+
+
+def test_no_opengl_gives_a_clear_error(monkeypatch):
+    from trav_nets.sim import record
+
+    monkeypatch.delenv("TRAV_NETS_GL_CHECKED", raising=False)
+    monkeypatch.setattr(record, "_probe_gl", lambda backend: False)
+    with pytest.raises(
+        RuntimeError, match="neither MUJOCO_GL=egl nor MUJOCO_GL=osmesa.*camera=false"
+    ):
+        record.choose_gl_backend()
