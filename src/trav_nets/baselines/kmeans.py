@@ -24,29 +24,43 @@ from trav_nets.baselines.io import BaselineModel
 _CHUNK_ELEMENTS = 1 << 24  # bound on runs * samples * clusters held at once
 
 
-def _sq_dist_t(xt: torch.Tensor, x_sq: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """Squared distances (R, K, N) between xt (D, N) and centres c (R, K, D), clamped at 0.
+def _partial_dist(xt: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """``|c|^2 - 2 c.x`` (R, K, N) for xt (D, N) and centres c (R, K, D).
 
+    Adding ``|x|^2`` gives the squared distance; the nearest centre does not need it.
     The (R, K, N) layout keeps the reductions over centres vectorised along samples.
     """
     r, k, d = c.shape
     cf = c.reshape(r * k, d)
-    dist = torch.addmm((cf * cf).sum(1)[:, None], cf, xt, alpha=-2.0).view(r, k, -1)
-    return dist.add_(x_sq).clamp_min_(0.0)
+    return torch.addmm((cf * cf).sum(1)[:, None], cf, xt, alpha=-2.0).view(r, k, -1)
 
 
-def _nearest(dist: torch.Tensor, check_ties: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
-    """One-hot nearest centre (R, K, N) bool (first index on ties) and distance (R, N)."""
-    m = dist.amin(1, keepdim=True)
-    onehot = dist == m
-    if check_ties and int(onehot.sum()) != onehot.shape[0] * onehot.shape[2]:
+def _sq_dist_t(xt: torch.Tensor, x_sq: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """Squared distances (R, K, N), clamped at 0."""
+    return _partial_dist(xt, c).add_(x_sq).clamp_min_(0.0)
+
+
+def _nearest(partial: torch.Tensor, x_sq: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """One-hot nearest centre (R, K, N) bool (first index on ties) and squared distance (R, N)."""
+    m = partial.amin(1, keepdim=True)
+    onehot = partial == m
+    if int(onehot.sum()) != onehot.shape[0] * onehot.shape[2]:
         onehot = _first_only(onehot)
-    return onehot, m[:, 0]
+    return onehot, (m[:, 0] + x_sq).clamp_min_(0.0)
 
 
 def _first_only(onehot: torch.Tensor) -> torch.Tensor:
     """Keep the first centre where a sample is exactly equidistant from several."""
     return onehot & (onehot.cumsum(1) == 1)
+
+
+def _sample(p: torch.Tensor, n_draws: int, generator: torch.Generator) -> torch.Tensor:
+    """Indices (R, n_draws) drawn with replacement with probabilities proportional to the
+    rows of p (R, N) (inverse-CDF sampling; faster than torch.multinomial here)."""
+    cdf = p.cumsum(1)
+    u = torch.rand(p.shape[0], n_draws, generator=generator, dtype=p.dtype, device=p.device)
+    idx = torch.searchsorted(cdf, u * cdf[:, -1:], right=True)
+    return idx.clamp_max_(p.shape[1] - 1)
 
 
 def _chunks(n: int, r: int, k: int) -> list[tuple[int, int]]:
@@ -55,13 +69,13 @@ def _chunks(n: int, r: int, k: int) -> list[tuple[int, int]]:
 
 
 def _e_step(
-    xt: torch.Tensor, x_sq: torch.Tensor, xw1: torch.Tensor, c: torch.Tensor
+    xt: torch.Tensor, x_sq: torch.Tensor, xw1t: torch.Tensor, c: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Assignment and accumulation of one Lloyd iteration for R runs at once.
 
     Args:
         xt: (D, N) samples (transposed); x_sq: (N,) squared norms.
-        xw1: (N, D + 1) weighted samples with the weight appended.
+        xw1t: (D + 1, N) weighted samples with the weight appended, transposed.
         c: (R, K, D) centres.
 
     Returns:
@@ -69,18 +83,22 @@ def _e_step(
     """
     r, k, _ = c.shape
     n = xt.shape[1]
-    sums = torch.zeros(r, k, xw1.shape[1], dtype=xt.dtype, device=xt.device)
+    sums = torch.zeros(r, k, xw1t.shape[0], dtype=xt.dtype, device=xt.device)
     mind = torch.empty(r, n, dtype=xt.dtype, device=xt.device)
     for i, j in _chunks(n, r, k):
-        dist = _sq_dist_t(xt[:, i:j], x_sq[i:j], c)
-        onehot, m = _nearest(dist, check_ties=False)
-        part = torch.bmm(onehot.to(xt.dtype), xw1[i:j].expand(r, -1, -1))
+        partial = _partial_dist(xt[:, i:j], c)
+        m = partial.amin(1, keepdim=True)
+        onehot = torch.empty_like(partial)
+        torch.eq(partial, m, out=onehot)  # straight into floats: saves a bool pass
+        # (D + 1, n) @ (n, R K): the skinny side on the left is several times faster
+        part = (xw1t[:, i:j] @ onehot.view(r * k, -1).T).T.reshape(r, k, -1)
         # an exact tie counts a sample twice; the total weight shows it without a pass over N
-        total = float(xw1[i:j, -1].sum())
+        total = float(xw1t[-1, i:j].sum())
         if float((part[..., -1].sum(1) - total).abs().max()) > 1e-7 * total:
-            part = torch.bmm(_first_only(onehot).to(xt.dtype), xw1[i:j].expand(r, -1, -1))
+            first = _first_only(onehot.bool()).to(xt.dtype)
+            part = (xw1t[:, i:j] @ first.view(r * k, -1).T).T.reshape(r, k, -1)
         sums += part
-        mind[:, i:j] = m
+        mind[:, i:j] = (m[:, 0] + x_sq[i:j]).clamp_min_(0.0)
     return sums, mind
 
 
@@ -93,7 +111,7 @@ def _labels(
     ar = torch.arange(k, device=xt.device)[None, :, None]
     labels, dists = [], []
     for i, j in _chunks(n, r, k):
-        onehot, m = _nearest(_sq_dist_t(xt[:, i:j], x_sq[i:j], c))
+        onehot, m = _nearest(_partial_dist(xt[:, i:j], c), x_sq[i:j])
         labels.append((onehot * ar).sum(1))
         dists.append(m)
     return torch.cat(labels, 1), torch.cat(dists, 1)
@@ -121,7 +139,7 @@ def kmeans_plusplus(
     x = xt.T
     n_trials = 2 + int(math.log(k))
     runs = torch.arange(n_runs, device=xt.device)
-    first = torch.multinomial(w.expand(n_runs, -1), 1, generator=generator)[:, 0]
+    first = _sample(w.expand(n_runs, -1), 1, generator)[:, 0]
     centres = [x[first]]  # list of (R, D)
     closest = _sq_dist_t(xt, x_sq, x[first][:, None, :])[:, 0]  # (R, N)
     for _ in range(1, k):
@@ -129,7 +147,7 @@ def kmeans_plusplus(
         total = p.sum(1, keepdim=True)
         # every point already a centre (duplicates): fall back to the weights
         p = torch.where(total > 0, p, w.expand_as(p))
-        cand = torch.multinomial(p, n_trials, replacement=True, generator=generator)  # (R, L)
+        cand = _sample(p, n_trials, generator)  # (R, L)
         new_closest = torch.minimum(closest[:, None, :], _sq_dist_t(xt, x_sq, x[cand]))
         best = (new_closest @ w).argmin(1)  # potential of each candidate: (R, L)
         centres.append(x[cand[runs, best]])
@@ -212,14 +230,14 @@ class KMeans(BaselineModel):
         xc = x - offset  # centring keeps the |x|^2 - 2xc + |c|^2 expansion accurate
         xt = xc.T.contiguous()
         x_sq = (xc * xc).sum(1)
-        xw1 = torch.cat([w[:, None] * xc, w[:, None]], dim=1)
+        xw1t = torch.cat([w[None, :] * xt, w[None, :]], dim=0)  # (D + 1, N)
         tol = self.tol * float(xc.var(0, unbiased=False).mean())
         centres = kmeans_plusplus(xt, x_sq, w, self.k, self.n_init, gen)
         path = None
         if self.batch_size is None or self.batch_size >= x.shape[0]:
-            centres, n_iter, path = self._lloyd(xt, x_sq, xw1, centres, tol)
+            centres, n_iter, path = self._lloyd(xt, x_sq, xw1t, centres, tol)
         else:
-            centres, n_iter = self._minibatch(xt, x_sq, xw1, centres, tol, gen)
+            centres, n_iter = self._minibatch(xt, x_sq, xw1t, centres, tol, gen)
         labels, d = _labels(xt, x_sq, centres)
         inertia = d @ w
         best = int(inertia.argmin())
@@ -234,18 +252,18 @@ class KMeans(BaselineModel):
         return self
 
     def _lloyd(
-        self, xt: torch.Tensor, x_sq: torch.Tensor, xw1: torch.Tensor, c: torch.Tensor, tol: float
+        self, xt: torch.Tensor, x_sq: torch.Tensor, xw1t: torch.Tensor, c: torch.Tensor, tol: float
     ) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor]]:
         """Lloyd iterations; a run leaves the batch once its centres stop moving."""
         r = c.shape[0]
         c = c.clone()
-        w = xw1[:, -1]
+        w = xw1t[-1]
         n_iter = torch.zeros(r, dtype=torch.int64)
         paths: list[list[float]] = [[] for _ in range(r)]
         active = torch.arange(r)
         for _ in range(self.max_iter):
             ca = c[active]
-            sums, mind = _e_step(xt, x_sq, xw1, ca)
+            sums, mind = _e_step(xt, x_sq, xw1t, ca)
             for run, value in zip(active.tolist(), (mind @ w).tolist()):
                 paths[run].append(value)
             counts = sums[..., -1]
@@ -281,7 +299,7 @@ class KMeans(BaselineModel):
         self,
         xt: torch.Tensor,
         x_sq: torch.Tensor,
-        xw1: torch.Tensor,
+        xw1t: torch.Tensor,
         c: torch.Tensor,
         tol: float,
         gen: torch.Generator,
@@ -295,7 +313,7 @@ class KMeans(BaselineModel):
         calm = 0
         for step in range(steps):
             idx = torch.randint(0, n, (bs,), generator=gen, device=xt.device)
-            sums, _ = _e_step(xt[:, idx], x_sq[idx], xw1[idx], c)
+            sums, _ = _e_step(xt[:, idx], x_sq[idx], xw1t[:, idx], c)
             cnt = sums[..., -1]
             counts += cnt
             # per-centre rate 1/count: each centre is the running mean of its samples
