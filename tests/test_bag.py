@@ -411,3 +411,36 @@ def test_metadata_json_is_plain(source: Path, tmp_path: Path):
     assert meta["calibration"]["camera"]["width"] == 32
     assert np.array_equal(pattern_rgb(0), open_recording(source).frames[0].rgb())
     assert pattern_depth(0).shape == (24, 32)
+
+
+def test_round_trip_motors_and_user_streams(tmp_path: Path):
+    """Streams without a standard message travel as Float64MultiArray, timestamps exactly."""
+    from trav_nets.recordings import RecordingWriter
+
+    t = np.cumsum(np.full(30, 1 / 6.5))  # not whole nanoseconds
+    with RecordingWriter(
+        tmp_path / "src",
+        "boreal",
+        robot={"name": "husky"},
+        source="borealtc",
+        meta={"terrain": "ICE"},
+    ) as w:
+        w.set_calibration(imu={})
+        w.add_stream("motors", t, np.column_stack([t, 2 * t, -t, 0.5 * t]))
+        w.add_stream(
+            "temps",
+            t,
+            t[:, None] ** 2,
+            columns=["motor_c"],
+            units=["degC"],
+            frame="base",
+            rate_hz=6.5,
+        )
+    bag = export_bag(tmp_path / "src" / "boreal", tmp_path / "b.mcap")
+    a = open_recording(tmp_path / "src" / "boreal")
+    b = open_recording(import_bag(bag, tmp_path / "back", robot={"name": "husky"}).path)
+    for name in ("motors", "temps"):
+        assert np.array_equal(a.stream(name).t, b.stream(name).t)
+        assert np.array_equal(a.stream(name).values, b.stream(name).values)
+        assert b.stream(name).units == a.stream(name).units
+    assert b.user_meta == {"terrain": "ICE"} and b.source == "borealtc"

@@ -15,6 +15,7 @@ import heapq
 import json
 import os
 import shutil
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -627,7 +628,7 @@ def import_bag(
         depth_tolerance_s: a depth image pairs with the rgb image nearest in time within this.
         bumper_threshold_n: contact threshold on the bumper force (default: calibration
             ``bumper.force_threshold_n`` from the bag's metadata, else the robot config's
-            ``bumper_force_threshold_n``, else 0).
+            ``bumper.force_threshold_n`` or ``bumper_force_threshold_n``, else 0).
 
     Raises:
         RecordingError: bag missing or unreadable, a topic with an unexpected message type, none
@@ -638,483 +639,474 @@ def import_bag(
     from rosbags.typesys import Stores, get_typestore
 
     bag = Path(bag)
-    label = f"bag {str(bag)!r}"
     if not bag.exists():
-        raise RecordingError(f"{label}: not found")
-    ros1 = bag.suffix == ".bag"
-    topics_map = resolve_topics(robot, topics)
-    frames = resolve_frames(robot)
-    joints = list(robot.get("wheel_joints") or DEFAULT_WHEEL_JOINTS)
-    notes: list[str] = []
+        raise RecordingError(f"bag {str(bag)!r}: not found")
     try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except (AnyReaderError, OSError, ValueError, KeyError) as e:
-        raise RecordingError(f"{label}: cannot be read as a ROS 1/ROS 2 bag: {e}") from e
+        raise RecordingError(f"bag {str(bag)!r}: cannot be read as a ROS 1/ROS 2 bag: {e}") from e
     try:
-        bag_topics = {c.topic: c.msgtype for c in reader.connections}
-        exported_robot = _exported_robot(reader, topics_map["metadata"])
-        if exported_robot is not None:
-            # a bag written by export_bag: its topics, frames and joints are those of the
-            # robot config it was exported with
-            topics_map = resolve_topics(exported_robot, topics)
-            frames = resolve_frames(exported_robot)
-            joints = list(exported_robot.get("wheel_joints") or DEFAULT_WHEEL_JOINTS)
-            if exported_robot.get("name") != robot.get("name"):
-                notes.append(
-                    f"topics, frames and wheel joints from the bag's metadata (robot {exported_robot.get('name')!r}), "
-                    f"not from robot {robot.get('name')!r}"
-                )
-        listing = ", ".join(f"{t} ({bag_topics[t]})" for t in sorted(bag_topics)) or "none"
-        chosen: dict[str, str] = {}
-        for key, topic in topics_map.items():
-            candidates = [topic, topic + "/compressed"] if key == "rgb" else [topic]
-            found = [c for c in candidates if c in bag_topics]
-            if not found:
-                notes.append(f"topic {topic} ({key}) not in the bag")
-                continue
-            top = found[0]
-            if bag_topics[top] not in ACCEPTED_TYPES[key]:
-                raise RecordingError(
-                    f"{label}: topic {top} ({key}) has type {bag_topics[top]}, expected one of {ACCEPTED_TYPES[key]}"
-                )
-            chosen[key] = top
-        extra_streams = {
-            t[len(STREAM_TOPIC_PREFIX) :]: t
-            for t in bag_topics
-            if t.startswith(STREAM_TOPIC_PREFIX)
-        }
-        data_keys = set(chosen) - {"metadata", "tf_static", "camera_info"}
-        if not data_keys and not extra_streams:
-            raise RecordingError(
-                f"{label}: none of the robot's topics is in the bag; expected "
-                f"{ {k: v for k, v in topics_map.items()} }; topics in the bag: {listing}. "
-                "Set the robot config's `topics:` (or pass topics overrides) to these names."
-            )
-        used = set(chosen.values()) | set(extra_streams.values())
-        ignored = sorted(set(bag_topics) - used)
-        if ignored:
-            notes.append(f"topics ignored: {', '.join(ignored)}")
-        if any(n.endswith("not in the bag") for n in notes):
-            notes.append(f"topics in the bag: {listing}")
-        return _read_and_write(
-            reader, bag, label, ros1, robot, chosen, extra_streams, frames, joints, notes, out_dir, name,
-            overwrite, repair, max_removed_fraction, depth_tolerance_s, bumper_threshold_n,
-        )  # fmt: skip
+        job = _BagImport(reader, bag, robot, topics)
+        job.select_topics()
+        job.read_messages()
+        return job.write(
+            out_dir,
+            name=name,
+            overwrite=overwrite,
+            repair=repair,
+            max_removed_fraction=max_removed_fraction,
+            depth_tolerance_s=depth_tolerance_s,
+            bumper_threshold_n=bumper_threshold_n,
+        )
     finally:
         reader.close()
 
 
-def _exported_robot(reader: Any, topic: str) -> dict[str, Any] | None:
-    """The robot config stored by ``export_bag`` on the metadata topic, or None."""
-    conns = [
-        c for c in reader.connections if c.topic == topic and c.msgtype == "std_msgs/msg/String"
-    ]
-    if not conns:  # rosbags reads every topic when given no connections
-        return None
-    for conn, _, raw in reader.messages(connections=conns):
-        try:
-            meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
-        except json.JSONDecodeError:
+class _BagImport:
+    """One import: choose topics, read the non-image messages (pass 1), write (pass 2 for images)."""
+
+    def __init__(
+        self, reader: Any, bag: Path, robot: dict[str, Any], topics: dict[str, str] | None
+    ):
+        self.reader = reader
+        self.bag = bag
+        self.label = f"bag {str(bag)!r}"
+        self.ros1 = bag.suffix == ".bag"
+        self.robot = robot
+        self.notes: list[str] = []
+        self.bag_topics = {c.topic: c.msgtype for c in reader.connections}
+        config = robot
+        exported = self._exported_robot(resolve_topics(robot, topics)["metadata"])
+        if exported is not None:
+            # a bag written by export_bag: topics, frames and joints of the robot it was exported with
+            config = exported
+            if exported.get("name") != robot.get("name"):
+                self.notes.append(
+                    f"topics, frames and wheel joints from the bag's metadata (robot "
+                    f"{exported.get('name')!r}), not from robot {robot.get('name')!r}"
+                )
+        self.topics = resolve_topics(config, topics)
+        self.frames = resolve_frames(config)
+        self.joints = list(config.get("wheel_joints") or DEFAULT_WHEEL_JOINTS)
+        self.chosen: dict[str, str] = {}  # key -> topic in the bag
+        self.extra: dict[str, str] = {}  # user stream name -> topic
+        # pass 1 results
+        self.rows: dict[str, list[tuple[float, list[float]]]] = {}
+        self.extra_columns: dict[str, list[str]] = {}
+        self.metadata: dict[str, Any] = {}
+        self.camera_info: Any = None
+        self.tf = _TfTree()
+        self.imu_frame: str | None = None
+        self.stamps: dict[str, list[int]] = {"rgb": [], "depth": []}
+
+    def _messages(self, topics: set[str]) -> Iterator[tuple[Any, int, Any]]:
+        conns = [c for c in self.reader.connections if c.topic in topics]
+        if not conns:  # rosbags reads every topic when given no connections
+            return
+        for conn, log_ns, raw in self.reader.messages(connections=conns):
+            yield conn, log_ns, self.reader.deserialize(raw, conn.msgtype)
+
+    def _exported_robot(self, topic: str) -> dict[str, Any] | None:
+        """The robot config stored by ``export_bag`` on the metadata topic, or None."""
+        if self.bag_topics.get(topic) != "std_msgs/msg/String":
             return None
-        if isinstance(meta, dict) and meta.get("format") == METADATA_FORMAT:
-            robot = (meta.get("recording") or {}).get("robot")
-            return robot if isinstance(robot, dict) else None
-        return None
-    return None
-
-
-def _read_and_write(
-    reader, bag, label, ros1, robot, chosen, extra_streams, frames, joints, notes, out_dir, name,
-    overwrite, repair, max_removed_fraction, depth_tolerance_s, bumper_threshold_n,
-) -> ImportResult:  # fmt: skip
-    by_topic = {v: k for k, v in chosen.items()}
-    extra_by_topic = {v: k for k, v in extra_streams.items()}
-    rows: dict[str, list[tuple[int, list[float]]]] = {}
-    metadata: dict[str, Any] | None = None
-    camera_info: Any = None
-    tf = _TfTree()
-    imu_frame = None
-    rgb_stamps: list[int] = []
-    depth_stamps: list[int] = []
-    skipped_joint_msgs = 0
-    extra_columns: dict[str, list[str]] = {}
-
-    conns = [c for c in reader.connections if c.topic in by_topic or c.topic in extra_by_topic]
-    image_keys = {"rgb", "depth"}
-    # rosbags reads every topic when given no connections; there is at least one here
-    for conn, log_ns, raw in reader.messages(connections=conns):
-        key = by_topic.get(conn.topic)
-        msg = reader.deserialize(raw, conn.msgtype)
-        if key in image_keys:
-            (rgb_stamps if key == "rgb" else depth_stamps).append(_stamp_ns(msg, log_ns))
-            continue
-        if key is None:
-            sname = extra_by_topic[conn.topic]
-            data = np.asarray(msg.data, dtype=np.float64)
-            if msg.layout.dim:
-                extra_columns.setdefault(sname, msg.layout.dim[0].label.split(",")[1:])
-            rows.setdefault(sname, []).append((int(round(data[0] * 1e9)), data[1:].tolist()))
-            continue
-        ns = _stamp_ns(msg, log_ns)
-        if key == "metadata":
+        for _, _, msg in self._messages({topic}):
             try:
-                metadata = json.loads(msg.data)
-            except json.JSONDecodeError as e:
+                meta = json.loads(msg.data)
+            except json.JSONDecodeError:
+                return None
+            if isinstance(meta, dict) and meta.get("format") == METADATA_FORMAT:
+                robot = (meta.get("recording") or {}).get("robot")
+                return robot if isinstance(robot, dict) else None
+            return None
+        return None
+
+    def select_topics(self) -> None:
+        """Pick the bag's topic for each key; check message types; note what is missing or unused."""
+        listing = (
+            ", ".join(f"{t} ({self.bag_topics[t]})" for t in sorted(self.bag_topics)) or "none"
+        )
+        missing = False
+        for key, topic in self.topics.items():
+            candidates = [topic, topic + "/compressed"] if key == "rgb" else [topic]
+            found = [c for c in candidates if c in self.bag_topics]
+            if not found:
+                self.notes.append(f"topic {topic} ({key}) not in the bag")
+                missing = True
+                continue
+            if self.bag_topics[found[0]] not in ACCEPTED_TYPES[key]:
                 raise RecordingError(
-                    f"{label}: topic {conn.topic} is not trav_nets metadata JSON: {e}"
-                ) from e
-            if not isinstance(metadata, dict) or metadata.get("format") != METADATA_FORMAT:
-                notes.append(f"topic {conn.topic}: not {METADATA_FORMAT} JSON, ignored")
-                metadata = None
-        elif key == "tf_static":
-            for tr in msg.transforms:
-                q = tr.transform.rotation
-                p = tr.transform.translation
-                tf.add(
-                    tr.header.frame_id,
-                    tr.child_frame_id,
-                    make_transform(np.array(_wxyz(q)), [p.x, p.y, p.z]),
+                    f"{self.label}: topic {found[0]} ({key}) has type {self.bag_topics[found[0]]}, "
+                    f"expected one of {ACCEPTED_TYPES[key]}"
                 )
-        elif key == "camera_info":
-            if camera_info is None:
-                camera_info = msg
-        elif key == "imu":
-            imu_frame = imu_frame or msg.header.frame_id
-            a, w = msg.linear_acceleration, msg.angular_velocity
-            rows.setdefault("imu", []).append((ns, [a.x, a.y, a.z, w.x, w.y, w.z]))
-        elif key in ("odometry", "pose"):
-            if conn.msgtype == "geometry_msgs/msg/PoseStamped":
-                p, q = msg.pose.position, msg.pose.orientation
-                tw = None
-            else:
-                p, q = msg.pose.pose.position, msg.pose.pose.orientation
-                tw = msg.twist.twist
-            vals = [p.x, p.y, p.z, *_wxyz(q)]
-            if key == "odometry":
-                vals += [
-                    tw.linear.x,
-                    tw.linear.y,
-                    tw.linear.z,
-                    tw.angular.x,
-                    tw.angular.y,
-                    tw.angular.z,
-                ]
-            rows.setdefault(key, []).append((ns, vals))
-        elif key == "wheels":
-            names = list(msg.name)
-            if not all(j in names for j in joints):
-                skipped_joint_msgs += 1
-                continue
-            idx = [names.index(j) for j in joints]
-            pos = np.asarray(msg.position, dtype=np.float64)
-            vel = np.asarray(msg.velocity, dtype=np.float64)
-            vals = [pos[i] if i < pos.size else np.nan for i in idx] + [
-                vel[i] if i < vel.size else np.nan for i in idx
-            ]
-            rows.setdefault("wheels", []).append((ns, vals))
-        elif key == "bumper":
-            rows.setdefault("bumper", []).append((ns, [msg.wrench.force.x]))
-        elif key == "cmd":
-            tw = msg.twist if conn.msgtype.endswith("TwistStamped") else msg
-            rows.setdefault("cmd", []).append((ns, [tw.linear.x, tw.angular.z]))
-    if skipped_joint_msgs:
-        notes.append(
-            f"{skipped_joint_msgs} JointState message(s) on {chosen['wheels']} without all wheel joints {joints}: skipped"
-        )
-    if "wheels" in chosen and "wheels" not in rows and skipped_joint_msgs:
-        raise RecordingError(
-            f"{label}: no JointState message on {chosen['wheels']} names all wheel joints {joints}; "
-            "set the robot config's `wheel_joints`"
-        )
-
-    meta_rec = (metadata or {}).get("recording") or {}
-    meta_cal = (metadata or {}).get("calibration")
-    rec_name = check_name(name or meta_rec.get("name") or bag.stem)
-    declared = meta_rec.get("streams", {})
-    # ---- calibration
-    if meta_cal is not None:
-        calibration = meta_cal
-    else:
-        calibration = _calibration_from_messages(
-            label, camera_info, tf, frames, imu_frame, robot, rgb_stamps, rows, notes
-        )
-    if bumper_threshold_n is None:
-        robot_bumper = robot.get("bumper") if isinstance(robot.get("bumper"), dict) else {}
-        bumper_threshold_n = float(
-            (calibration.get("bumper") or {}).get(
-                "force_threshold_n",
-                robot_bumper.get("force_threshold_n", robot.get("bumper_force_threshold_n", 0.0)),
+            self.chosen[key] = found[0]
+        self.extra = {
+            t[len(STREAM_TOPIC_PREFIX) :]: t
+            for t in self.bag_topics
+            if t.startswith(STREAM_TOPIC_PREFIX)
+            and self.bag_topics[t] == "std_msgs/msg/Float64MultiArray"
+        }
+        if not set(self.chosen) - {"metadata", "tf_static", "camera_info"} and not self.extra:
+            raise RecordingError(
+                f"{self.label}: none of the robot's topics is in the bag; expected {self.topics}; "
+                f"topics in the bag: {listing}. Set the robot config's `topics:` (or pass topic "
+                "overrides) to these names."
             )
+        ignored = sorted(
+            set(self.bag_topics) - set(self.chosen.values()) - set(self.extra.values())
         )
-    calibration.setdefault("bumper", {"force_threshold_n": bumper_threshold_n})
+        if ignored:
+            self.notes.append(f"topics ignored: {', '.join(ignored)}")
+        if missing:
+            self.notes.append(f"topics in the bag: {listing}")
 
-    frames_info = meta_rec.get("frames") or {}
-    rgb_fmt = (frames_info.get("rgb") or {}).get("format")
-    depth_fmt = (frames_info.get("depth") or {}).get("format")
-    rgb_topic, depth_topic = chosen.get("rgb"), chosen.get("depth")
-    if rgb_fmt is None and rgb_topic is not None:
-        rgb_fmt = "jpg" if rgb_topic.endswith("/compressed") else "png"
-    if depth_fmt is None and depth_topic is not None:
-        depth_fmt = None  # decided from the first depth image's encoding
-
-    writer = RecordingWriter(
-        out_dir,
-        rec_name,
-        robot=meta_rec.get("robot") or robot,
-        source=meta_rec.get("source") or ("ros1_bag" if ros1 else "ros2_bag"),
-        meta=meta_rec.get("meta") or {},
-        overwrite=overwrite,
-        rgb_format=rgb_fmt or "png",
-        depth_format=depth_fmt or "png16_mm",
-        created_utc=meta_rec.get("created_utc"),
-        validate=True,
-    )
-    try:
-        cal = dict(calibration)
-        writer.set_calibration(
-            camera=cal.pop("camera", None),
-            imu=cal.pop("imu", None),
-            gravity_m_s2=cal.pop("gravity_m_s2", 9.81),
-            **cal,
-        )
-        order = list(declared) + [
-            k for k in ("pose", "odometry", "imu", "wheels", "bumper", "cmd") if k not in declared
-        ]
-        order += [k for k in extra_streams if k not in order]
-        for sname in order:
-            if sname not in rows:
-                if sname in declared:
-                    notes.append(f"stream {sname!r} declared in the bag's metadata has no messages")
+    def read_messages(self) -> None:
+        """Pass 1: every chosen topic; images only for their stamps."""
+        by_topic = {v: k for k, v in self.chosen.items()}
+        extra_by_topic = {v: k for k, v in self.extra.items()}
+        skipped_joint_msgs = 0
+        for conn, log_ns, msg in self._messages(set(by_topic) | set(extra_by_topic)):
+            key = by_topic.get(conn.topic)
+            if key is None:  # a user stream: [t, values...], t exactly as recorded
+                sname = extra_by_topic[conn.topic]
+                data = np.asarray(msg.data, dtype=np.float64)
+                if msg.layout.dim:
+                    self.extra_columns.setdefault(sname, msg.layout.dim[0].label.split(",")[1:])
+                self.rows.setdefault(sname, []).append((float(data[0]), data[1:].tolist()))
                 continue
-            samples = rows[sname]
-            ns = np.array([s[0] for s in samples], dtype=np.int64)
-            vals = np.array([s[1] for s in samples], dtype=np.float64)
-            if np.any(np.diff(ns) < 0):
-                notes.append(
-                    f"stream {sname!r}: {int(np.sum(np.diff(ns) < 0))} message(s) out of stamp order, sorted by stamp"
+            t = _stamp_ns(msg, log_ns) / 1e9
+            if key in ("rgb", "depth"):
+                self.stamps[key].append(_stamp_ns(msg, log_ns))
+            elif key == "metadata":
+                self._read_metadata(conn.topic, msg)
+            elif key == "tf_static":
+                for tr in msg.transforms:
+                    p, q = tr.transform.translation, tr.transform.rotation
+                    T = make_transform(np.array(_wxyz(q)), [p.x, p.y, p.z])
+                    self.tf.add(tr.header.frame_id, tr.child_frame_id, T)
+            elif key == "camera_info":
+                self.camera_info = self.camera_info or msg
+            elif key == "imu":
+                self.imu_frame = self.imu_frame or msg.header.frame_id
+                a, w = msg.linear_acceleration, msg.angular_velocity
+                self.rows.setdefault("imu", []).append((t, [a.x, a.y, a.z, w.x, w.y, w.z]))
+            elif key in ("odometry", "pose"):
+                stamped = conn.msgtype == "geometry_msgs/msg/PoseStamped"
+                pose = msg.pose if stamped else msg.pose.pose
+                p, q = pose.position, pose.orientation
+                vals = [p.x, p.y, p.z, *_wxyz(q)]
+                if key == "odometry":
+                    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+                    vals += [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
+                self.rows.setdefault(key, []).append((t, vals))
+            elif key == "wheels":
+                names = list(msg.name)
+                if not all(j in names for j in self.joints):
+                    skipped_joint_msgs += 1
+                    continue
+                idx = [names.index(j) for j in self.joints]
+                pos = np.asarray(msg.position, dtype=np.float64)
+                vel = np.asarray(msg.velocity, dtype=np.float64)
+                # an empty position/velocity array gives NaN, which the validator reports
+                vals = [pos[i] if i < pos.size else np.nan for i in idx]
+                vals += [vel[i] if i < vel.size else np.nan for i in idx]
+                self.rows.setdefault("wheels", []).append((t, vals))
+            elif key == "bumper":
+                self.rows.setdefault("bumper", []).append((t, [msg.wrench.force.x]))
+            elif key == "cmd":
+                tw = msg.twist if conn.msgtype.endswith("TwistStamped") else msg
+                self.rows.setdefault("cmd", []).append((t, [tw.linear.x, tw.angular.z]))
+        if skipped_joint_msgs:
+            topic = self.chosen["wheels"]
+            if "wheels" not in self.rows:
+                raise RecordingError(
+                    f"{self.label}: no JointState message on {topic} names all wheel joints "
+                    f"{self.joints}; set the robot config's `wheel_joints`"
                 )
-                perm = np.argsort(ns, kind="stable")
-                ns, vals = ns[perm], vals[perm]
-            t = ns / 1e9
+            self.notes.append(
+                f"{skipped_joint_msgs} JointState message(s) on {topic} without all wheel joints "
+                f"{self.joints}: skipped"
+            )
+
+    def _read_metadata(self, topic: str, msg: Any) -> None:
+        try:
+            meta = json.loads(msg.data)
+        except json.JSONDecodeError as e:
+            raise RecordingError(
+                f"{self.label}: topic {topic} is not trav_nets metadata JSON: {e}"
+            ) from e
+        if isinstance(meta, dict) and meta.get("format") == METADATA_FORMAT:
+            self.metadata = meta
+        else:
+            self.notes.append(f"topic {topic}: not {METADATA_FORMAT} JSON, ignored")
+
+    def calibration(self, bumper_threshold_n: float | None) -> dict[str, Any]:
+        """calibration.json: from the metadata when the bag has it, else CameraInfo + /tf_static."""
+        cal = self.metadata.get("calibration")
+        cal = dict(cal) if isinstance(cal, dict) else self._calibration_from_messages()
+        if bumper_threshold_n is None:
+            bumper = self.robot.get("bumper") if isinstance(self.robot.get("bumper"), dict) else {}
+            default = bumper.get(
+                "force_threshold_n", self.robot.get("bumper_force_threshold_n", 0.0)
+            )
+            bumper_threshold_n = float((cal.get("bumper") or {}).get("force_threshold_n", default))
+        cal.setdefault("bumper", {"force_threshold_n": bumper_threshold_n})
+        self.bumper_threshold_n = bumper_threshold_n
+        return cal
+
+    def _calibration_from_messages(self) -> dict[str, Any]:
+        cal: dict[str, Any] = {"camera": None}
+        base = self.frames["base"]
+        ci = self.camera_info
+        if ci is not None:
+            K = np.asarray(
+                ci.k if hasattr(ci, "k") else ci.K, dtype=np.float64
+            )  # ROS 2 / ROS 1 names
+            D = np.asarray(ci.d if hasattr(ci, "d") else ci.D, dtype=np.float64)
+            cam_frame = ci.header.frame_id or self.frames["camera"]
+            T_base_cam = self.tf.lookup(base, cam_frame)
+            if T_base_cam is None:
+                raise RecordingError(
+                    f"{self.label}: no static transform {base} -> {cam_frame} (the CameraInfo frame) "
+                    f"on {self.chosen.get('tf_static', self.topics['tf_static'])}; the camera pose on "
+                    "the robot is needed to use the frames"
+                )
+            cal["camera"] = {
+                "width": int(ci.width),
+                "height": int(ci.height),
+                "K": K.reshape(3, 3),
+                "distortion_model": str(ci.distortion_model or "plumb_bob"),
+                "D": D.tolist(),
+                "T_base_cam": T_base_cam,
+                "rate_hz": _rate_hz(np.array(self.stamps["rgb"]) / 1e9),
+                "depth_scale_m": 0.001,
+            }
+            if D.size and np.any(D != 0):
+                self.notes.append(
+                    "camera has distortion D != 0: images are stored as recorded (not rectified)"
+                )
+        imu_frame = (self.imu_frame or self.frames["imu"]).lstrip("/")
+        T_base_imu = self.tf.lookup(base, imu_frame)
+        if T_base_imu is None:
+            T_base_imu = np.eye(4)
+            if "imu" in self.rows:
+                self.notes.append(
+                    f"no static transform {base} -> {imu_frame}: T_base_imu assumed identity"
+                )
+        imu_t = np.array([r[0] for r in self.rows.get("imu", [])])
+        cal["imu"] = {"T_base_imu": T_base_imu, "rate_hz": _rate_hz(imu_t)}
+        cal["gravity_m_s2"] = float(self.robot.get("gravity_m_s2", 9.81))
+        return cal
+
+    def write(
+        self,
+        out_dir: str | Path,
+        *,
+        name: str | None,
+        overwrite: bool,
+        repair: bool,
+        max_removed_fraction: float,
+        depth_tolerance_s: float,
+        bumper_threshold_n: float | None,
+    ) -> ImportResult:
+        """Write the recording (pass 2 reads the images), validate it, and rename it into place."""
+        rec_meta = self.metadata.get("recording") or {}
+        calibration = self.calibration(bumper_threshold_n)
+        frames_info = rec_meta.get("frames") or {}
+        rgb_topic = self.chosen.get("rgb")
+        rgb_fmt = (frames_info.get("rgb") or {}).get("format")
+        if rgb_fmt is None:
+            rgb_fmt = "jpg" if rgb_topic and rgb_topic.endswith("/compressed") else "png"
+        # None: decided by the first depth image's encoding
+        depth_fmt = (frames_info.get("depth") or {}).get("format")
+        writer = RecordingWriter(
+            out_dir,
+            check_name(name or rec_meta.get("name") or self.bag.stem),
+            robot=rec_meta.get("robot") or self.robot,
+            source=rec_meta.get("source") or ("ros1_bag" if self.ros1 else "ros2_bag"),
+            meta=rec_meta.get("meta") or {},
+            overwrite=overwrite,
+            rgb_format=rgb_fmt,
+            depth_format=depth_fmt or "png16_mm",
+            created_utc=rec_meta.get("created_utc"),
+        )
+        try:
+            cal = dict(calibration)
+            writer.set_calibration(
+                camera=cal.pop("camera", None),
+                imu=cal.pop("imu", None),
+                gravity_m_s2=cal.pop("gravity_m_s2", 9.81),
+                **cal,
+            )
+            self._write_streams(writer, rec_meta.get("streams") or {})
+            if rgb_topic is not None and self.stamps["rgb"]:
+                if calibration.get("camera") is None:
+                    raise RecordingError(
+                        f"{self.label}: images on {rgb_topic} but no camera calibration (no CameraInfo "
+                        f"on {self.chosen.get('camera_info', self.topics['camera_info'])})"
+                    )
+                self._write_frames(writer, depth_tolerance_s, depth_fmt)
+            if rec_meta.get("segments"):
+                writer.set_segments(rec_meta["segments"])
+            writer.set_outcome(rec_meta.get("outcome", "unknown"))
+            writer.extra_fields["imported_from"] = {
+                "bag": self.bag.name,
+                "format": "ros1" if self.ros1 else "ros2",
+                "notes": list(self.notes),
+            }
+            try:
+                path = writer.close(repair=repair, max_removed_fraction=max_removed_fraction)
+            except RecordingError as e:
+                hint = (
+                    ""
+                    if repair
+                    else "\nImport again with repair (--repair) to remove bad samples, with a count."
+                )
+                raise RecordingError(
+                    f"{self.label}: imported data is invalid: {e}{hint}", e.problems
+                ) from e
+        except BaseException:
+            writer.abort()
+            raise
+        for sname, c in writer.repair_report.items():
+            self.notes.append(
+                f"repair: stream {sname!r}: removed {c['nonfinite']} NaN/inf and {c['nonincreasing']} "
+                f"non-increasing sample(s), kept {c['kept']}"
+            )
+        return ImportResult(path=path, notes=self.notes, repair_report=writer.repair_report)
+
+    def _write_streams(self, writer: RecordingWriter, declared: dict[str, Any]) -> None:
+        standard = ("pose", "odometry", "imu", "wheels", "bumper", "cmd")
+        order = list(declared) + [k for k in (*standard, *self.extra) if k not in declared]
+        for sname in order:
+            if sname not in self.rows:
+                if sname in declared:
+                    self.notes.append(
+                        f"stream {sname!r} declared in the bag's metadata has no messages"
+                    )
+                continue
+            t = np.array([r[0] for r in self.rows[sname]], dtype=np.float64)
+            values = np.array([r[1] for r in self.rows[sname]], dtype=np.float64)
+            back = int(np.sum(np.diff(t) < 0))
+            if back:
+                self.notes.append(
+                    f"stream {sname!r}: {back} message(s) out of stamp order, sorted by stamp"
+                )
+                order_t = np.argsort(t, kind="stable")
+                t, values = t[order_t], values[order_t]
             if sname == "bumper":
-                vals = np.column_stack(
-                    [(vals[:, 0] > bumper_threshold_n).astype(np.float64), vals[:, 0]]
+                force = values[:, 0]
+                values = np.column_stack(
+                    [(force > self.bumper_threshold_n).astype(np.float64), force]
                 )
             info = declared.get(sname, {})
-            columns = info.get("columns") or extra_columns.get(sname)
+            columns = info.get("columns") or self.extra_columns.get(sname)
             units = info.get("units")
-            if (
-                units is None
-                and columns is not None
-                and sname not in ("pose", "odometry", "imu", "wheels", "bumper", "cmd")
-            ):
+            if units is None and columns is not None and sname not in standard:
                 units = [""] * len(columns)
-                notes.append(f"stream {sname!r}: units unknown (no metadata), left empty")
+                self.notes.append(f"stream {sname!r}: units unknown (no metadata), left empty")
             writer.add_stream(
                 sname,
                 t,
-                vals,
+                values,
                 columns=columns,
                 units=units,
                 frame=info.get("frame"),
                 rate_hz=info.get("rate_hz"),
             )
-        if rgb_topic is not None and rgb_stamps:
-            if writer._calibration.get("camera") is None:
-                raise RecordingError(
-                    f"{label}: images on {rgb_topic} but no camera calibration "
-                    f"(no CameraInfo on {chosen.get('camera_info', 'the camera_info topic')})"
+
+    def _write_frames(self, writer: RecordingWriter, tol_s: float, depth_fmt: str | None) -> None:
+        """Pass 2 over the image topics: pair depth with rgb by stamp, write frames in time order."""
+        rgb_topic, depth_topic = self.chosen["rgb"], self.chosen.get("depth")
+        rgb_ns = sorted(set(self.stamps["rgb"]))
+        if len(rgb_ns) != len(self.stamps["rgb"]):
+            self.notes.append(
+                f"{len(self.stamps['rgb']) - len(rgb_ns)} rgb image(s) with a duplicated stamp: skipped"
+            )
+        # rgb stamp -> depth stamp (None without a depth topic)
+        wanted: dict[int, int | None] = {ns: None for ns in rgb_ns}
+        if depth_topic is not None and self.stamps["depth"]:
+            d = np.array(sorted(set(self.stamps["depth"])), dtype=np.int64)
+            wanted = {}
+            for ns in rgb_ns:
+                i = int(np.searchsorted(d, ns))
+                j = min(
+                    (k for k in (i - 1, i) if 0 <= k < d.size), key=lambda k: abs(int(d[k]) - ns)
                 )
-            _import_frames(
-                reader,
-                writer,
-                label,
-                chosen,
-                rgb_stamps,
-                depth_stamps,
-                depth_tolerance_s,
-                depth_fmt,
-                notes,
-            )
-        if meta_rec.get("segments"):
-            writer.set_segments(meta_rec["segments"])
-        writer.set_outcome(meta_rec.get("outcome", "unknown"))
-        writer.extra_fields["imported_from"] = {
-            "bag": bag.name,
-            "format": "ros1" if ros1 else "ros2",
-            "notes": list(notes),
-        }
-        try:
-            path = writer.close(repair=repair, max_removed_fraction=max_removed_fraction)
-        except RecordingError as e:
-            hint = (
-                ""
-                if repair
-                else "\nRun the import again with repair (--repair) to remove bad samples, with a count."
-            )
-            raise RecordingError(f"{label}: imported data is invalid: {e}{hint}", e.problems) from e
-    except BaseException:
-        writer.abort()
-        raise
-    for sname, counts in writer.repair_report.items():
-        notes.append(
-            f"repair: stream {sname!r}: removed {counts['nonfinite']} NaN/inf and {counts['nonincreasing']} "
-            f"non-increasing sample(s), kept {counts['kept']}"
-        )
-    return ImportResult(path=path, notes=notes, repair_report=writer.repair_report)
-
-
-def _calibration_from_messages(
-    label, camera_info, tf, frames, imu_frame, robot, rgb_stamps, rows, notes
-) -> dict:
-    cal: dict[str, Any] = {"camera": None}
-    if camera_info is not None:
-        K = np.asarray(
-            getattr(camera_info, "k", None) if hasattr(camera_info, "k") else camera_info.K,
-            dtype=np.float64,
-        )
-        D = np.asarray(
-            getattr(camera_info, "d", None) if hasattr(camera_info, "d") else camera_info.D,
-            dtype=np.float64,
-        )
-        cam_frame = camera_info.header.frame_id or frames["camera"]
-        T_base_cam = tf.lookup(frames["base"], cam_frame)
-        if T_base_cam is None:
-            raise RecordingError(
-                f"{label}: no static transform {frames['base']} -> {cam_frame} (camera frame of CameraInfo) "
-                "on the tf_static topic; the camera pose on the robot is needed to use the frames"
-            )
-        rate = (
-            (len(rgb_stamps) - 1) / ((rgb_stamps[-1] - rgb_stamps[0]) / 1e9)
-            if len(rgb_stamps) > 1
-            else 0.0
-        )
-        cal["camera"] = {
-            "width": int(camera_info.width),
-            "height": int(camera_info.height),
-            "K": K.reshape(3, 3),
-            "distortion_model": str(camera_info.distortion_model or "plumb_bob"),
-            "D": D.tolist(),
-            "T_base_cam": T_base_cam,
-            "rate_hz": rate,
-            "depth_scale_m": 0.001,
-        }
-        if D.size and np.any(D != 0):
-            notes.append(
-                "camera has distortion D != 0: images are stored as recorded (not rectified)"
-            )
-    imu_frame = (imu_frame or frames["imu"]).lstrip("/")
-    T_base_imu = tf.lookup(frames["base"], imu_frame)
-    if T_base_imu is None:
-        T_base_imu = np.eye(4)
-        if "imu" in rows:
-            notes.append(
-                f"no static transform {frames['base']} -> {imu_frame}: T_base_imu assumed identity"
-            )
-    imu_rows = rows.get("imu", [])
-    rate = (
-        (len(imu_rows) - 1) / ((imu_rows[-1][0] - imu_rows[0][0]) / 1e9)
-        if len(imu_rows) > 1
-        else 0.0
-    )
-    cal["imu"] = {"T_base_imu": T_base_imu, "rate_hz": rate}
-    cal["gravity_m_s2"] = float(robot.get("gravity_m_s2", 9.81))
-    return cal
-
-
-def _import_frames(
-    reader, writer, label, chosen, rgb_stamps, depth_stamps, tol_s, depth_fmt, notes
-) -> None:
-    """Second pass over the image topics: pair depth with rgb by stamp and write frames in time order."""
-    rgb_sorted = sorted(set(rgb_stamps))
-    if len(rgb_sorted) != len(rgb_stamps):
-        notes.append(
-            f"{len(rgb_stamps) - len(rgb_sorted)} rgb image(s) with a duplicated stamp: skipped"
-        )
-    depth_topic = chosen.get("depth")
-    pair: dict[int, int] = {}
-    if depth_topic is not None and depth_stamps:
-        d = np.array(sorted(set(depth_stamps)), dtype=np.int64)
-        for ns in rgb_sorted:
-            i = int(np.searchsorted(d, ns))
-            best = min((j for j in (i - 1, i) if 0 <= j < d.size), key=lambda j: abs(d[j] - ns))
-            if abs(int(d[best]) - ns) <= tol_s * 1e9:
-                pair[ns] = int(d[best])
-        unpaired = len(rgb_sorted) - len(pair)
-        if unpaired:
-            notes.append(
-                f"{unpaired} of {len(rgb_sorted)} rgb image(s) had no depth image within {tol_s} s: skipped"
-            )
-        wanted = pair
-    else:
-        wanted = {ns: None for ns in rgb_sorted}
-    pending_rgb: dict[int, Any] = {}
-    pending_depth: dict[int, np.ndarray] = {}
-    todo = sorted(wanted)
-    next_i = 0
-    seen_rgb: set[int] = set()
-    conns = [c for c in reader.connections if c.topic in (chosen.get("rgb"), depth_topic)]
-    needed_depth = set(v for v in wanted.values() if v is not None)
-
-    def flush() -> None:
-        nonlocal next_i
-        while next_i < len(todo):
-            ns = todo[next_i]
-            dns = wanted[ns]
-            if ns not in pending_rgb or (dns is not None and dns not in pending_depth):
-                return
-            rgb = pending_rgb.pop(ns)
-            depth = pending_depth.get(dns) if dns is not None else None
-            if isinstance(rgb, bytes):
-                writer.add_frame_encoded(ns / 1e9, rgb, depth)
-            else:
-                writer.add_frame(ns / 1e9, rgb, depth)
-            next_i += 1
-            if dns is not None and all(wanted[x] != dns for x in todo[next_i:]):
-                pending_depth.pop(dns, None)
-
-    for conn, log_ns, raw in reader.messages(connections=conns):
-        msg = reader.deserialize(raw, conn.msgtype)
-        ns = _stamp_ns(msg, log_ns)
-        if conn.topic == depth_topic:
-            if ns in needed_depth and ns not in pending_depth:
-                enc = str(msg.encoding).lower()
-                if depth_fmt is None:
-                    depth_fmt = "npy_f16" if enc == "32fc1" else "png16_mm"
-                    writer.depth_format = depth_fmt
-                try:
-                    pending_depth[ns] = _decode_image(msg, "depth")
-                except RecordingError as e:
-                    raise RecordingError(f"{label}: topic {conn.topic}: {e}") from e
-        elif ns in wanted and ns not in seen_rgb:
-            seen_rgb.add(ns)
-            if conn.msgtype == "sensor_msgs/msg/CompressedImage":
-                data = bytes(np.asarray(msg.data, dtype=np.uint8).tobytes())
-                kind = (
-                    "jpg"
-                    if data[:3] == b"\xff\xd8\xff"
-                    else "png"
-                    if data[:4] == b"\x89PNG"
-                    else None
+                if abs(int(d[j]) - ns) <= tol_s * 1e9:
+                    wanted[ns] = int(d[j])
+            if len(wanted) < len(rgb_ns):
+                self.notes.append(
+                    f"{len(rgb_ns) - len(wanted)} of {len(rgb_ns)} rgb image(s) had no depth image "
+                    f"within {tol_s} s: skipped"
                 )
-                if kind == writer.rgb_format:
-                    pending_rgb[ns] = data
+        todo = sorted(wanted)
+        uses = Counter(v for v in wanted.values() if v is not None)
+        pending_rgb: dict[int, np.ndarray | bytes] = {}
+        pending_depth: dict[int, np.ndarray] = {}
+        done = 0
+
+        def flush() -> None:
+            nonlocal done
+            while done < len(todo):
+                ns = todo[done]
+                dns = wanted[ns]
+                if ns not in pending_rgb or (dns is not None and dns not in pending_depth):
+                    return
+                rgb = pending_rgb.pop(ns)
+                depth = pending_depth.get(dns) if dns is not None else None
+                if isinstance(rgb, bytes):
+                    writer.add_frame_encoded(ns / 1e9, rgb, depth)
                 else:
-                    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-                    if img is None:
-                        raise RecordingError(
-                            f"{label}: topic {conn.topic}: compressed image at {ns} ns cannot be decoded"
-                        )
-                    pending_rgb[ns] = np.ascontiguousarray(img[:, :, ::-1])
-            else:
-                try:
-                    pending_rgb[ns] = _decode_image(msg, "rgb")
-                except RecordingError as e:
-                    raise RecordingError(f"{label}: topic {conn.topic}: {e}") from e
-        flush()
-    flush()
-    if next_i < len(todo):
-        raise RecordingError(
-            f"{label}: {len(todo) - next_i} frame(s) could not be assembled (images missing in the second pass)"
-        )
+                    writer.add_frame(ns / 1e9, rgb, depth)
+                done += 1
+                if dns is not None:
+                    uses[dns] -= 1
+                    if uses[dns] == 0:
+                        del pending_depth[dns]
+
+        for conn, log_ns, msg in self._messages(
+            {rgb_topic} | ({depth_topic} if depth_topic else set())
+        ):
+            ns = _stamp_ns(msg, log_ns)
+            try:
+                if conn.topic == depth_topic:
+                    if uses.get(ns) and ns not in pending_depth:
+                        if depth_fmt is None:
+                            depth_fmt = (
+                                "npy_f16" if str(msg.encoding).lower() == "32fc1" else "png16_mm"
+                            )
+                            writer.depth_format = depth_fmt
+                        pending_depth[ns] = _decode_image(msg, "depth")
+                elif (
+                    ns in wanted
+                    and ns not in pending_rgb
+                    and (done == len(todo) or ns >= todo[done])
+                ):
+                    pending_rgb[ns] = self._rgb(msg, conn.msgtype, writer.rgb_format)
+            except RecordingError as e:
+                raise RecordingError(f"{self.label}: topic {conn.topic} at {ns} ns: {e}") from e
+            flush()
+        if done < len(todo):
+            raise RecordingError(
+                f"{self.label}: {len(todo) - done} frame(s) could not be assembled in the second pass"
+            )
+
+    @staticmethod
+    def _rgb(msg: Any, msgtype: str, rgb_format: str) -> np.ndarray | bytes:
+        """Decoded RGB, or the compressed bytes unchanged when they already are ``rgb_format``."""
+        if msgtype != "sensor_msgs/msg/CompressedImage":
+            return _decode_image(msg, "rgb")
+        data = np.asarray(msg.data, dtype=np.uint8).tobytes()
+        kind = "jpg" if data[:3] == b"\xff\xd8\xff" else "png" if data[:4] == b"\x89PNG" else None
+        if kind == rgb_format:
+            return data
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        if img is None:
+            raise RecordingError(f"compressed image ({msg.format!r}) cannot be decoded")
+        return np.ascontiguousarray(img[:, :, ::-1])
+
+
+def _rate_hz(t: np.ndarray) -> float:
+    return float((t.size - 1) / (t[-1] - t[0])) if t.size > 1 and t[-1] > t[0] else 0.0
