@@ -84,6 +84,12 @@ def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
         imu = next(c for c in reader.connections if c.topic == "/sensors/imu")
         _, _, raw = next(reader.messages(connections=[imu]))
         msg = reader.deserialize(raw, imu.msgtype)
+        tf_conn = next(c for c in reader.connections if c.topic == "/tf")
+        tf_at_2s = {}
+        for _, ns, raw_tf in reader.messages(connections=[tf_conn]):
+            if ns == 2_000_000_000:
+                tr = reader.deserialize(raw_tf, tf_conn.msgtype).transforms[0]
+                tf_at_2s[(tr.header.frame_id, tr.child_frame_id)] = [tr.transform.translation.x]
     assert types == {
         "/sensors/imu": "sensor_msgs/msg/Imu",
         "/odom": "nav_msgs/msg/Odometry",
@@ -95,6 +101,7 @@ def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
         "/camera/depth/image_raw": "sensor_msgs/msg/Image",
         "/camera/color/camera_info": "sensor_msgs/msg/CameraInfo",
         "/tf_static": "tf2_msgs/msg/TFMessage",
+        "/tf": "tf2_msgs/msg/TFMessage",
         "/trav_nets/recording": "std_msgs/msg/String",
     }
     assert rec_topics["imu"] == "/sensors/imu"
@@ -102,6 +109,10 @@ def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
     assert msg.header.frame_id == "imu_link"
     assert msg.linear_acceleration.z == drive_arrays()["imu"][1][0, 2]
     assert msg.orientation_covariance[0] == -1.0
+    # /tf: odom -> base_link per odometry sample, map -> odom = T_world_base inv(T_odom_base) per pose
+    assert counts["/tf"] == 201 + 201
+    assert tf_at_2s[("odom", "base_link")][0] == pytest.approx(1.02)  # odometry x = 1.02 * 0.5 t
+    assert tf_at_2s[("map", "odom")][0] == pytest.approx(1.0 - 1.02)  # pose x = 0.5 t
 
 
 def test_export_refuses_overwrite(source: Path, tmp_path: Path):

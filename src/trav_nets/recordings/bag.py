@@ -24,7 +24,13 @@ from typing import Any
 import cv2
 import numpy as np
 
-from trav_nets.geometry import invert_transform, make_transform, matrix_to_quat
+from trav_nets.geometry import (
+    interpolate_poses,
+    invert_transform,
+    make_transform,
+    matrix_to_quat,
+    quat_to_matrix,
+)
 from trav_nets.recordings.format import TMP_PREFIX, RecordingError, check_name
 from trav_nets.recordings.reader import Recording, open_recording
 from trav_nets.recordings.writer import RecordingWriter
@@ -412,6 +418,7 @@ def _write_messages(
         (ns0, 1, topics["tf_static"], "tf2_msgs/msg/TFMessage", lambda: msgs.tf(ns0, edges))
     )
     sources.append(iter(static))
+    sources.append(iter(_tf_messages(rec, frames, msgs)))
 
     def stream_source(name: str, order: int) -> Iterator[tuple[int, int, str, str, Any]]:
         s = rec.stream(name)
@@ -495,6 +502,69 @@ def _write_messages(
         sources.append(frame_source(len(rec.streams()) + 2))
     for ns, _, topic, typ, make in heapq.merge(*sources, key=lambda m: (m[0], m[1])):
         writer.write(connection(topic, typ), ns, msgs.serialize(make()))
+
+
+TF_TOPIC = "/tf"
+
+
+def _tf_messages(
+    rec: Recording, frames: dict[str, str], msgs: _Messages
+) -> list[tuple[int, int, str, str, Any]]:
+    """The moving frames on /tf, as REP 105 wants them (map -> odom -> base_link), so that
+    RViz and Foxglove place the robot: odom -> base_link from the odometry stream and
+    map -> odom = T_world_base @ inv(T_odom_base) at the pose samples; with only one of the two
+    streams, its transform straight to base_link."""
+    out: list[tuple[int, int, str, str, Any]] = []
+    has_pose, has_odom = rec.has_stream("pose"), rec.has_stream("odometry")
+    if not (has_pose or has_odom):
+        return out
+
+    def poses(name: str) -> tuple[np.ndarray, np.ndarray]:
+        s = rec.stream(name)
+        T = np.zeros((len(s), 4, 4))
+        T[:, :3, :3] = quat_to_matrix(s["qw", "qx", "qy", "qz"])
+        T[:, :3, 3] = s["x", "y", "z"]
+        T[:, 3, 3] = 1.0
+        return s.t, T
+
+    def add(t: np.ndarray, parent: str, child: str, T: np.ndarray) -> None:
+        ns = _to_ns(t, f"{rec.label}: /tf")
+        for n, M in zip(ns.tolist(), T):
+            out.append(
+                (
+                    n,
+                    1,
+                    TF_TOPIC,
+                    "tf2_msgs/msg/TFMessage",
+                    lambda n=n, M=M: msgs.tf(n, [(parent, child, M)]),
+                )
+            )
+
+    if has_odom:
+        t_odom, T_odom_base = poses("odometry")
+        add(t_odom, frames["odom"], frames["base"], T_odom_base)
+    if has_pose:
+        t_pose, T_world_base = poses("pose")
+        if has_odom:
+            o = rec.stream("odometry")
+            inside = (t_pose >= o.t[0]) & (t_pose <= o.t[-1])
+            p, q = interpolate_poses(
+                o.t, o["x", "y", "z"], o["qw", "qx", "qy", "qz"], t_pose[inside]
+            )
+            T_odom = np.zeros((p.shape[0], 4, 4))
+            T_odom[:, :3, :3] = quat_to_matrix(q)
+            T_odom[:, :3, 3] = p
+            T_odom[:, 3, 3] = 1.0
+            add(
+                t_pose[inside],
+                frames["world"],
+                frames["odom"],
+                T_world_base[inside] @ invert_transform(T_odom),
+            )
+        else:
+            add(t_pose, frames["world"], frames["base"], T_world_base)
+    out.sort(key=lambda m: m[0])
+    return out
 
 
 def _depth_message(msgs: _Messages, ns: int, frame: str, path: Path, fmt: str | None) -> Any:
