@@ -520,3 +520,23 @@ def test_copy_is_still_valid(rec_path: Path, tmp_path: Path):
     dst = tmp_path / "moved" / "r0000"
     shutil.copytree(rec_path, dst)
     assert np.array_equal(open_recording(dst).frames[0].rgb(), pattern_rgb(0))
+
+
+def test_concurrent_writer_loses_cleanly(tmp_path: Path):
+    """Two writers of one name: the second close() fails with a clear error, the first stays intact."""
+    w1 = RecordingWriter(tmp_path, "r1", robot=TEST_ROBOT)
+    w2 = RecordingWriter(tmp_path, "r1", robot=TEST_ROBOT)
+    w2.tmp_path = tmp_path / ".tmp-r1-other"  # as if from another process
+    w2.tmp_path.mkdir()
+    (w2.tmp_path / "streams").mkdir()
+    for w, scale in ((w1, 1.0), (w2, 2.0)):
+        w.set_calibration(imu={})
+        t, v = drive_arrays()["imu"]
+        w.add_stream("imu", t, scale * v)
+    w1.close()
+    with pytest.raises(RecordingError, match="already exists"):
+        w2.close()
+    assert np.array_equal(
+        open_recording(tmp_path / "r1").stream("imu").values, drive_arrays()["imu"][1]
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r1"]

@@ -535,7 +535,13 @@ class RecordingWriter:
                 os.replace(self.tmp_path, self.final_path)
                 shutil.rmtree(old)
             else:
-                os.replace(self.tmp_path, self.final_path)
+                try:
+                    os.replace(self.tmp_path, self.final_path)
+                except OSError as e:  # another process renamed its recording into place first
+                    raise RecordingError(
+                        f"{self._label()}: cannot rename into {self.final_path} ({e}); "
+                        "was it written by another process at the same time?"
+                    ) from e
         except BaseException:
             self.abort()
             raise
