@@ -455,3 +455,25 @@ def test_round_trip_motors_and_user_streams(tmp_path: Path):
         assert np.array_equal(a.stream(name).values, b.stream(name).values)
         assert b.stream(name).units == a.stream(name).units
     assert b.user_meta == {"terrain": "ICE"} and b.source == "borealtc"
+
+
+@pytest.mark.parametrize(("storage", "out_name"), [("mcap", "d.mcap"), ("ros1", "d.bag")])
+def test_import_without_metadata_uses_camera_info_and_tf(
+    source: Path, tmp_path: Path, storage: str, out_name: str
+):
+    """What a bag from another tool gives: calibration from CameraInfo (ROS 1: K/D, ROS 2: k/d) and /tf_static."""
+    bag = export_bag(source, tmp_path / out_name, storage=storage)
+    result = import_bag(bag, tmp_path / "back", robot=TEST_ROBOT, topics={"metadata": "/not/there"})
+    a, b = open_recording(source), open_recording(result.path)
+    assert b.source == ("ros1_bag" if storage == "ros1" else "ros2_bag") and b.segments == []
+    assert np.allclose(b.T_base_cam, a.T_base_cam, atol=1e-12)
+    assert (
+        np.array_equal(b.camera.K, a.camera.K)
+        and b.calibration["camera"]["D"] == a.calibration["camera"]["D"]
+    )
+    assert b.calibration["camera"]["rate_hz"] == pytest.approx(2.0)
+    assert b.calibration["imu"]["rate_hz"] == pytest.approx(100.0)
+    for name in a.streams():
+        assert np.array_equal(a.stream(name).values, b.stream(name).values), name
+    assert np.array_equal(b.frames[3].rgb(), a.frames[3].rgb())
+    assert any("topics ignored: " in n and "/trav_nets/recording" in n for n in result.notes)

@@ -25,6 +25,7 @@ from _recording_factory import (
 from trav_nets.recordings import (
     RecordingError,
     RecordingWriter,
+    diff_recordings,
     list_recordings,
     open_recording,
     repair_recording,
@@ -157,6 +158,15 @@ def test_determinism(tmp_path: Path):
     fa, fb = _files(a), _files(b)
     assert fa.keys() == fb.keys() and len(fa) > 10
     assert all(fa[k] == fb[k] for k in fa)
+    assert diff_recordings(a, b) == []
+    # without a fixed created_utc only recording.json differs, and diff_recordings ignores that
+    c = make_recording(tmp_path / "c", created_utc=None)
+    assert diff_recordings(a, c) == [] and diff_recordings(a, c, ignore_created_utc=False) == [
+        "recording.json"
+    ]
+    (c / "frames" / "rgb" / "000001.png").write_bytes(b"x")
+    (c / "truth" / "world.json").unlink()
+    assert diff_recordings(a, c) == ["frames/rgb/000001.png", "truth/world.json"]
 
 
 # ---------------------------------------------------------------- atomic writes

@@ -13,6 +13,7 @@ from trav_nets.recordings.reader import (
     Recording,
     Stream,
     Truth,
+    diff_recordings,
     list_recordings,
     open_recording,
 )
@@ -29,6 +30,7 @@ __all__ = [
     "RecordingWriter",
     "Stream",
     "Truth",
+    "diff_recordings",
     "list_recordings",
     "open_recording",
     "repair_recording",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -520,3 +521,31 @@ def list_recordings(folder: str | Path, problems: list[str] | None = None) -> li
             else:
                 problems.append(msg)
     return paths
+
+
+def diff_recordings(a: str | Path, b: str | Path, ignore_created_utc: bool = True) -> list[str]:
+    """Relative paths of the files that differ between two recordings (byte comparison).
+
+    For determinism checks: two runs with the same inputs give byte-identical files, except
+    recording.json's ``created_utc`` (ignored by default) and ``name``.
+
+    Returns:
+        sorted relative paths present in only one of them or with different bytes; [] if equal.
+    """
+    a, b = Path(a), Path(b)
+    fa = {p.relative_to(a).as_posix() for p in a.rglob("*") if p.is_file()}
+    fb = {p.relative_to(b).as_posix() for p in b.rglob("*") if p.is_file()}
+    out = sorted(fa ^ fb)
+    for rel in sorted(fa & fb):
+        da, db = (a / rel).read_bytes(), (b / rel).read_bytes()
+        if da == db:
+            continue
+        if rel == RECORDING_JSON and ignore_created_utc:
+            ja, jb = json.loads(da), json.loads(db)
+            for j in (ja, jb):
+                j.pop("created_utc", None)
+                j.pop("name", None)
+            if ja == jb:
+                continue
+        out.append(rel)
+    return sorted(out)
