@@ -84,6 +84,9 @@ def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
         imu = next(c for c in reader.connections if c.topic == "/sensors/imu")
         _, _, raw = next(reader.messages(connections=[imu]))
         msg = reader.deserialize(raw, imu.msgtype)
+        odom = next(c for c in reader.connections if c.topic == "/odom")
+        _, _, raw_odom = next(reader.messages(connections=[odom]))
+        q_odom = reader.deserialize(raw_odom, odom.msgtype).pose.pose.orientation
         tf_conn = next(c for c in reader.connections if c.topic == "/tf")
         tf_at_2s = {}
         for _, ns, raw_tf in reader.messages(connections=[tf_conn]):
@@ -109,6 +112,12 @@ def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
     assert msg.header.frame_id == "imu_link"
     assert msg.linear_acceleration.z == drive_arrays()["imu"][1][0, 2]
     assert msg.orientation_covariance[0] == -1.0
+    assert (q_odom.x, q_odom.y, q_odom.z, q_odom.w) == (
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    )  # ROS order (x, y, z, w)
     # /tf: odom -> base_link per odometry sample, map -> odom = T_world_base inv(T_odom_base) per pose
     assert counts["/tf"] == 201 + 201
     assert tf_at_2s[("odom", "base_link")][0] == pytest.approx(1.02)  # odometry x = 1.02 * 0.5 t
