@@ -72,6 +72,20 @@ def test_round_trip_jpeg_and_float_depth(tmp_path: Path):
     assert b.meta["frames"]["depth"]["format"] == "npy_f16"
 
 
+@pytest.mark.parametrize("with_metadata", [True, False])
+def test_compressed_png_export(source: Path, tmp_path: Path, with_metadata: bool):
+    bag = export_bag(source, tmp_path / "c.mcap", compress_rgb=True)
+    raw = export_bag(source, tmp_path / "r.mcap")
+    assert bag.stat().st_size < raw.stat().st_size
+    topics = None if with_metadata else {"metadata": "/not/there"}
+    b = open_recording(import_bag(bag, tmp_path / "back", robot=TEST_ROBOT, topics=topics).path)
+    a = open_recording(source)
+    assert b.meta["frames"]["rgb"]["format"] == "png"
+    assert all(
+        fb.rgb_path.read_bytes() == fa.rgb_path.read_bytes() for fa, fb in zip(a.frames, b.frames)
+    )
+
+
 def test_bag_uses_standard_types_and_robot_topics(source: Path, tmp_path: Path):
     from rosbags.highlevel import AnyReader
 

@@ -319,6 +319,7 @@ def export_bag(
     topics: dict[str, str] | None = None,
     storage: str = "mcap",
     overwrite: bool = False,
+    compress_rgb: bool = False,
 ) -> Path:
     """Write a recording as a ROS bag.
 
@@ -331,6 +332,9 @@ def export_bag(
         topics: topic overrides on top of the recording's robot config.
         storage: "mcap", "sqlite3" or "ros1".
         overwrite: replace an existing output.
+        compress_rgb: also PNG recordings put their image files unchanged on
+            ``<rgb>/compressed`` (sensor_msgs/CompressedImage, format "png") instead of raw
+            rgb8 Images: about 5x smaller bags. JPEG recordings always do this.
 
     Returns:
         the output path.
@@ -358,13 +362,13 @@ def export_bag(
             from rosbags.rosbag1 import Writer as Writer1
 
             with Writer1(bag_path) as writer:
-                _write_messages(rec, topics, msgs, writer)
+                _write_messages(rec, topics, msgs, writer, compress_rgb)
         else:
             from rosbags.rosbag2 import StoragePlugin, Writer
 
             plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
             with Writer(bag_path, version=9, storage_plugin=plugin) as writer:
-                _write_messages(rec, topics, msgs, writer)
+                _write_messages(rec, topics, msgs, writer, compress_rgb)
             if single_mcap:
                 inner = sorted(bag_path.glob("*.mcap"))
                 if len(inner) != 1:
@@ -381,7 +385,11 @@ def export_bag(
 
 
 def _write_messages(
-    rec: Recording, topic_overrides: dict[str, str] | None, msgs: _Messages, writer: Any
+    rec: Recording,
+    topic_overrides: dict[str, str] | None,
+    msgs: _Messages,
+    writer: Any,
+    compress_rgb: bool = False,
 ) -> None:
     topics = resolve_topics(rec.robot, topic_overrides)
     frames = resolve_frames(rec.robot)
@@ -465,7 +473,7 @@ def _write_messages(
                 "sensor_msgs/msg/CameraInfo",
                 (lambda ns=ns: msgs.camera_info(ns, frames["camera"], cam)),
             )
-            if fmt == "jpg":
+            if fmt == "jpg" or compress_rgb:
                 yield (
                     ns,
                     order,
@@ -473,7 +481,10 @@ def _write_messages(
                     "sensor_msgs/msg/CompressedImage",
                     (
                         lambda ns=ns, f=f: msgs.compressed(
-                            ns, frames["camera"], f.rgb_path.read_bytes(), "jpeg"
+                            ns,
+                            frames["camera"],
+                            f.rgb_path.read_bytes(),
+                            "jpeg" if fmt == "jpg" else "png",
                         )
                     ),
                 )
@@ -769,6 +780,7 @@ class _BagImport:
         self.tf = _TfTree()
         self.imu_frame: str | None = None
         self.stamps: dict[str, list[int]] = {"rgb": [], "depth": []}
+        self.compressed_kind: str | None = None  # "png" or "jpg" for CompressedImage rgb
 
     def _messages(self, topics: set[str]) -> Iterator[tuple[Any, int, Any]]:
         conns = [c for c in self.reader.connections if c.topic in topics]
@@ -848,6 +860,13 @@ class _BagImport:
             t = _stamp_ns(msg, log_ns) / 1e9
             if key in ("rgb", "depth"):
                 self.stamps[key].append(_stamp_ns(msg, log_ns))
+                if (
+                    key == "rgb"
+                    and self.compressed_kind is None
+                    and conn.msgtype.endswith("CompressedImage")
+                ):
+                    head = np.asarray(msg.data[:4], dtype=np.uint8).tobytes()
+                    self.compressed_kind = "png" if head == b"\x89PNG" else "jpg"
             elif key == "metadata":
                 self._read_metadata(conn.topic, msg)
             elif key == "tf_static":
@@ -987,7 +1006,7 @@ class _BagImport:
         rgb_topic = self.chosen.get("rgb")
         rgb_fmt = (frames_info.get("rgb") or {}).get("format")
         if rgb_fmt is None:
-            rgb_fmt = "jpg" if rgb_topic and rgb_topic.endswith("/compressed") else "png"
+            rgb_fmt = self.compressed_kind or "png"  # compressed bytes are kept as they are
         # None: decided by the first depth image's encoding
         depth_fmt = (frames_info.get("depth") or {}).get("format")
         writer = RecordingWriter(

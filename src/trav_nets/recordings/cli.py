@@ -46,6 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="override a topic, e.g. imu=/imu/raw",
     )
     ex.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    ex.add_argument(
+        "--compress-rgb",
+        action="store_true",
+        help="PNG recordings: put the PNG files on <rgb>/compressed instead of raw Images (smaller bag)",
+    )
     ex.set_defaults(func=_bag_export)
     im = bag_sub.add_parser("import", help="ROS bag (.bag, ROS 2 folder, .mcap, .db3) -> recording")
     im.add_argument("bag", type=Path)
@@ -127,6 +132,7 @@ def _bag_export(args: argparse.Namespace) -> int:
         topics=dict(args.topic),
         storage=args.storage,
         overwrite=args.overwrite,
+        compress_rgb=args.compress_rgb,
     )
     print(f"wrote {out}")
     return 0
