@@ -1,11 +1,19 @@
 """Recordings: the on-disk format of one drive, shared by the simulator and real robots.
 
-``RecordingWriter`` writes a recording atomically, ``open_recording`` reads one lazily,
-``validate_recording`` rejects bad data with errors that name the recording, the stream or
-file and the problem, and ``repair_recording`` removes bad samples explicitly, with a count.
-The format is documented in docs/recordings.md.
+- ``format``: names, standard stream schemas, exact CSV/JSON I/O (docs/recordings.md).
+- ``writer``: ``RecordingWriter``, atomic (temporary folder, validated, renamed on close).
+- ``reader``: ``open_recording`` -> ``Recording`` (lazy streams and frames, poses, truth),
+  ``list_recordings``, ``diff_recordings``.
+- ``validate``: ``validate_recording`` (errors name recording, stream or file, and problem)
+  and ``repair_recording`` (explicit removal of bad samples, with counts).
+- ``stats``: pure functions for gravity-removed vertical acceleration per terrain class.
+- ``bag``: ROS bag export (MCAP, sqlite3, ROS 1) and import with rosbags.
+- ``borealtc``: BorealTC CSV folders -> recordings.
+- ``inspect``, ``cli``: summaries and the ``python -m trav_nets`` commands.
 """
 
+from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config
+from trav_nets.recordings.borealtc import import_borealtc
 from trav_nets.recordings.format import OUTCOMES, STANDARD_STREAMS, RecordingError
 from trav_nets.recordings.reader import (
     Frame,
@@ -17,6 +25,7 @@ from trav_nets.recordings.reader import (
     list_recordings,
     open_recording,
 )
+from trav_nets.recordings.stats import accel_z_by_class, vertical_acceleration
 from trav_nets.recordings.validate import repair_recording, validate_recording
 from trav_nets.recordings.writer import RecordingWriter
 
@@ -30,9 +39,15 @@ __all__ = [
     "RecordingWriter",
     "Stream",
     "Truth",
+    "accel_z_by_class",
     "diff_recordings",
+    "export_bag",
+    "import_bag",
+    "import_borealtc",
     "list_recordings",
+    "load_robot_config",
     "open_recording",
     "repair_recording",
     "validate_recording",
+    "vertical_acceleration",
 ]

@@ -334,7 +334,7 @@ def export_bag(
         overwrite: replace an existing output.
         compress_rgb: also PNG recordings put their image files unchanged on
             ``<rgb>/compressed`` (sensor_msgs/CompressedImage, format "png") instead of raw
-            rgb8 Images: about 5x smaller bags. JPEG recordings always do this.
+            rgb8 Images, for smaller bags. JPEG recordings always do this.
 
     Returns:
         the output path.
