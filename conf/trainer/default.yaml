@@ -8,3 +8,9 @@ log_every_n_steps: 20
 check_val_every_n_epoch: 1
 deterministic: false
 enable_model_summary: true
+enable_progress_bar: true
+limit_train_batches: null
+limit_val_batches: null
+limit_test_batches: null
+gradient_clip_val: null
+max_steps: -1

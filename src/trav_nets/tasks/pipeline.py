@@ -101,10 +101,11 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
 
     trainer.fit(task, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=False)
-    ckpt_cb = next((c for c in callbacks if isinstance(c, ModelCheckpoint)), None)
-    best = ckpt_cb.best_model_path if ckpt_cb is not None and ckpt_cb.best_model_path else None
-    if best is None and ckpt_cb is not None and ckpt_cb.last_model_path:
-        best = ckpt_cb.last_model_path
+    # the monitored checkpoint if one was saved (e.g. not with a constant val/auc), else the latest
+    ckpts = [c for c in callbacks if isinstance(c, ModelCheckpoint)]
+    monitored = [c.best_model_path for c in ckpts if c.monitor and c.best_model_path]
+    latest = [c.best_model_path or c.last_model_path for c in ckpts if not c.monitor]
+    best = (monitored + [p for p in latest if p] + [None])[0]
     results: dict[str, Any] = {}
     if cfg.get("test", True):
         trainer.test(task, datamodule=datamodule, ckpt_path=best, weights_only=False)

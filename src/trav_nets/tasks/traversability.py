@@ -14,6 +14,7 @@ log the same metrics per split (``train/``, ``val/``, ``test/`` + ``loss``, ``au
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from typing import Any
@@ -186,10 +187,23 @@ class HeightmapTraversabilityTask(_BinaryTask):
         opt = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
-        steps = max(int(self.trainer.estimated_stepping_batches), 1)
-        sched = torch.optim.lr_scheduler.OneCycleLR(
-            opt, max_lr=self.hparams.lr, total_steps=steps, pct_start=0.15
-        )
+        # the schedule spans max_epochs (not max_steps), so a run stopped early and resumed
+        # from last.ckpt follows exactly the schedule of an uninterrupted one
+        t = self.trainer
+        if t.max_epochs is not None and t.max_epochs > 0 and math.isfinite(t.num_training_batches):
+            total = t.max_epochs * max(int(t.num_training_batches) // t.accumulate_grad_batches, 1)
+        else:
+            total = int(t.estimated_stepping_batches)
+        total = max(total, 1)
+        warmup = max(1, int(0.1 * total))
+
+        def lr_factor(step: int) -> float:
+            if step < warmup:
+                return (step + 1) / warmup
+            progress = min(1.0, (step - warmup) / max(total - warmup, 1))
+            return 0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * progress))
+
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
     def build_predictor(self, meta_json: str = "{}") -> HeightmapPatchPredictor:
@@ -263,6 +277,9 @@ class ClassicalTask(_BinaryTask):
 
     def training_step(self, batch: Any, batch_idx: int) -> None:
         x, y = batch
+        # a no-op step (lr 0, no gradients) so that global_step counts batches like the deep
+        # tasks do; checkpointing and resuming rely on it
+        self.optimizers().step()
         if self.fitted:
             return
         self._collected.append((self.features(x).detach().cpu(), y.detach().cpu()))

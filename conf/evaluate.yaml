@@ -1,0 +1,28 @@
+# python evaluate.py ckpt_path=<run>/checkpoints/best*.ckpt            (or predictor_path=<run>/predictor.ts)
+# python evaluate.py predictor_path=... recordings_dir=<folder>         every map of a folder as test set
+# python evaluate.py predictor_path=... heightmap=<png> heightmap.size_m=10 heightmap.height_range_m=3
+defaults:
+  - _self_
+  - paths: default
+  - hydra: default
+
+task_name: evaluate
+ckpt_path: null
+predictor_path: null
+# data config; default: the one of the training run (config.yaml next to checkpoints/)
+data: null
+recordings_dir: null
+# evaluate the test split: auto = yes unless only a heightmap image is given
+test_split: auto
+# seed 004's Table 5 rows on the six statistics (scikit-learn methods when installed)
+compare: true
+compare_max_train: 5000
+headings: 8
+# test maps rendered as oriented traversability maps
+maps: 1
+heightmap:
+  path: null            # a PNG or a folder of PNGs
+  size_m: null          # ground width of the image; known defaults for ../shared/data/heightmaps
+  height_range_m: null  # height of full scale
+batch_size: 512
+seed: 0

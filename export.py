@@ -1,0 +1,24 @@
+"""Export a checkpoint as a self-contained predictor: ``python export.py ckpt_path=...``.
+
+Writes <name>.ts (TorchScript) and <name>.pt2 (torch.export), each with meta.json inside,
+after checking that they reproduce the eager model (max abs difference <= tolerance).
+"""
+
+import hydra
+from omegaconf import DictConfig
+
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="export")
+def main(cfg: DictConfig) -> None:
+    from trav_nets.export.pipeline import export_checkpoint
+
+    report = export_checkpoint(cfg)
+    for fmt, path in report["paths"].items():
+        d = report["max_abs_diff"].get(fmt)
+        print(f"{fmt}: {path}" + (f" (max abs diff to eager {d:.2g})" if d is not None else ""))
+    for fmt, why in report["skipped"].items():
+        print(f"{fmt}: not written ({why})")
+
+
+if __name__ == "__main__":
+    main()

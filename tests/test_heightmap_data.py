@@ -1,0 +1,127 @@
+"""Oriented patches, the heightmap data module: split by map, cache, class balance."""
+
+import numpy as np
+import pytest
+import torch
+
+from trav_nets.data_modules import HeightmapTraversalDataModule
+from trav_nets.data_modules.heightmap import split_maps
+from trav_nets.maps import extract_patches
+
+
+def wall_map(x_wall=6.0, res=0.1, n=100):
+    h = np.zeros((n, n), np.float32)
+    h[:, int(round(x_wall / res)) :] = 1.0  # everything east of x_wall is 1 m high
+    return h
+
+
+def test_patch_orientation_contract():
+    """Heading along +columns, robot's left toward row 0, robot at the centre."""
+    h = wall_map()
+    x = np.array([5.8, 5.8, 5.8, 6.2])
+    y = np.full(4, 5.0)
+    yaw = np.array([0.0, np.pi / 2, -np.pi / 2, np.pi])
+    p, inside = extract_patches(h, 0.1, (0.0, 0.0), x, y, yaw, 8)
+    assert inside.all()
+    p = p[:, 0].numpy()
+    # facing east: the wall is ahead -> high columns
+    assert p[0][:, -1].min() == 1 and p[0][:, 0].max() == 0
+    # facing north: the wall (east) is on the robot's right -> high rows
+    assert p[1][-1].min() == 1 and p[1][0].max() == 0
+    # facing south: the wall is on the left -> row 0
+    assert p[2][0].min() == 1 and p[2][-1].max() == 0
+    # facing west from inside the wall's side: wall behind (low columns), ground ahead
+    assert p[3][:, 0].min() == 1 and p[3][:, -1].max() == 0
+
+
+def test_patch_bilinear_on_plane_and_outside_flag():
+    res = 0.05
+    jj, ii = np.meshgrid(np.arange(80), np.arange(60))
+    h = (0.2 * jj * res + 0.1 * ii * res).astype(np.float32)  # z = 0.2 x + 0.1 y
+    x, y, yaw = np.array([2.0, 0.1]), np.array([1.5, 1.5]), np.array([0.7, 0.0])
+    p, inside = extract_patches(h, res, (0.0, 0.0), x, y, yaw, 10, 0.03)
+    assert inside.tolist() == [True, False]
+    from trav_nets.maps.grid import patch_offsets
+
+    xb, yb = patch_offsets(10, 0.03)
+    wx = x[0] + np.cos(0.7) * xb - np.sin(0.7) * yb
+    wy = y[0] + np.sin(0.7) * xb + np.cos(0.7) * yb
+    np.testing.assert_allclose(p[0, 0].numpy(), 0.2 * wx + 0.1 * wy, atol=1e-5)
+
+
+def test_split_by_map_is_disjoint_and_complete():
+    s = split_maps(20, 0.15, 0.2, seed=1)
+    assert sorted(s["train"] + s["val"] + s["test"]) == list(range(20))
+    assert len(s["test"]) == 4 and len(s["val"]) == 3
+    with pytest.raises(ValueError, match="keep one for training"):
+        split_maps(2, 1, 1, seed=0)
+
+
+def make_dm(tiny_recordings, tmp_path, **kw):
+    args = dict(
+        recordings_dir=str(tiny_recordings),
+        source="kinematic",
+        cache_dir=str(tmp_path / "cache"),
+        patch_size=24,
+        patch_resolution_m=0.04,
+        val_maps=1,
+        test_maps=1,
+        batch_size=32,
+    )
+    args.update(kw)
+    return HeightmapTraversalDataModule(**args)
+
+
+def test_datamodule_splits_by_map_cache_and_balance(tiny_recordings, tmp_path):
+    dm = make_dm(tiny_recordings, tmp_path)
+    dm.prepare_data()
+    dm.setup("fit")
+    data = dm.data
+    maps = {
+        k: set(data["map_index"][torch.isin(data["map_index"], torch.tensor(v))].tolist())
+        for k, v in dm.splits.items()
+    }
+    assert maps["train"].isdisjoint(maps["test"]) and maps["val"].isdisjoint(maps["test"])
+    summary = dm.summary()
+    assert sum(v["samples"] for v in summary.values()) == len(data["label"])
+    y = dm.datasets["train"].labels
+    assert 0.0 < summary["train"]["positive_fraction"] < 1.0
+    assert dm.pos_weight == pytest.approx(float((y == 0).sum() / (y == 1).sum()))
+    # patches are centred on the robot's height
+    centre = dm.datasets["train"].patches[:, 0, 11:13, 11:13].float().mean(dim=(1, 2))
+    assert centre.abs().max() < 1e-3
+    x, yb = next(iter(dm.train_dataloader()))
+    assert x.shape == (32, 1, 24, 24) and x.dtype == torch.float32 and yb.shape == (32,)
+    cached = list((tmp_path / "cache").glob("heightmap_*.pt"))
+    assert len(cached) == 1
+    # same config: loaded from the cache (identical tensors); other labels: another key
+    dm2 = make_dm(tiny_recordings, tmp_path)
+    dm2.setup("fit")
+    assert torch.equal(dm2.data["patches"], data["patches"])
+    dm3 = make_dm(tiny_recordings, tmp_path, labels={"window_s": 0.5})
+    assert dm3.cache_key(dm.recording_paths) != dm.data["cache_key"]
+
+
+def test_threshold_follows_configured_speed(tiny_recordings, tmp_path):
+    dm = make_dm(
+        tiny_recordings, tmp_path, cache_dir=None, labels={"window_s": 0.75, "threshold_m": 0.0}
+    )
+    dm.setup()
+    # threshold 0: every step that moves forward at all is traversable
+    assert dm.summary()["train"]["positive_fraction"] > make_positive_fraction(
+        tiny_recordings, tmp_path
+    )
+
+
+def make_positive_fraction(tiny_recordings, tmp_path):
+    dm = make_dm(tiny_recordings, tmp_path, cache_dir=None)
+    dm.setup()
+    return dm.summary()["train"]["positive_fraction"]
+
+
+def test_empty_folder_without_simulate_config_fails_clearly(tmp_path):
+    dm = HeightmapTraversalDataModule(
+        recordings_dir=str(tmp_path / "none"), source="kinematic", simulate=None
+    )
+    with pytest.raises(FileNotFoundError, match="holds no recordings"):
+        dm.prepare_data()

@@ -1,0 +1,203 @@
+"""train.py end to end on tiny data: fast_dev_run, overfit, resume, evaluate, artifacts."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import CONF_DIR, ROOT, compose_config
+from trav_nets.tasks.pipeline import train
+
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_fast_dev_run_every_experiment(compose_cfg, tiny_data_overrides, experiment):
+    cfg = compose_cfg("train", [f"experiment={experiment}", "debug=fdr", *tiny_data_overrides])
+    results = train(cfg)
+    run = Path(cfg.paths.output_dir)
+    assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()
+    assert "test/auc" in json.loads((run / "metrics.json").read_text())
+    assert results["export"]["max_abs_diff"]["ts"] <= 1e-4
+
+
+def _fit(tmp_path, overrides, name):
+    cfg = compose_config("train", overrides, tmp_path / name)
+    return cfg, train(cfg)
+
+
+def test_overfit_one_batch_cnn(tiny_data_overrides, tmp_path):
+    cfg, _ = _fit(
+        tmp_path,
+        [
+            "model=heightmap_cnn",
+            "debug=overfit",
+            "trainer.max_epochs=40",
+            "model.flip_augment=false",
+            "logger=[]",
+            "callbacks.lr_monitor=null",
+            "test=false",
+            "export.enabled=false",
+            "model.net_kwargs.dropout=0.0",
+            "model.lr=1e-2",
+            *tiny_data_overrides,
+        ],
+        "overfit",
+    )
+    ckpt = torch.load(Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt", weights_only=False)
+    from trav_nets.tasks import HeightmapTraversabilityTask
+
+    task = HeightmapTraversabilityTask(**ckpt["hyper_parameters"])
+    task.load_state_dict(ckpt["state_dict"])
+    task.eval()
+    from hydra.utils import instantiate
+
+    dm = instantiate(cfg.data)
+    dm.setup()
+    x, y = next(
+        iter(
+            dm.train_dataloader().__class__(
+                dm.datasets["train"], batch_size=64, shuffle=False, collate_fn=lambda b: b
+            )
+        )
+    )
+    with torch.no_grad():
+        p = task.predict_proba(x)
+    # near-duplicate patches of a robot about to stall can carry both labels: allow a few
+    assert ((p > 0.5).float() == y).float().mean() >= 0.95
+    bce = torch.nn.functional.binary_cross_entropy(p.clamp(1e-6, 1 - 1e-6), y)
+    assert bce < 0.15
+
+
+def test_overfit_one_batch_logreg_matches_sklearn(tiny_data_overrides, tmp_path):
+    sklearn = pytest.importorskip("sklearn.linear_model")
+    cfg, results = _fit(
+        tmp_path,
+        [
+            "model=logreg_stats",
+            "debug=overfit",
+            "logger=[]",
+            "callbacks.lr_monitor=null",
+            "test=false",
+            "export.enabled=false",
+            "model.learner_kwargs.l2=0.01",
+            *tiny_data_overrides,
+        ],
+        "overfit_lr",
+    )
+    from hydra.utils import get_class, instantiate
+
+    task = get_class(cfg.model._target_).load_from_checkpoint(
+        Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt", weights_only=False
+    )
+    dm = instantiate(cfg.data)
+    dm.setup()
+    x, y = dm.datasets["train"].__getitems__(list(range(64)))
+    f = task.features(x).double().numpy()
+    mu, sd = f.mean(0), f.std(0)
+    sd[sd == 0] = 1
+    # same objective: C = 1 / (l2 * N) on standardised features
+    ref = sklearn.LogisticRegression(C=1.0 / (0.01 * 64), tol=1e-10, max_iter=10000).fit(
+        (f - mu) / sd, y.numpy()
+    )
+    np.testing.assert_allclose(
+        task.predict_proba(x).double().numpy(), ref.predict_proba((f - mu) / sd)[:, 1], atol=1e-4
+    )
+
+
+def test_resume_from_last_ckpt_ends_with_same_steps(tiny_data_overrides, tmp_path):
+    common = [
+        "model=heightmap_cnn",
+        "logger=[]",
+        "callbacks.lr_monitor=null",
+        "test=false",
+        "export.enabled=false",
+        "trainer.limit_train_batches=3",
+        "trainer.limit_val_batches=1",
+        *tiny_data_overrides,
+    ]
+    _, full = _fit(tmp_path, [*common, "trainer.max_epochs=3"], "full")
+    # an interrupted run: same config, stopped after the first epoch
+    cfg1, part = _fit(tmp_path, [*common, "trainer.max_epochs=3", "trainer.max_steps=3"], "part")
+    last = Path(cfg1.paths.output_dir) / "checkpoints" / "last.ckpt"
+    _, resumed = _fit(tmp_path, [*common, "trainer.max_epochs=3", f"ckpt_path={last}"], "resumed")
+    assert part["trainer/global_step"] == 3
+    assert resumed["trainer/global_step"] == full["trainer/global_step"] == 9
+
+
+def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_overrides, tmp_path):
+    cfg, results = _fit(
+        tmp_path,
+        [
+            "model=heightmap_cnn",
+            "trainer.max_epochs=2",
+            "trainer.limit_train_batches=4",
+            "logger=[]",
+            "callbacks.lr_monitor=null",
+            "callbacks.figures=null",
+            *tiny_data_overrides,
+        ],
+        "train",
+    )
+    from trav_nets.eval.pipeline import evaluate
+
+    ecfg = compose_config(
+        "evaluate",
+        [f"ckpt_path={results['best_checkpoint']}", "compare=false", "maps=1", "headings=2"],
+        tmp_path / "eval",
+    )
+    ev = evaluate(ecfg)
+    for key in ("test/auc", "test/acc", "test/f1", "test/ap", "test/loss"):
+        assert abs(ev[key] - results[key]) <= 1e-6, key
+    out = Path(ecfg.paths.output_dir)
+    for name in (
+        "metrics.json",
+        "table.md",
+        "table.json",
+        "roc.png",
+        "confusion.png",
+        "patches.png",
+    ):
+        assert (out / name).is_file(), name
+    assert list((out / "maps").glob("*_overview.png"))
+    # and the exported predictor gives the same table
+    pcfg = compose_config(
+        "evaluate",
+        [
+            f"predictor_path={Path(cfg.paths.output_dir) / 'predictor.pt2'}",
+            "compare=false",
+            "maps=0",
+        ],
+        tmp_path / "eval_pt2",
+    )
+    evp = evaluate(pcfg)
+    assert abs(evp["test/auc"] - results["test/auc"]) <= 1e-5
+
+
+@pytest.mark.slow
+def test_train_py_cli_prints_run_directory_last(tiny_data_overrides, tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "train.py"),
+            "debug=fdr",
+            f"paths.root_dir={tmp_path}",
+            *tiny_data_overrides,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    last = out.stdout.strip().splitlines()[-1]
+    assert last.startswith("run directory: ")
+    run = Path(last.split(": ", 1)[1])
+    for name in ("metrics.json", "predictor.ts", "predictor.pt2", "config.yaml"):
+        assert (run / name).is_file(), name
+    assert list((run / "tensorboard").rglob("events.out.tfevents.*"))
