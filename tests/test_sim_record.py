@@ -164,28 +164,29 @@ def test_a_wall_gets_the_rover_stuck_and_fires_the_bumper(tmp_path):
     assert first_contact < rec.segments[0]["t_end"]
 
 
-def test_straight_runs_on_a_steep_cross_slope_capsize(tmp_path):
-    cfg = load_world_config("flat_test")
-    cfg["size_m"] = [12.0, 12.0]
-    cfg["relief"] = [{"type": "slope", "angle_deg": 50.0, "direction_deg": 90.0}]
-    path = simulate_recording(
-        tmp_path,
-        0,
-        seed=0,
-        world=cfg,
-        robot="pioneer3at",
-        driver={
-            "type": "straight_runs",
-            "start_pose": [0.0, 0.0, 0.0],
-            "runs_per_recording": 1,
-            "run_duration_s": 6.0,
-            "speed_m_s": 0.15,
-        },
-        duration_s=8.0,
-        camera=False,
+def test_a_rover_on_its_roof_is_capsized():
+    import mujoco
+
+    from trav_nets.sim import Lighting, Rover, build_model, load_robot_config, make_driver
+
+    world = _straight_world()
+    rover = Rover(build_model(world, load_robot_config("pioneer3at"), Lighting("uniform")), world)
+    driver = make_driver(
+        {"type": "straight_runs", "start_pose": [-8.0, 0.0, 0.0], "runs_per_recording": 1},
+        np.random.default_rng(0),
     )
-    rec = open_recording(path)
-    assert rec.segments[0]["outcome"] == "capsized"
+    driver.start(rover)
+    q = rover.built.free_qpos
+    rover.data.qpos[q + 2] += 0.4
+    rover.data.qpos[q + 3 : q + 7] = (0.0, 1.0, 0.0, 0.0)  # rolled by 180 degrees
+    mujoco.mj_forward(rover.model, rover.data)
+    for _ in range(400):  # 2 s: settle, then the run starts upside down
+        rover.command(*driver.command(rover))
+        rover.step()
+        if driver.segments:
+            break
+    assert rover.tilt_deg() > 120
+    assert [s["outcome"] for s in driver.segments] == ["capsized"]
 
 
 def test_straight_runs_give_one_segment_per_run(tmp_path):

@@ -3,6 +3,7 @@ type: goal_seeking
 goals: 1
 goal_distance_m: 3.0
 goal_radius_m: 0.2
+settle_s: 0.5                # at rest after placement, before the first goal
 speed_m_s: 0.4
 time_limit_s: 10.0
 heading_gain: 2.0

@@ -3,6 +3,7 @@ type: random_goals
 goals: 1000                  # the recording's duration_s ends the drive first
 goal_distance_m: [3.0, 9.0]  # distance to each new goal
 goal_radius_m: 0.3
+settle_s: 0.5                # at rest after placement, before the first goal
 speed_m_s: 0.4
 time_limit_s: 30.0           # per goal: timeout
 heading_gain: 2.0            # yaw rate per radian of heading error

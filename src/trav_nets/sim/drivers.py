@@ -162,13 +162,16 @@ class GoalSeeking(Driver):
         self.heading_gain = float(self.cfg.get("heading_gain", 2.0))
         self.max_yaw_rate = float(self.cfg.get("max_yaw_rate_rad_s", 1.2))
         self.recovery_s = float(self.cfg.get("recovery_s", 1.5))
+        self.settle_s = float(self.cfg.get("settle_s", 0.5))
         self.goal: np.ndarray | None = None
         self._recover_until = -1.0
+        self._settle_until = 0.0
 
     def start(self, rover: Any) -> None:
         x, y, yaw = self._start_pose(rover, float(self.cfg.get("clearance_m", 1.0)))
         rover.place(x, y, yaw)
-        self._next_goal(rover, first=True)
+        # The rover lands on its wheels and comes to rest before the first goal.
+        self._settle_until = rover.t + self.settle_s
 
     def _next_goal(self, rover: Any, first: bool = False) -> None:
         if len(self.segments) >= self.max_goals:
@@ -196,9 +199,13 @@ class GoalSeeking(Driver):
         self._open_segment(rover, goal_xy=[float(goal[0]), float(goal[1])], speed_m_s=self.speed)
 
     def command(self, rover: Any) -> tuple[float, float]:
-        if self.done or self.goal is None:
+        if self.done:
             return 0.0, 0.0
         t = rover.t
+        if self.goal is None:
+            if t < self._settle_until - 1e-9:
+                return 0.0, 0.0
+            self._next_goal(rover, first=True)
         if t < self._recover_until:
             return -0.5 * self.speed, 0.0
         p, q = rover.pose()

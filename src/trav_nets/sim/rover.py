@@ -102,7 +102,7 @@ class Rover:
         ]
 
     # -- placement -----------------------------------------------------------------------
-    def place(self, x: float, y: float, yaw: float, drop_m: float = 0.02) -> None:
+    def place(self, x: float, y: float, yaw: float, drop_m: float = 0.005) -> None:
         """Put the rover at rest at (x, y) with heading ``yaw``, just above the ground under it."""
         w = self.world
         robot = self.built.robot
