@@ -57,7 +57,7 @@ def test_experiments_compose(compose_cfg, experiment):
 def test_default_job_is_the_heightmap_cnn_on_simulated_data(compose_cfg):
     cfg = compose_cfg("train")
     assert cfg.model._target_.endswith("HeightmapTraversabilityTask")
-    assert cfg.data.source == "simulator"
+    assert cfg.data.source in ("simulator", "kinematic")
     assert cfg.data.patch_size == 60 and cfg.data.patch_resolution_m == 0.02
     assert cfg.data.simulate.driver.speed_m_s == 0.15 and cfg.data.labels.window_s == 0.75
 

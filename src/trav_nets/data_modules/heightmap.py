@@ -65,13 +65,18 @@ def ensure_recordings(
     if source == "simulator":
         from trav_nets.sim import simulate_recordings
 
+        driver = {"type": "straight_runs", **dict(sim.get("driver", {}))}
+        # time budget: every run plus its settling, with slack (the driver ends the recording)
+        per_run = float(driver.get("run_duration_s", 10.0)) + float(driver.get("settle_s", 0.5))
+        duration_s = int(driver.get("runs_per_recording", 50)) * per_run * 1.1 + 5.0
         simulate_recordings(
             recordings_dir,
             runs=int(sim["maps"]),
             seed=int(sim.get("seed", 0)),
             world=sim.get("world", "heightmap_mix"),
             robot=sim.get("robot", "pioneer3at"),
-            driver=dict(sim.get("driver", {})),
+            driver=driver,
+            duration_s=duration_s,
             camera=False,
             workers=int(sim.get("workers", 2)),
             progress=bool(sim.get("progress", True)),
