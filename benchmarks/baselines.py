@@ -156,6 +156,7 @@ def bench_kmeans(repeats: int) -> list[tuple]:
     from sklearn.cluster import KMeans as SkKMeans
 
     x = _pixels(50_000, 0)
+    repeats = max(repeats, 5)  # sub-second timings: more repeats against the noise
     t_sk, ref = best_time(lambda: SkKMeans(4, n_init=10, random_state=0).fit(x), repeats)
     t_us, ours = best_time(lambda: KMeans(4, n_init=10).fit(x), repeats)
     t_mb, mb = best_time(lambda: KMeans(4, n_init=10, batch_size=4096).fit(x), repeats)
@@ -183,7 +184,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=1, help="k-means uses at least 5")
     parser.add_argument("--only", default="adaboost,gp,kmeans")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)

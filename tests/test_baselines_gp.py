@@ -171,3 +171,12 @@ def test_optimize_false_needs_hyperparameters():
         GaussianProcess(optimize=False)
     with pytest.raises(ValueError, match="sample_weight"):
         GaussianProcess().fit(*_sine(20), sample_weight=np.ones(20))
+
+
+def test_screened_restarts_reach_sklearns_optimum(optimised):
+    # restarts screened on a 60-sample subset, best one polished on all samples
+    xtr, _, ytr, _ = _train_test("friedman1")
+    ref, _ = optimised["friedman1"]
+    ours = GaussianProcess("rbf", restarts=3, screen_size=60).fit(xtr, ytr)
+    lml_ref = ref.log_marginal_likelihood_value_
+    assert ours.log_marginal_likelihood_ >= lml_ref - 0.01 * abs(lml_ref)

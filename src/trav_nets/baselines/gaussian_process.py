@@ -17,7 +17,7 @@ Hyperparameters maximise the log marginal likelihood
 using the analytic gradient ``1/2 tr((alpha alpha^T - K^-1) dK/dtheta)``, from several
 starting points. Beyond ``max_exact`` samples the model switches to the sparse
 variational predictor of Titsias (2009, "SGPR") on ``n_inducing`` k-means inducing points,
-with hyperparameters fitted by the exact GP on a random subset of ``max_exact`` samples.
+with hyperparameters fitted by the exact GP on a random subset of ``hyper_subset`` samples.
 """
 
 from __future__ import annotations
@@ -131,6 +131,9 @@ class GaussianProcess(BaselineModel):
             otherwise ``lengthscale``, ``signal_var`` and ``noise_var`` are used as given.
         restarts: number of L-BFGS-B starts (the first from the given or heuristic values,
             the others drawn log-uniformly around it); the best optimum is kept.
+        screen_size: with more samples than this and several starts, every start is first
+            optimised on a random subset of this size and only the best is then optimised
+            on all samples (0 optimises every start on all samples).
         lengthscale: float, or (D,) for ``"ard"``; initial or fixed value.
         signal_var: sigma^2 of eq. 17; initial or fixed value.
         noise_var: sigma_noise^2 of eq. 15; initial or fixed value.
@@ -139,6 +142,8 @@ class GaussianProcess(BaselineModel):
             in units of the standardised target.
         max_exact: above this many samples, use the sparse (SGPR) predictor.
         n_inducing: inducing points of the sparse predictor.
+        hyper_subset: in sparse mode, the hyperparameters are fitted by the exact GP on a
+            random subset of this many samples (each evaluation costs O(subset^3)).
         batch_size: test points per prediction batch.
         max_iter: L-BFGS-B iterations per start.
         dtype: compute dtype (float64 by default; float32 loses accuracy quickly).
@@ -170,12 +175,14 @@ class GaussianProcess(BaselineModel):
         kernel: str = "rbf",
         optimize: bool = True,
         restarts: int = 3,
+        screen_size: int = 1000,
         lengthscale: float | list[float] | None = None,
         signal_var: float | None = None,
         noise_var: float | None = None,
         normalize_y: bool = True,
         max_exact: int = 5000,
         n_inducing: int = 512,
+        hyper_subset: int = 2000,
         batch_size: int = 2048,
         max_iter: int = 200,
         dtype: str = "float64",
@@ -200,12 +207,14 @@ class GaussianProcess(BaselineModel):
         self.kernel = kernel
         self.optimize = bool(optimize)
         self.restarts = int(restarts)
+        self.screen_size = int(screen_size)
         self.lengthscale = lengthscale
         self.signal_var = None if signal_var is None else float(signal_var)
         self.noise_var = None if noise_var is None else float(noise_var)
         self.normalize_y = bool(normalize_y)
         self.max_exact = int(max_exact)
         self.n_inducing = int(n_inducing)
+        self.hyper_subset = int(hyper_subset)
         self.batch_size = int(batch_size)
         self.max_iter = int(max_iter)
         self.dtype = dtype
@@ -291,28 +300,39 @@ class GaussianProcess(BaselineModel):
         sn = self.noise_var if self.noise_var is not None else 0.1
         return np.log(np.concatenate([ls, [sf, sn]]))
 
+    def _lbfgs(
+        self, x: torch.Tensor, y: torch.Tensor, init: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        def fun(t: np.ndarray) -> tuple[float, np.ndarray]:
+            return self._neg_lml(torch.from_numpy(t).to(x), x, y)  # type: ignore[return-value]
+
+        res = scipy.optimize.minimize(
+            fun,
+            np.clip(init, *_LOG_BOUNDS),
+            jac=True,
+            method="L-BFGS-B",
+            bounds=[_LOG_BOUNDS] * init.size,
+            options={"maxiter": self.max_iter},
+        )
+        return res.x, float(res.fun)
+
     def _optimize(self, x: torch.Tensor, y: torch.Tensor) -> np.ndarray:
         theta0 = self._initial_theta(x)
         rng = np.random.default_rng(self.seed)
-        bounds = [_LOG_BOUNDS] * theta0.size
-        best_theta, best_val = theta0, math.inf
-        for start in range(self.restarts):
-            init = theta0 if start == 0 else theta0 + rng.uniform(-1.5, 1.5, theta0.size)
-            init = np.clip(init, *_LOG_BOUNDS)
-
-            def fun(t: np.ndarray) -> tuple[float, np.ndarray]:
-                return self._neg_lml(torch.from_numpy(t).to(x), x, y)  # type: ignore[return-value]
-
-            res = scipy.optimize.minimize(
-                fun,
-                init,
-                jac=True,
-                method="L-BFGS-B",
-                bounds=bounds,
-                options={"maxiter": self.max_iter},
-            )
-            if res.fun < best_val:
-                best_theta, best_val = res.x, float(res.fun)
+        inits = [theta0] + [
+            theta0 + rng.uniform(-1.5, 1.5, theta0.size) for _ in range(self.restarts - 1)
+        ]
+        n = x.shape[0]
+        if len(inits) > 1 and 0 < self.screen_size < n:
+            # screen the starts on a random subset (O(subset^3) per step), then polish the
+            # best of them on all samples: the restarts keep their role of escaping poor
+            # local optima at a fraction of the cost
+            gen = torch.Generator().manual_seed(self.seed + 1)
+            sub = torch.randperm(n, generator=gen)[: self.screen_size].to(x.device)
+            screened = [self._lbfgs(x[sub], y[sub], init) for init in inits]
+            inits = [min(screened, key=lambda r: r[1])[0]]
+        results = [self._lbfgs(x, y, init) for init in inits]
+        best_theta, best_val = min(results, key=lambda r: r[1])
         if not math.isfinite(best_val) or best_val >= 1e25:
             raise ValueError("GaussianProcess: no start gave a positive-definite kernel matrix")
         return best_theta
@@ -341,7 +361,8 @@ class GaussianProcess(BaselineModel):
         gen = torch.Generator().manual_seed(self.seed)
         sparse = n > self.max_exact
         if sparse:
-            subset = torch.randperm(n, generator=gen)[: self.max_exact].to(x.device)
+            subset = torch.randperm(n, generator=gen)[: min(self.hyper_subset, self.max_exact)]
+            subset = subset.to(x.device)
             x_hp, t_hp = x[subset], t[subset]
         else:
             x_hp, t_hp = x, t
