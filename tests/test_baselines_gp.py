@@ -180,3 +180,14 @@ def test_screened_restarts_reach_sklearns_optimum(optimised):
     ours = GaussianProcess("rbf", restarts=3, screen_size=60).fit(xtr, ytr)
     lml_ref = ref.log_marginal_likelihood_value_
     assert ours.log_marginal_likelihood_ >= lml_ref - 0.01 * abs(lml_ref)
+
+
+def test_permuting_the_samples_does_not_change_predictions():
+    x, y = _sine(80)
+    xq = np.random.default_rng(3).uniform(-3, 3, (30, 2))
+    kw = {"optimize": False, "lengthscale": 0.9, "signal_var": 1.1, "noise_var": 0.03}
+    perm = np.random.default_rng(4).permutation(80)
+    m1, s1 = GaussianProcess(**kw).fit(x, y).predict(xq, return_std=True)
+    m2, s2 = GaussianProcess(**kw).fit(x[perm], y[perm]).predict(xq, return_std=True)
+    np.testing.assert_allclose(m2, m1, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(s2, s1, rtol=1e-9, atol=1e-12)

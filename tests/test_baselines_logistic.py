@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from sklearn.datasets import load_breast_cancer, make_classification
 from sklearn.linear_model import LogisticRegression as SkLogisticRegression
 from sklearn.preprocessing import StandardScaler
@@ -98,3 +100,20 @@ def test_bad_inputs_raise():
         model.predict(x[:, :5])
     with pytest.raises(RuntimeError, match="fit"):
         LogisticRegression().predict(x)
+
+
+@settings(max_examples=10, deadline=None)
+@given(scale=st.floats(1e-3, 1e3), seed=st.integers(0, 1000))
+def test_weight_scaling_and_permutation_invariance(scale, seed):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(60, 3))
+    y = (x[:, 0] + rng.normal(size=60) > 0).astype(int)
+    if len(np.unique(y)) < 2:
+        return
+    w = rng.uniform(0.5, 2.0, 60)
+    ref = LogisticRegression(l2=0.1).fit(x, y, sample_weight=w)
+    scaled = LogisticRegression(l2=0.1).fit(x, y, sample_weight=scale * w)
+    perm = rng.permutation(60)
+    permuted = LogisticRegression(l2=0.1).fit(x[perm], y[perm], sample_weight=w[perm])
+    np.testing.assert_allclose(scaled.coef_.numpy(), ref.coef_.numpy(), atol=1e-6)
+    np.testing.assert_allclose(permuted.coef_.numpy(), ref.coef_.numpy(), atol=1e-6)

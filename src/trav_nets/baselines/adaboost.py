@@ -173,20 +173,25 @@ class AdaBoost(BaselineModel):
         rows = torch.arange(k, device=dev)
         feats, thrs, lefts, rights, alphas = [], [], [], [], []
         n_done = 0
+        # preallocated (K, D, N) buffers: fresh K * D * N allocations every round cost
+        # more than the arithmetic on a small machine
+        c = torch.empty(k, d * n, dtype=torch.float32, device=dev)
+        score = torch.empty(k, d, n, dtype=torch.float32, device=dev)
         for _ in range(self.n_rounds):
-            signed = (w * s).to(torch.float32)
-            c = signed.index_select(1, flat).view(k, d, n).cumsum_(-1)  # signed weight left
-            total = c[:, :, -1:]  # (K, 1 or D, 1): the same for every feature
-            score = (total - c).abs_().add_(c.abs()).mul_(valid)  # = 1 - 2 * weighted error
-            best_per_feature = score.amax(-1)  # (K, D)
-            f = best_per_feature.argmax(1)  # (K,)
+            signed = w * s
+            torch.index_select(signed.to(torch.float32), 1, flat, out=c)
+            cv = c.view(k, d, n).cumsum_(-1)  # signed weight left of each split
+            total = cv[:, :1, -1:].clone()  # (K, 1, 1): the same for every feature
+            torch.sub(total, cv, out=score)
+            score.abs_().add_(cv.abs_()).mul_(valid)  # = 1 - 2 * weighted error
+            f = score.amax(-1).argmax(1)  # (K,)
             pos = score[rows, f].argmax(1)  # (K,)
-            left_sum = c[rows, f, pos].double()
-            right_sum = total[rows, 0, 0].double() - left_sum
-            h_left = torch.where(left_sum >= 0, 1.0, -1.0).double()
-            h_right = torch.where(right_sum >= 0, 1.0, -1.0).double()
             thr = mid[f, pos]
             go_left = thr[:, None] >= x[:, f].T  # (K, N)
+            left_sum = (signed * go_left).sum(1)
+            right_sum = signed.sum(1) - left_sum
+            h_left = torch.where(left_sum >= 0, 1.0, -1.0).double()
+            h_right = torch.where(right_sum >= 0, 1.0, -1.0).double()
             h = torch.where(go_left, h_left[:, None], h_right[:, None])
             err = (w * (h != s)).sum(1) / w.sum(1)
             useless = err >= 0.5 - 1e-12
