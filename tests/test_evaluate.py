@@ -1,0 +1,88 @@
+"""evaluate.py on heightmap images, the CLI shorthand, and Table 5 against scikit-learn."""
+
+import importlib.util
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from conftest import ROOT, compose_config
+from trav_nets.eval.compare import compare_on_statistics, table_markdown
+from trav_nets.export import export_predictor, predictor_meta
+from trav_nets.tasks import HeightmapTraversabilityTask
+
+
+def _predictor_file(tmp_path, s=24, res=0.04):
+    task = HeightmapTraversabilityTask(patch_size=s, resolution_m=res).eval()
+    report = export_predictor(
+        task.build_predictor(json.dumps(predictor_meta(s, res, 4))), tmp_path / "pred"
+    )
+    return report["paths"]
+
+
+@pytest.mark.parametrize("fmt", ["ts", "pt2"])
+def test_evaluate_heightmap_image(tmp_path, fmt):
+    from trav_nets.eval.pipeline import evaluate
+
+    rng = np.random.default_rng(0)
+    img = np.cumsum(np.cumsum(rng.normal(size=(90, 90)), 0), 1)
+    img = np.round((img - img.min()) / np.ptp(img) * 255).astype(np.uint8)
+    png = tmp_path / "terrain.png"
+    cv2.imwrite(str(png), img)
+    paths = _predictor_file(tmp_path)
+    cfg = compose_config(
+        "evaluate",
+        [
+            f"predictor_path={paths[fmt]}",
+            f"heightmap.path={png}",
+            "heightmap.size_m=3.6",
+            "heightmap.height_range_m=1.0",
+            "headings=4",
+        ],
+        tmp_path / "eval",
+    )
+    res = evaluate(cfg)
+    info = res["heightmaps"]["terrain.png"]
+    assert info["resolution_m"] == pytest.approx(0.04)
+    assert 0.0 <= info["traversable_fraction_min"] <= 1.0
+    out = tmp_path / "eval" / "run"
+    assert (out / "maps" / "terrain_overview.png").is_file()
+    z = np.load(out / "maps" / "terrain_maps.npz")
+    assert z["probability"].shape[0] == 4
+    assert json.loads((out / "metrics.json").read_text())["heightmaps"]
+
+
+def test_heightmap_shorthand():
+    spec = importlib.util.spec_from_file_location("evaluate_entry", ROOT / "evaluate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    argv = ["evaluate.py", "heightmap=a.png", "heightmap.size_m=10", "predictor_path=p.ts"]
+    assert mod._shorthand(argv) == [
+        "evaluate.py",
+        "heightmap.path=a.png",
+        "heightmap.size_m=10",
+        "predictor_path=p.ts",
+    ]
+
+
+def test_table5_methods_against_direct_sklearn():
+    pytest.importorskip("sklearn")
+    from sklearn.metrics import roc_auc_score
+    from sklearn.neighbors import KNeighborsClassifier
+    from sklearn.preprocessing import StandardScaler
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(600, 6))
+    y = (X[:, 0] + 0.5 * X[:, 3] + 0.3 * rng.normal(size=600) > 0).astype(int)
+    rows = compare_on_statistics(X[:400], y[:400], X[400:], y[400:], max_train=5000)
+    assert {"SVC(C=0.01)", "SVC(C=1)", "SVC(C=100)", "GaussianNB()", "LinearSVC(C=1.0)"} <= set(
+        rows
+    )
+    sc = StandardScaler().fit(X[:400])
+    knn = KNeighborsClassifier(3).fit(sc.transform(X[:400]), y[:400])
+    ref_auc = roc_auc_score(y[400:], knn.predict_proba(sc.transform(X[400:]))[:, 1])
+    assert rows["KNeighborsClassifier(n_neighbors=3)"]["auc"] == pytest.approx(ref_auc, abs=1e-6)
+    assert rows["DummyClassifier(most_frequent)"]["auc"] == pytest.approx(0.5)
+    assert rows["LogisticRegression [trav_nets.baselines]"]["auc"] > 0.9
+    assert "| SVC(C=1) |" in table_markdown(rows, "t")
