@@ -85,7 +85,7 @@ def _gp_data(n: int, d: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return x, f + 0.1 * rng.normal(size=n)
 
 
-def bench_gp(repeats: int) -> list[tuple]:
+def bench_gp(repeats: int, all_starts: bool = False) -> list[tuple]:
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, WhiteKernel
     from sklearn.gaussian_process.kernels import ConstantKernel as C
@@ -120,6 +120,20 @@ def bench_gp(repeats: int) -> list[tuple]:
             f"LML {ref.log_marginal_likelihood_value_:.2f}, RMSE {rmse_ref:.4f}",
         )
     ]
+    if all_starts:  # every start optimised on all samples (no subset screening)
+        t_all, gp_all = best_time(
+            lambda: GaussianProcess("rbf", restarts=3, screen_size=0).fit(xtr, ytr), repeats
+        )
+        m_all = gp_all.predict(xte)
+        rows.append(
+            (
+                "GP as above, all 3 starts on all samples",
+                t_all,
+                t_sk,
+                f"LML {gp_all.log_marginal_likelihood_:.2f}, RMSE {np.sqrt(np.mean((m_all - yte) ** 2)):.4f}",
+                f"LML {ref.log_marginal_likelihood_value_:.2f}, RMSE {rmse_ref:.4f}",
+            )
+        )
     # the sparse predictor against the exact GP with the same hyperparameters
     fixed = {"optimize": False, "lengthscale": float(gp.lengthscale_[0])}
     fixed |= {"signal_var": gp.signal_var_, "noise_var": gp.noise_var_}
@@ -186,9 +200,16 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=1, help="k-means uses at least 5")
     parser.add_argument("--only", default="adaboost,gp,kmeans")
+    parser.add_argument(
+        "--gp-all-starts", action="store_true", help="also time GP without screening"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    benches = {"adaboost": bench_adaboost, "gp": bench_gp, "kmeans": bench_kmeans}
+    benches = {
+        "adaboost": bench_adaboost,
+        "gp": lambda r: bench_gp(r, args.gp_all_starts),
+        "kmeans": bench_kmeans,
+    }
     rows = []
     with threadpool_limits(args.threads):
         for name in args.only.split(","):

@@ -64,8 +64,8 @@ def test_samme_decision_matches_sklearn_multiclass(fitted, name):
     # same Gini stump search and vote weights: the decision values agree closely
     xtr = DATA[name][0]
     ref, samme, _ = fitted[name]
-    agree = (samme.predict(xtr) == ref.predict(xtr)).mean()
-    assert agree > 0.98
+    np.testing.assert_allclose(samme.decision_function(xtr), ref.decision_function(xtr), atol=1e-6)
+    np.testing.assert_array_equal(samme.predict(xtr), ref.predict(xtr))
 
 
 @pytest.mark.parametrize("name", list(DATA))
