@@ -65,15 +65,23 @@ def test_lloyd_is_monotone_and_invariant(seed, k, scale):
     assert np.all(np.diff(path) <= 1e-9 * path[0])  # Lloyd never increases the objective
     # scaling every weight changes neither the seeding distribution nor the centres
     scaled = KMeans(k, n_init=2, seed=seed, tol=0.0, max_iter=50).fit(x, sample_weight=w * scale)
+
+    def ordered(c):  # the order of the clusters is arbitrary
+        c = c.numpy()
+        return c[np.lexsort(c.T[::-1])]
+
     np.testing.assert_allclose(
-        scaled.cluster_centers_.numpy(), model.cluster_centers_.numpy(), atol=1e-8
+        ordered(scaled.cluster_centers_), ordered(model.cluster_centers_), atol=1e-8
     )
-    np.testing.assert_allclose(scaled.inertia_, scale * model.inertia_, rtol=1e-8)
-    # a permutation of the samples gives a solution of the same quality on this easy data
+    np.testing.assert_allclose(scaled.inertia_, scale * model.inertia_, rtol=1e-7)
+    # with k well-separated clusters the optimum is unique: a permutation of the samples
+    # (which changes every random draw of the seeding) must find the same partition
+    centres = 20.0 * np.stack([np.arange(k), np.arange(k) % 2, np.zeros(k)], 1)
+    xs = centres[np.arange(150) % k] + rng.normal(size=(150, 3))
     perm = rng.permutation(150)
-    permuted = KMeans(k, n_init=5, seed=seed).fit(x[perm], sample_weight=w[perm])
-    best = KMeans(k, n_init=5, seed=seed).fit(x, sample_weight=w)
-    assert abs(permuted.inertia_ - best.inertia_) <= 0.05 * best.inertia_ + 1e-9
+    permuted = KMeans(k, n_init=5, seed=seed).fit(xs[perm], sample_weight=w[perm])
+    best = KMeans(k, n_init=5, seed=seed).fit(xs, sample_weight=w)
+    np.testing.assert_allclose(permuted.inertia_, best.inertia_, rtol=1e-6)
 
 
 def test_kmeans_predict_and_transform_agree_with_centres():

@@ -21,7 +21,7 @@ from trav_nets.baselines._validation import (
 )
 from trav_nets.baselines.io import BaselineModel
 
-_CHUNK_ELEMENTS = 1 << 24  # bound on runs * samples * clusters held at once
+_CHUNK_ELEMENTS = 1 << 20  # runs * clusters * samples per block: bounds memory, helps caches
 
 
 def _partial_dist(xt: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
@@ -174,7 +174,9 @@ class KMeans(BaselineModel):
         tol: stop when the squared centre shift is below ``tol`` times the mean
             per-feature variance of X (scikit-learn's convention).
         batch_size: ``None`` for full Lloyd; otherwise mini-batch k-means (Sculley 2010)
-            with batches of this many samples, for millions of pixels.
+            with batches of this many samples, for millions of pixels: as in scikit-learn's
+            ``MiniBatchKMeans``, the ``n_init`` seedings are drawn and compared on a random
+            subset of ``3 * batch_size`` samples and the best one is refined.
         seed: random seed of the seeding and the batch draws.
 
     Attributes after fit:
@@ -232,11 +234,21 @@ class KMeans(BaselineModel):
         x_sq = (xc * xc).sum(1)
         xw1t = torch.cat([w[None, :] * xt, w[None, :]], dim=0)  # (D + 1, N)
         tol = self.tol * float(xc.var(0, unbiased=False).mean())
-        centres = kmeans_plusplus(xt, x_sq, w, self.k, self.n_init, gen)
         path = None
         if self.batch_size is None or self.batch_size >= x.shape[0]:
+            centres = kmeans_plusplus(xt, x_sq, w, self.k, self.n_init, gen)
             centres, n_iter, path = self._lloyd(xt, x_sq, xw1t, centres, tol)
         else:
+            # seed on a subset of 3 batches (scikit-learn's init_size) so that seeding
+            # millions of pixels does not hold runs x candidates x N distances
+            # and, like it, keep the seeding with the lowest inertia on that subset and
+            # run the mini-batch updates once
+            m = min(x.shape[0], max(3 * self.batch_size, 10 * self.k))
+            sub = torch.randperm(x.shape[0], generator=gen, device=x.device)[:m]
+            seeds = kmeans_plusplus(xt[:, sub], x_sq[sub], w[sub], self.k, self.n_init, gen)
+            _, d_sub = _labels(xt[:, sub], x_sq[sub], seeds)
+            best_seed = int((d_sub @ w[sub]).argmin())
+            centres = seeds[best_seed : best_seed + 1]
             centres, n_iter = self._minibatch(xt, x_sq, xw1t, centres, tol, gen)
         labels, d = _labels(xt, x_sq, centres)
         inertia = d @ w
@@ -310,10 +322,15 @@ class KMeans(BaselineModel):
         steps = max(1, self.max_iter * n // bs)
         counts = torch.zeros(r, self.k, dtype=xt.dtype, device=xt.device)
         n_iter = torch.zeros(r, dtype=torch.int64)
-        calm = 0
-        for step in range(steps):
+        # stopping as scikit-learn's MiniBatchKMeans: no improvement of the smoothed batch
+        # inertia for 10 steps; or centres calm (shift below tol) for 10 steps
+        alpha = min(1.0, 2.0 * bs / (n + 1))
+        ewa, best_ewa, no_gain, calm = None, float("inf"), 0, 0
+        for _ in range(steps):
             idx = torch.randint(0, n, (bs,), generator=gen, device=xt.device)
-            sums, _ = _e_step(xt[:, idx], x_sq[idx], xw1t[:, idx], c)
+            wb = xw1t[-1, idx]
+            sums, mind = _e_step(xt[:, idx], x_sq[idx], xw1t[:, idx], c)
+            batch_inertia = float((mind @ wb).min() / wb.sum().clamp_min(tiny))
             cnt = sums[..., -1]
             counts += cnt
             # per-centre rate 1/count: each centre is the running mean of its samples
@@ -323,9 +340,13 @@ class KMeans(BaselineModel):
             shift = float(((new_c - c) ** 2).sum((1, 2)).max())
             c = new_c
             n_iter += 1
-            # stop after 10 consecutive calm steps, once at least one pass has been seen
+            ewa = batch_inertia if ewa is None else (1 - alpha) * ewa + alpha * batch_inertia
+            if ewa < best_ewa:
+                best_ewa, no_gain = ewa, 0
+            else:
+                no_gain += 1
             calm = calm + 1 if shift <= tol else 0
-            if calm >= 10 and (step + 1) * bs >= n:
+            if calm >= 10 or no_gain >= 10:
                 break
         return c, n_iter
 
