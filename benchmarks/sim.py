@@ -152,7 +152,7 @@ def main() -> None:
     for mode, shadows in (("uniform", "no shadows"), ("nonuniform", "shadows")):
         for depth in (False, True):
             label = f"render {'RGB+depth' if depth else 'RGB'}, {shadows}"
-            fps = render_fps(world, robot, mode, depth, 0.08)
+            fps = render_fps(world, robot, mode, depth, ModelOptions().visual_resolution_m)
             ref = render_fps(world, robot, mode, depth, fine, frames=10)
             rows.append(
                 (

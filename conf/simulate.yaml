@@ -9,7 +9,7 @@ defaults:
 runs: 8                 # recordings to generate: indices start .. start + runs - 1
 start: 0                # first index (shards of one data set on several machines)
 seed: 0                 # data-set seed: world and drive of recording i derive from (seed, i)
-duration_s: 45.0        # simulated time per recording, seconds
+duration_s: 40.0        # simulated time per recording, seconds
 runs_per_world: 2       # consecutive recordings sharing one world (alternate lighting on the same terrain)
 lighting: alternate     # uniform | nonuniform | alternate | random
 camera: true            # render RGB + depth frames (rate and size from robot.sensors.camera)
@@ -18,7 +18,7 @@ progress: true
 out: data/sim/${world.name}
 physics:
   timestep_s: 0.005
-  visual_resolution_m: 0.08   # rendered surface; collisions use the world's full resolution
+  visual_resolution_m: 0.10   # rendered surface; collisions use the world's full resolution
   shadow_size: 2048
   texture_max_px: 2048
 

@@ -99,7 +99,7 @@ class ModelOptions:
     """Physics and rendering options of the built model."""
 
     timestep_s: float = 0.005
-    visual_resolution_m: float = 0.08
+    visual_resolution_m: float = 0.10
     shadow_size: int = 2048
     texture_max_px: int = 2048
     camera: dict[str, Any] = field(default_factory=dict)
