@@ -3,7 +3,7 @@
 # simulated straight runs over procedural heightmaps.
 defaults:
   - _self_
-  - data: heightmap_kinematic
+  - data: heightmap_sim
   - model: heightmap_cnn
   - trainer: cpu
   - logger: tensorboard

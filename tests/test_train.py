@@ -176,6 +176,19 @@ def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_override
     )
     evp = evaluate(pcfg)
     assert abs(evp["test/auc"] - results["test/auc"]) <= 1e-5
+    # a folder of recordings: every map is a test map
+    fcfg = compose_config(
+        "evaluate",
+        [
+            f"predictor_path={Path(cfg.paths.output_dir) / 'predictor.ts'}",
+            f"recordings_dir={cfg.data.recordings_dir}",
+            "compare=false",
+            "maps=0",
+        ],
+        tmp_path / "eval_folder",
+    )
+    evf = evaluate(fcfg)
+    assert evf["data"]["test"]["maps"] == 4 and evf["data"]["train"]["samples"] == 0
 
 
 @pytest.mark.slow

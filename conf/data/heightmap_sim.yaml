@@ -5,7 +5,7 @@ _convert_: all
 recordings_dir: ${paths.data_dir}/heightmap_sim
 source: simulator
 simulate:
-  maps: 30
+  maps: 32
   seed: 0
   world: heightmap_mix
   robot: pioneer3at
@@ -13,7 +13,7 @@ simulate:
     type: straight_runs
     speed_m_s: 0.15
     run_duration_s: 10.0
-    runs_per_recording: 50
+    runs_per_recording: 20
   workers: 2
 cache_dir: ${paths.cache_dir}
 patch_size: 60

@@ -3,8 +3,8 @@ _target_: trav_nets.tasks.HeightmapTraversabilityTask
 _convert_: all
 net: heightmap_cnn
 net_kwargs:
-  channels: [8, 16, 32]
-  hidden: 32
+  channels: [16, 32, 32]
+  hidden: 64
   dropout: 0.2
   height_scale_m: 0.1
 patch_size: ${data.patch_size}

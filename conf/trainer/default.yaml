@@ -1,6 +1,6 @@
 _target_: lightning.pytorch.trainer.Trainer
 default_root_dir: ${paths.output_dir}
-max_epochs: 12
+max_epochs: 4
 accelerator: cpu
 devices: 1
 precision: 32

@@ -47,8 +47,8 @@ class HeightmapCNN(nn.Module):
     def __init__(
         self,
         patch_size: int = 60,
-        channels: tuple[int, int, int] = (8, 16, 32),
-        hidden: int = 32,
+        channels: tuple[int, int, int] = (16, 32, 32),
+        hidden: int = 64,
         dropout: float = 0.2,
         height_scale_m: float = 0.1,
     ) -> None:
