@@ -83,29 +83,14 @@ STORAGES = ("mcap", "sqlite3", "ros1")
 
 
 # ---------------------------------------------------------------------------- robot config
-def default_conf_dir() -> Path:
-    """The repository's ``conf`` folder (``<repo>/conf`` next to ``src/``)."""
-    import trav_nets
-
-    return Path(trav_nets.__file__).resolve().parents[2] / "conf"
-
-
 def load_robot_config(name: str, conf_dir: str | Path | None = None) -> dict[str, Any]:
     """Load ``<conf_dir>/robot/<name>.yaml`` as a plain dict (no Hydra needed)."""
-    from omegaconf import OmegaConf
+    from trav_nets.configs import load_robot_config as load
 
-    robot_dir = Path(conf_dir or default_conf_dir()) / "robot"
-    path = robot_dir / f"{name}.yaml"
-    if not path.is_file():
-        have = sorted(p.stem for p in robot_dir.glob("*.yaml")) if robot_dir.is_dir() else []
-        raise RecordingError(f"robot={name!r}: no robot config {path}; robots available: {have}")
-    cfg = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
-    if isinstance(cfg, dict) and "name" not in cfg and isinstance(cfg.get("robot"), dict):
-        cfg = cfg["robot"]
-    if not isinstance(cfg, dict):
-        raise RecordingError(f"robot config {path}: expected a mapping")
-    cfg.setdefault("name", name)
-    return cfg
+    try:
+        return load(name, conf_dir)
+    except (FileNotFoundError, ValueError) as err:
+        raise RecordingError(f"robot={name!r}: {err}") from err
 
 
 def resolve_topics(

@@ -13,7 +13,7 @@ import os
 # MuJoCo fixes its OpenGL platform at import; headless EGL (Mesa llvmpipe) is the default here.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from trav_nets.sim.config import conf_dir, load_robot_config  # noqa: E402
+from trav_nets.configs import conf_dir, load_robot_config  # noqa: E402
 from trav_nets.sim.drivers import DRIVERS, GoalSeeking, StraightRuns, make_driver  # noqa: E402
 from trav_nets.sim.model import Lighting, ModelOptions, build_model  # noqa: E402
 from trav_nets.sim.record import recording_name, simulate_recording, simulate_recordings  # noqa: E402

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from trav_nets.configs import load_robot_config, to_plain
 from trav_nets.geometry import PinholeCamera
-from trav_nets.sim.config import load_robot_config, to_plain
 from trav_nets.sim.drivers import make_driver
 from trav_nets.sim.model import LIGHTING_MODES, Lighting, ModelOptions, build_model
 from trav_nets.sim.rover import Rover

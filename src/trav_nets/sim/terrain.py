@@ -439,8 +439,9 @@ def load_world_config(name: str, conf_dir: str | Path | None = None) -> dict:
 
 
 def _default_conf_dir() -> Path:
-    # src/trav_nets/sim/terrain.py -> repository root
-    return Path(__file__).resolve().parents[3] / "conf" / "world"
+    from trav_nets.configs import conf_dir
+
+    return conf_dir() / "world"
 
 
 _TOP_KEYS = set(DEFAULT_WORLD)

@@ -1,4 +1,4 @@
-"""Finding and loading the project's YAML configs without Hydra.
+"""Finding and loading the project's YAML configs (``conf/``) without Hydra.
 
 Hydra composes these files for the command-line entry points; library users and tests
 load them directly with these helpers.
@@ -19,7 +19,8 @@ def conf_dir() -> Path:
     override = os.environ.get("TRAV_NETS_CONF_DIR")
     if override:
         return Path(override)
-    return Path(__file__).resolve().parents[3] / "conf"
+    # src/trav_nets/configs.py -> the repository root
+    return Path(__file__).resolve().parents[2] / "conf"
 
 
 def load_yaml(path: Path) -> dict[str, Any]:
@@ -37,9 +38,9 @@ def load_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
-def load_group(group: str, name: str) -> dict[str, Any]:
+def load_group(group: str, name: str, conf: str | Path | None = None) -> dict[str, Any]:
     """Load ``conf/<group>/<name>.yaml``, listing the available names when it does not exist."""
-    folder = conf_dir() / group
+    folder = Path(conf or conf_dir()) / group
     path = folder / f"{name}.yaml"
     if not path.is_file():
         names = sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
@@ -47,11 +48,20 @@ def load_group(group: str, name: str) -> dict[str, Any]:
     return load_yaml(path)
 
 
-def load_robot_config(robot: str | Mapping[str, Any]) -> dict[str, Any]:
-    """A robot description: the name of a file in ``conf/robot`` or an already loaded mapping."""
+def load_robot_config(
+    robot: str | Mapping[str, Any], conf: str | Path | None = None
+) -> dict[str, Any]:
+    """A robot description: the name of a file in ``<conf>/robot`` or an already loaded mapping.
+
+    A file may hold the description at the top level or under a ``robot:`` key.
+    """
     if isinstance(robot, Mapping):
         return to_plain(robot)
-    return load_group("robot", robot)
+    cfg = load_group("robot", robot, conf)
+    if "name" not in cfg and isinstance(cfg.get("robot"), dict):
+        cfg = cfg["robot"]
+    cfg.setdefault("name", robot)
+    return cfg
 
 
 def to_plain(cfg: Any) -> Any:
