@@ -1,3 +1,20 @@
-"""trav_nets: terrain traversability learned from a ground robot's own senses."""
+"""trav_nets: terrain traversability learned from a ground robot's own senses.
+
+Data flows top to bottom (docs/frames.md has the frames and units):
+
+- ``sim``: procedural worlds (terrain classes, stones, obstacles, vegetation) and a MuJoCo
+  rover with IMU, wheels, odometry, bumper and RGB-D camera; writes recordings.
+- ``recordings``: the on-disk format of one drive (atomic writer, lazy reader, validator),
+  ROS bag and BorealTC import/export, ``inspect``.
+- ``geometry``: rigid transforms and the pinhole camera.
+- ``labels`` / ``features``: pure functions: self-supervised labels from the robot's own
+  streams, the papers' hand-made features.
+- ``baselines``: the papers' classical learners, checked against scikit-learn.
+- ``data_modules``: cached datasets and LightningDataModules built from recordings.
+- ``nets`` (plain nn.Modules) and ``tasks`` (thin LightningModules): what ``train.py`` fits.
+- ``export``: TorchScript / torch.export predictors with preprocessing and metadata inside.
+- ``eval`` (metrics, tables, figures) and ``maps`` (traversability maps) for ``evaluate.py``.
+- ``configs``: loading ``conf/`` without Hydra.
+"""
 
 __version__ = "0.1.0"
