@@ -197,7 +197,7 @@ def test_train_py_cli_prints_run_directory_last(tiny_data_overrides, tmp_path):
         [
             sys.executable,
             str(ROOT / "train.py"),
-            "debug=fdr",
+            "debug=limit",  # fast_dev_run replaces loggers by a dummy
             f"paths.root_dir={tmp_path}",
             *tiny_data_overrides,
         ],
