@@ -86,3 +86,19 @@ def test_table5_methods_against_direct_sklearn():
     assert rows["DummyClassifier(most_frequent)"]["auc"] == pytest.approx(0.5)
     assert rows["LogisticRegression [trav_nets.baselines]"]["auc"] > 0.9
     assert "| SVC(C=1) |" in table_markdown(rows, "t")
+
+
+def test_binary_metrics_against_sklearn():
+    pytest.importorskip("sklearn")
+    from sklearn.metrics import accuracy_score, balanced_accuracy_score, f1_score, roc_auc_score
+
+    from trav_nets.eval import binary_metrics
+
+    rng = np.random.default_rng(1)
+    y = (rng.random(500) < 0.75).astype(int)
+    p = np.clip(0.3 * y + rng.random(500) * 0.7, 0, 1)
+    m = binary_metrics(p, y)
+    assert m["auc"] == pytest.approx(roc_auc_score(y, p), abs=1e-6)
+    assert m["acc"] == pytest.approx(accuracy_score(y, p >= 0.5), abs=1e-6)
+    assert m["bacc"] == pytest.approx(balanced_accuracy_score(y, p >= 0.5), abs=1e-6)
+    assert m["f1"] == pytest.approx(f1_score(y, p >= 0.5), abs=1e-6)

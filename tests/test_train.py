@@ -151,7 +151,7 @@ def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_override
         tmp_path / "eval",
     )
     ev = evaluate(ecfg)
-    for key in ("test/auc", "test/acc", "test/f1", "test/ap", "test/loss"):
+    for key in ("test/auc", "test/acc", "test/bacc", "test/f1", "test/ap", "test/loss"):
         assert abs(ev[key] - results[key]) <= 1e-6, key
     out = Path(ecfg.paths.output_dir)
     for name in (

@@ -1,5 +1,5 @@
 """Metrics, paper-style tables and figures."""
 
-from trav_nets.eval.metrics import binary_metrics
+from trav_nets.eval.metrics import BinaryBalancedAccuracy, binary_metrics
 
-__all__ = ["binary_metrics"]
+__all__ = ["BinaryBalancedAccuracy", "binary_metrics"]

@@ -67,8 +67,8 @@ def compare_on_statistics(
 ) -> dict[str, dict[str, float]]:
     """AUC and accuracy of every Table 5 method trained on (X_train, y_train) (N, 6).
 
-    Accuracy uses each method's own decision (``predict``); AUC its score
-    (probability or decision function).
+    Accuracy and balanced accuracy (mean of the per-class recalls) use each method's own
+    decision (``predict``); AUC its score (probability or decision function).
     """
     rng = np.random.default_rng(seed)
     if len(y_train) > max_train:
@@ -91,15 +91,24 @@ def compare_on_statistics(
         # ranks keep the AUC of any score (decision functions too) without float32 saturation
         ranks = torch.as_tensor(scipy.stats.rankdata(s) / len(s), dtype=torch.float64)
         auc = binary_metrics(ranks, y)["auc"]
-        acc = float((pred.astype(int) == y_test.astype(int)).mean())
-        rows[name] = {"auc": auc, "acc": acc}
+        yt, yp = y_test.astype(int), pred.astype(int)
+        acc = float((yp == yt).mean())
+        bacc = float(np.mean([(yp[yt == c] == c).mean() for c in (0, 1) if (yt == c).any()]))
+        rows[name] = {"auc": auc, "acc": acc, "bacc": bacc}
         log.info("%-40s AUC %.3f  accuracy %.3f", name, auc, acc)
     return rows
 
 
 def table_markdown(rows: dict[str, dict[str, float]], title: str) -> str:
-    """Markdown table METHOD | AUC | ACCURACY (seed 004's Table 5 layout)."""
-    lines = [f"### {title}", "", "| method | AUC | accuracy |", "|---|---|---|"]
+    """Markdown table METHOD | AUC | ACCURACY (seed 004's Table 5 layout) | balanced accuracy."""
+    lines = [
+        f"### {title}",
+        "",
+        "| method | AUC | accuracy | balanced accuracy |",
+        "|---|---|---|---|",
+    ]
     for name, r in rows.items():
-        lines.append(f"| {name} | {r['auc']:.3f} | {r['acc']:.3f} |")
+        lines.append(
+            f"| {name} | {r['auc']:.3f} | {r['acc']:.3f} | {r.get('bacc', float('nan')):.3f} |"
+        )
     return "\n".join(lines) + "\n"

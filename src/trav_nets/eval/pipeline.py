@@ -128,7 +128,13 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             p_test = _predict(pred_fn, x_test)
             results.update(binary_metrics(p_test, y_test, prefix="test/"))
         results["data"] = dm.summary()
-        rows = {f"{name} [{kind}]": {"auc": results["test/auc"], "acc": results["test/acc"]}}
+        rows = {
+            f"{name} [{kind}]": {
+                "auc": results["test/auc"],
+                "acc": results["test/acc"],
+                "bacc": results["test/bacc"],
+            }
+        }
         curves = {name: (p_test, y_test)}
         train = dm.datasets.get("train")
         if cfg.get("compare", True) and train is not None and len(train) > 0:

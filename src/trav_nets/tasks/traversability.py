@@ -31,6 +31,7 @@ from torchmetrics.classification import (
 )
 
 from trav_nets import baselines
+from trav_nets.eval.metrics import BinaryBalancedAccuracy
 from trav_nets.export.predictor import (
     CNNScorer,
     HeightmapPatchPredictor,
@@ -48,6 +49,7 @@ def _metrics() -> MetricCollection:
         {
             "auc": BinaryAUROC(),
             "acc": BinaryAccuracy(),
+            "bacc": BinaryBalancedAccuracy(),
             "f1": BinaryF1Score(),
             "ap": BinaryAveragePrecision(),
         }
