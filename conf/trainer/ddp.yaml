@@ -6,4 +6,5 @@ accelerator: auto
 strategy: ddp
 devices: auto
 num_nodes: 1
-sync_batchnorm: true
+# set sync_batchnorm=true on GPUs to share batch-norm statistics (not supported on CPU)
+sync_batchnorm: false

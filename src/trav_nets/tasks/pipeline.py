@@ -13,6 +13,7 @@ import torch
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import TensorBoardLogger
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 
 from trav_nets.export import export_predictor, predictor_meta
@@ -152,7 +153,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
 
 def print_summary(results: dict[str, Any], run_dir: Path) -> None:
-    """What a user wants to read at the end of ``train.py``; the last line names the run directory."""
+    """What a user wants to read at the end of ``train.py``; the last line names the run directory.
+
+    Printed by the global-zero process only (DDP runs one process per device).
+    """
+    if rank_zero_only.rank != 0:
+        return
     tests = {k: v for k, v in results.items() if k.startswith("test/")}
     if tests:
         print("test metrics (held-out maps):")
