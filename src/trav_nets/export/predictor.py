@@ -87,6 +87,8 @@ class HeightmapPatchPredictor(nn.Module):
         self.resolution_m = float(resolution_m)
         self.stride = int(stride)
         self.meta_json = str(meta_json)
+        # a deployed predictor is inference only: outputs carry no autograd graph
+        self.requires_grad_(False)
 
     def _check(self, heights: torch.Tensor, name: str, square: bool) -> None:
         s = self.patch_size
