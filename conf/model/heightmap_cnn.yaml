@@ -13,3 +13,5 @@ lr: 3.0e-3
 weight_decay: 1.0e-4
 pos_weight: auto
 flip_augment: true
+# height noise (std drawn per patch in [0, 5 mm]): robustness to noisy, quantised real maps
+noise_augment_m: 0.005

@@ -136,6 +136,9 @@ class HeightmapTraversabilityTask(_BinaryTask):
         pos_weight: BCE weight of positives: "auto" (negatives / positives of the training
             split, read from the data module), a number, or None.
         flip_augment: mirror patches left-right at random during training.
+        noise_augment_m: during training, add Gaussian height noise with a standard
+            deviation drawn per patch in [0, noise_augment_m] (real elevation maps are
+            noisy and quantised: 8-bit maps of a 3 m range step by 1.2 cm); 0 disables.
     """
 
     def __init__(
@@ -148,6 +151,7 @@ class HeightmapTraversabilityTask(_BinaryTask):
         weight_decay: float = 1e-4,
         pos_weight: float | str | None = "auto",
         flip_augment: bool = True,
+        noise_augment_m: float = 0.0,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -175,6 +179,9 @@ class HeightmapTraversabilityTask(_BinaryTask):
         if self.hparams.flip_augment:
             flip = torch.rand(x.shape[0], device=x.device) < 0.5
             x = torch.where(flip[:, None, None, None], x.flip(2), x)
+        if self.hparams.noise_augment_m > 0:
+            sigma = torch.rand(x.shape[0], 1, 1, 1, device=x.device) * self.hparams.noise_augment_m
+            x = x + sigma * torch.randn_like(x)
         logits = self(x)
         loss = F.binary_cross_entropy_with_logits(logits, y, pos_weight=self.pos_weight_value)
         self.train_metrics.update(torch.sigmoid(logits.detach()), y.long())
