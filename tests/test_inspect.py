@@ -205,7 +205,7 @@ def test_cli_bag_round_trip(tmp_path: Path, capsys):
         )
         == 2
     )
-    assert "robots available: ['testbot']" in capsys.readouterr().err
+    assert "no robot config named 'nobot'" in (err := capsys.readouterr().err) and "available: ['testbot']" in err
 
 
 def test_module_help_lists_commands():

@@ -11,3 +11,4 @@ capsize_deg: 60.0
 clearance_m: 0.5
 max_start_slope_deg: 90.0    # start anywhere (the labels decide what is traversable)
 edge_margin_m: 0.4
+min_judged_s: 2.0            # a run cut by the map edge before this is "unknown"

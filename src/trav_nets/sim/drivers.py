@@ -129,13 +129,14 @@ class Driver:
             return "stuck"
         return None
 
-    def _near_edge(self, rover: Any, xy: np.ndarray) -> bool:
+    def _near_edge(self, rover: Any, xy: np.ndarray, extra_m: float = 0.0) -> bool:
         w = rover.world
-        lo = np.asarray(w.origin_xy) + self.edge_margin_m
+        margin = self.edge_margin_m + extra_m
+        lo = np.asarray(w.origin_xy) + margin
         hi = (
             np.asarray(w.origin_xy)
             + (np.array(w.heights.shape[::-1]) - 1) * w.resolution_m
-            - self.edge_margin_m
+            - margin
         )
         return bool(np.any(xy < lo) or np.any(xy > hi))
 
@@ -251,6 +252,7 @@ class StraightRuns(Driver):
         self.runs = int(self.cfg.get("runs_per_recording", 50))
         self.clearance = float(self.cfg.get("clearance_m", 0.5))
         self.max_slope_deg = float(self.cfg.get("max_start_slope_deg", 90.0))
+        self.min_judged_s = float(self.cfg.get("min_judged_s", 2.0))
         self._run_start = 0.0
         self._started = 0
 
@@ -261,7 +263,11 @@ class StraightRuns(Driver):
         if self._started >= self.runs:
             self.done = True
             return
-        x, y, yaw = self._start_pose(rover, self.clearance, self.max_slope_deg)
+        # Start at least a metre inside the edge margin, so no run ends before it began.
+        for _ in range(20):
+            x, y, yaw = self._start_pose(rover, self.clearance, self.max_slope_deg)
+            if not self._near_edge(rover, np.array([x, y]), extra_m=1.0):
+                break
         rover.place(x, y, yaw)
         self._run_start = rover.t + self.settle_s
         self._started += 1
@@ -280,21 +286,25 @@ class StraightRuns(Driver):
             outcome = "capsized"
         elif self.monitor.update(t, p[:2]):
             outcome = "stuck"
-        elif self._near_edge(rover, p[:2]) or t - self._open["t_start"] >= self.run_duration - 1e-9:
+        elif t - self._open["t_start"] >= self.run_duration - 1e-9:
             outcome = self._run_outcome(rover)
+        elif self._near_edge(rover, p[:2]):
+            outcome = self._run_outcome(rover, cut_short=True)
         if outcome is not None:
             self._close_segment(rover, outcome)
             self._place(rover)
             return 0.0, 0.0
         return self.speed, 0.0
 
-    def _run_outcome(self, rover: Any) -> str:
+    def _run_outcome(self, rover: Any, cut_short: bool = False) -> str:
         seg = self._open
         p, _ = rover.pose()
         heading = np.array([np.cos(seg["start_yaw"]), np.sin(seg["start_yaw"])])
         advance = float((p[:2] - np.asarray(seg["start_xy"])) @ heading)
-        expected = self.speed * (rover.t - seg["t_start"])
-        return "reached" if advance >= 0.5 * expected else "stuck"
+        elapsed = rover.t - seg["t_start"]
+        if cut_short and elapsed < self.min_judged_s:
+            return "unknown"  # ended (at the map edge) too early to tell
+        return "reached" if advance >= 0.5 * self.speed * elapsed else "stuck"
 
     def _end_of_time_outcome(self, rover: Any) -> str:
         return self._run_outcome(rover)
