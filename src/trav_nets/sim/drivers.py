@@ -6,8 +6,12 @@ straight run) and records each segment's outcome:
 
 - ``reached``: the goal was reached (straight runs: the run ended without failing);
 - ``stuck``: no progress within the progress window;
-- ``capsized``: roll or pitch beyond the configured limit (the recording ends);
-- ``timeout``: the time limit passed while still making progress.
+- ``capsized``: roll or pitch beyond the configured limit (goal drivers end the recording;
+  straight runs place the rover for the next run);
+- ``timeout``: the time limit passed while still making progress;
+- ``unknown``: a straight run cut short by the map edge before ``min_judged_s``.
+
+The outcome names are ``trav_nets.recordings.OUTCOMES``.
 """
 
 from __future__ import annotations
@@ -19,8 +23,6 @@ from typing import Any
 import numpy as np
 
 from trav_nets.geometry import quat_to_yaw
-
-OUTCOMES = ("reached", "stuck", "capsized", "timeout")
 
 
 def _wrap(angle: float) -> float:
@@ -73,17 +75,22 @@ class Driver:
         raise NotImplementedError
 
     def _start_pose(
-        self, rover: Any, clearance_m: float, max_slope_deg: float = 15.0
+        self, rover: Any, clearance_m: float, max_slope_deg: float = 15.0, edge_extra_m: float = 0.0
     ) -> tuple[float, float, float]:
-        """``start_pose: [x, y, yaw]`` from the config (used once), else a random free pose."""
+        """``start_pose: [x, y, yaw]`` from the config (used once), else a random free pose at
+        least ``edge_extra_m`` inside the edge margin (up to 20 draws)."""
         pose = self.cfg.pop("start_pose", None)
         if pose is not None:
             if len(pose) != 3:
                 raise ValueError(f"driver.start_pose must be [x, y, yaw_rad], got {pose}")
             return float(pose[0]), float(pose[1]), float(pose[2])
-        return rover.world.sample_free_pose(
-            self.rng, clearance_m=clearance_m, max_slope_deg=max_slope_deg
-        )
+        for _ in range(20):
+            x, y, yaw = rover.world.sample_free_pose(
+                self.rng, clearance_m=clearance_m, max_slope_deg=max_slope_deg
+            )
+            if not self._near_edge(rover, np.array([x, y]), extra_m=edge_extra_m):
+                break
+        return x, y, yaw
 
     def command(self, rover: Any) -> tuple[float, float]:
         raise NotImplementedError
@@ -154,14 +161,14 @@ class GoalSeeking(Driver):
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
         super().__init__(config, rng)
-        self.speed = float(self.cfg.get("speed_m_s", 0.4))
+        self.speed_m_s = float(self.cfg.get("speed_m_s", 0.4))
         d = self.cfg.get("goal_distance_m", 4.0)
-        self.goal_range = (float(d), float(d)) if np.isscalar(d) else (float(d[0]), float(d[1]))
-        self.goal_radius = float(self.cfg.get("goal_radius_m", 0.3))
-        self.time_limit = float(self.cfg.get("time_limit_s", 20.0))
+        self.goal_range_m = (float(d), float(d)) if np.isscalar(d) else (float(d[0]), float(d[1]))
+        self.goal_radius_m = float(self.cfg.get("goal_radius_m", 0.3))
+        self.time_limit_s = float(self.cfg.get("time_limit_s", 20.0))
         self.max_goals = int(self.cfg.get("goals", 1))
         self.heading_gain = float(self.cfg.get("heading_gain", 2.0))
-        self.max_yaw_rate = float(self.cfg.get("max_yaw_rate_rad_s", 1.2))
+        self.max_yaw_rate_rad_s = float(self.cfg.get("max_yaw_rate_rad_s", 1.2))
         self.recovery_s = float(self.cfg.get("recovery_s", 1.5))
         self.settle_s = float(self.cfg.get("settle_s", 0.5))
         self.goal: np.ndarray | None = None
@@ -181,7 +188,7 @@ class GoalSeeking(Driver):
         p, q = rover.pose()
         yaw = float(quat_to_yaw(q))
         for _ in range(50):
-            dist = self.rng.uniform(*self.goal_range)
+            dist = self.rng.uniform(*self.goal_range_m)
             # The first goal (and seed 004's single goal) lies straight ahead.
             ang = (
                 yaw
@@ -197,7 +204,9 @@ class GoalSeeking(Driver):
                 + 0.5 * (np.array(rover.world.heights.shape[::-1]) - 1) * rover.world.resolution_m
             )
         self.goal = goal
-        self._open_segment(rover, goal_xy=[float(goal[0]), float(goal[1])], speed_m_s=self.speed)
+        self._open_segment(
+            rover, goal_xy=[float(goal[0]), float(goal[1])], speed_m_s=self.speed_m_s
+        )
 
     def command(self, rover: Any) -> tuple[float, float]:
         if self.done:
@@ -208,15 +217,15 @@ class GoalSeeking(Driver):
                 return 0.0, 0.0
             self._next_goal(rover, first=True)
         if t < self._recover_until:
-            return -0.5 * self.speed, 0.0
+            return -0.5 * self.speed_m_s, 0.0
         p, q = rover.pose()
         to_goal = self.goal - p[:2]
         outcome = None
-        if float(np.linalg.norm(to_goal)) < self.goal_radius:
+        if float(np.linalg.norm(to_goal)) < self.goal_radius_m:
             outcome = "reached"
         else:
             outcome = self._failure(rover)
-            if outcome is None and t - self._open["t_start"] > self.time_limit:
+            if outcome is None and t - self._open["t_start"] > self.time_limit_s:
                 outcome = "timeout"
         if outcome is not None:
             self._close_segment(rover, outcome)
@@ -228,9 +237,11 @@ class GoalSeeking(Driver):
             self._next_goal(rover)
             return 0.0, 0.0
         err = _wrap(np.arctan2(to_goal[1], to_goal[0]) - float(quat_to_yaw(q)))
-        omega = float(np.clip(self.heading_gain * err, -self.max_yaw_rate, self.max_yaw_rate))
+        omega = float(
+            np.clip(self.heading_gain * err, -self.max_yaw_rate_rad_s, self.max_yaw_rate_rad_s)
+        )
         # Slow down for sharp turns so the rover turns nearly in place.
-        v = self.speed * max(0.0, float(np.cos(err))) ** 2
+        v = self.speed_m_s * max(0.0, float(np.cos(err))) ** 2
         return v, omega
 
 
@@ -246,11 +257,11 @@ class StraightRuns(Driver):
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
         super().__init__(config, rng)
-        self.speed = float(self.cfg.get("speed_m_s", 0.15))
-        self.run_duration = float(self.cfg.get("run_duration_s", 10.0))
+        self.speed_m_s = float(self.cfg.get("speed_m_s", 0.15))
+        self.run_duration_s = float(self.cfg.get("run_duration_s", 10.0))
         self.settle_s = float(self.cfg.get("settle_s", 0.5))
         self.runs = int(self.cfg.get("runs_per_recording", 50))
-        self.clearance = float(self.cfg.get("clearance_m", 0.5))
+        self.clearance_m = float(self.cfg.get("clearance_m", 0.5))
         self.max_slope_deg = float(self.cfg.get("max_start_slope_deg", 90.0))
         self.min_judged_s = float(self.cfg.get("min_judged_s", 2.0))
         self._run_start = 0.0
@@ -263,11 +274,7 @@ class StraightRuns(Driver):
         if self._started >= self.runs:
             self.done = True
             return
-        # Start at least a metre inside the edge margin, so no run ends before it began.
-        for _ in range(20):
-            x, y, yaw = self._start_pose(rover, self.clearance, self.max_slope_deg)
-            if not self._near_edge(rover, np.array([x, y]), extra_m=1.0):
-                break
+        x, y, yaw = self._start_pose(rover, self.clearance_m, self.max_slope_deg, edge_extra_m=1.0)
         rover.place(x, y, yaw)
         self._run_start = rover.t + self.settle_s
         self._started += 1
@@ -279,14 +286,14 @@ class StraightRuns(Driver):
         if t < self._run_start - 1e-9:
             return 0.0, 0.0
         if self._open is None:
-            self._open_segment(rover, speed_m_s=self.speed)
+            self._open_segment(rover, speed_m_s=self.speed_m_s)
         p, _ = rover.pose()
         outcome = None
         if rover.tilt_deg() > self.capsize_deg:
             outcome = "capsized"
         elif self.monitor.update(t, p[:2]):
             outcome = "stuck"
-        elif t - self._open["t_start"] >= self.run_duration - 1e-9:
+        elif t - self._open["t_start"] >= self.run_duration_s - 1e-9:
             outcome = self._run_outcome(rover)
         elif self._near_edge(rover, p[:2]):
             outcome = self._run_outcome(rover, cut_short=True)
@@ -294,7 +301,7 @@ class StraightRuns(Driver):
             self._close_segment(rover, outcome)
             self._place(rover)
             return 0.0, 0.0
-        return self.speed, 0.0
+        return self.speed_m_s, 0.0
 
     def _run_outcome(self, rover: Any, cut_short: bool = False) -> str:
         seg = self._open
@@ -304,7 +311,7 @@ class StraightRuns(Driver):
         elapsed = rover.t - seg["t_start"]
         if cut_short and elapsed < self.min_judged_s:
             return "unknown"  # ended (at the map edge) too early to tell
-        return "reached" if advance >= 0.5 * self.speed * elapsed else "stuck"
+        return "reached" if advance >= 0.5 * self.speed_m_s * elapsed else "stuck"
 
     def _end_of_time_outcome(self, rover: Any) -> str:
         return self._run_outcome(rover)
@@ -318,10 +325,18 @@ DRIVERS: dict[str, type[Driver]] = {
 
 
 def make_driver(config: Mapping[str, Any], rng: np.random.Generator) -> Driver:
-    """Instantiate the driver named by ``config['type']``."""
+    """Instantiate the driver named by ``config['type']``.
+
+    Keys missing from ``config`` take their values from ``conf/driver/<type>.yaml``, so the
+    documented defaults hold for every caller (simulate.py, data modules, library users).
+    """
+    from trav_nets.configs import conf_dir, load_group
+
     kind = config.get("type")
     if kind not in DRIVERS:
         raise ValueError(f"driver.type '{kind}' unknown; expected one of {sorted(DRIVERS)}")
+    if (conf_dir() / "driver" / f"{kind}.yaml").is_file():
+        config = {**load_group("driver", kind), **config}
     driver = DRIVERS[kind](config, rng)
     driver.name = kind
     return driver

@@ -9,7 +9,6 @@ and depth see it while the rover drives through it.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -182,7 +181,7 @@ def _png_bytes(rgb: np.ndarray) -> bytes:
     ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     if not ok:
         raise RuntimeError("could not encode the terrain texture as PNG")
-    return io.BytesIO(buf.tobytes()).getvalue()
+    return buf.tobytes()
 
 
 @dataclass

@@ -11,7 +11,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from trav_nets.geometry import quat_to_matrix
+from trav_nets.geometry import quat_to_matrix, yaw_to_quat
 from trav_nets.sim.model import BuiltModel
 
 
@@ -47,24 +47,11 @@ class Rover:
         q = self.data.qpos[self.built.free_qpos : self.built.free_qpos + 7]
         return q[:3].copy(), q[3:].copy()
 
-    def velocity_base(self) -> tuple[np.ndarray, np.ndarray]:
-        """Linear velocity of the base origin in the world frame (3,) and angular velocity in base (3,)."""
-        v = self.data.qvel[self.built.free_dof : self.built.free_dof + 6]
-        # MuJoCo's free joint: linear velocity in world frame, angular velocity in body frame.
-        return v[:3].copy(), v[3:].copy()
-
     def tilt_deg(self) -> float:
         """Angle between the base z axis and world up, degrees (covers roll and pitch)."""
         _, q = self.pose()
         z = quat_to_matrix(q)[:, 2]
         return float(np.degrees(np.arccos(np.clip(z[2], -1.0, 1.0))))
-
-    def roll_pitch_deg(self) -> tuple[float, float]:
-        _, q = self.pose()
-        R = quat_to_matrix(q)
-        pitch = np.degrees(np.arcsin(np.clip(-R[2, 0], -1, 1)))
-        roll = np.degrees(np.arctan2(R[2, 1], R[2, 2]))
-        return float(roll), float(pitch)
 
     def wheel_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Wheel angles (4,) rad and speeds (4,) rad/s, order fl, fr, rl, rr, positive = forward."""
@@ -86,20 +73,8 @@ class Rover:
     def update_wheel_friction(self) -> None:
         """Give each wheel the friction of the terrain class under it."""
         xy = self.data.geom_xpos[self.built.wheel_geoms, :2]
-        w = self.world
-        j = np.clip(
-            np.rint((xy[:, 0] - w.origin_xy[0]) / w.resolution_m).astype(int),
-            0,
-            w.class_map.shape[1] - 1,
-        )
-        i = np.clip(
-            np.rint((xy[:, 1] - w.origin_xy[1]) / w.resolution_m).astype(int),
-            0,
-            w.class_map.shape[0] - 1,
-        )
-        self.model.geom_friction[self.built.wheel_geoms, 0] = self._friction_by_class[
-            w.class_map[i, j]
-        ]
+        classes = self.world.class_at(xy[:, 0], xy[:, 1])
+        self.model.geom_friction[self.built.wheel_geoms, 0] = self._friction_by_class[classes]
 
     # -- placement -----------------------------------------------------------------------
     def place(self, x: float, y: float, yaw: float, drop_m: float = 0.005) -> None:
@@ -116,7 +91,7 @@ class Rover:
         # Start level, at the highest point of the footprint, so nothing starts inside the ground.
         qadr = self.built.free_qpos
         self.data.qpos[qadr : qadr + 3] = (x, y, z)
-        self.data.qpos[qadr + 3 : qadr + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        self.data.qpos[qadr + 3 : qadr + 7] = yaw_to_quat(yaw)
         self.data.qvel[:] = 0.0
         self.data.qacc_warmstart[:] = 0.0
         self.command(0.0, 0.0)

@@ -119,12 +119,6 @@ class Sensors:
         self._odo_last_pos: np.ndarray | None = None
         self._step = 0
 
-    def reset_odometry(self) -> None:
-        """Odometry restarts at the origin of its own frame (as after a robot reboot)."""
-        self._odo_xy[:] = 0.0
-        self._odo_yaw = 0.0
-        self._odo_last_pos = None
-
     def after_step(self) -> None:
         """Call after every physics step; samples the sensors that are due."""
         rv = self.rover
