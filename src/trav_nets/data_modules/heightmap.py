@@ -51,7 +51,8 @@ def ensure_recordings(
     """Recordings in ``recordings_dir``, simulating them first when there are none."""
     recordings_dir = Path(recordings_dir)
     if recordings_dir.is_dir():
-        found = list_recordings(recordings_dir, problems=[])
+        # Sub-folders that are not recordings are reported (warning), never silently dropped.
+        found = list_recordings(recordings_dir)
         if found:
             return found
     if not simulate:
@@ -97,7 +98,7 @@ def ensure_recordings(
         )
     else:
         raise ValueError(f"data.source={source!r}: expected 'simulator' or 'kinematic'")
-    return list_recordings(recordings_dir, problems=[])
+    return list_recordings(recordings_dir)
 
 
 def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dict[str, np.ndarray]:
@@ -296,9 +297,14 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         """Hash of everything the built tensors depend on."""
         recs = []
         for p in paths:
+            # Sizes of every file, plus the content of the small metadata files (a re-simulated
+            # recording with the same file sizes still changes its recording.json).
             files = sorted(
                 (f.relative_to(p).as_posix(), f.stat().st_size) for f in p.rglob("*") if f.is_file()
             )
+            for meta in ("recording.json", "truth/world.json"):
+                if (p / meta).is_file():
+                    files.append([meta, hashlib.sha1((p / meta).read_bytes()).hexdigest()])
             recs.append([p.name, files])
         blob = {
             "version": BUILD_VERSION,

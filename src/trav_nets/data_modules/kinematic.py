@@ -175,22 +175,26 @@ def write_kinematic_recordings(
         yaw = np.concatenate(yaw_all)
         z = _height(h, resolution_m, xy[:, 0], xy[:, 1])
         pose = np.column_stack([xy, z, yaw_to_quat(yaw)])
-        w = RecordingWriter(
-            out_dir, name, robot=ROBOT, source="sim", meta={"generator": "kinematic"}
-        )
-        w.set_calibration(camera=None)
-        w.add_stream("pose", t_arr, pose, rate_hz=50.0)
-        w.set_segments(segments)
         zeros = np.zeros_like(h, dtype=np.uint8)
-        w.set_truth(
-            heights=h,
-            heights_macro=h,
-            class_map=zeros,
-            obstacle_map=zeros,
-            resolution_m=resolution_m,
-            origin_xy=(0.0, 0.0),
-            classes={0: "ground"},
-            world={"name": "kinematic_procedural", "seed": [seed, m], "config": {"size_m": size_m}},
-        )
-        paths.append(w.close())
+        with RecordingWriter(
+            out_dir, name, robot=ROBOT, source="kinematic", meta={"generator": "kinematic"}
+        ) as w:
+            w.set_calibration(camera=None)
+            w.add_stream("pose", t_arr, pose, rate_hz=50.0)
+            w.set_segments(segments)
+            w.set_truth(
+                heights=h,
+                heights_macro=h,
+                class_map=zeros,
+                obstacle_map=zeros,
+                resolution_m=resolution_m,
+                origin_xy=(0.0, 0.0),
+                classes={0: "ground"},
+                world={
+                    "name": "kinematic_procedural",
+                    "seed": [seed, m],
+                    "config": {"size_m": size_m},
+                },
+            )
+        paths.append(w.final_path)
     return paths

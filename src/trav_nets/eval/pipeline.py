@@ -191,7 +191,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 pred_fn, heights, res, (0.0, 0.0), int(cfg.headings), meta=meta
             )
             files = save_map_outputs(heights, res, (0.0, 0.0), maps, out / "maps", p.stem)
-            frac = float(np.nanmean(maps.minimum >= 0.5))
+            known = maps.minimum[np.isfinite(maps.minimum)]  # NaN: too close to the map edge
+            frac = float((known >= 0.5).mean()) if known.size else float("nan")
             results["heightmaps"][p.name] = {
                 "resolution_m": res,
                 "traversable_fraction_min": frac,

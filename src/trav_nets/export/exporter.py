@@ -17,6 +17,7 @@ import contextlib
 import datetime as _dt
 import json
 import logging
+import os
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -146,8 +147,10 @@ def export_predictor(
         big = x[:1].repeat(1, 1, 2, 2) if x.shape[0] else example_patches(s, 1).repeat(1, 1, 2, 2)
         ref_dense = predictor.dense(big)
     report: dict[str, Any] = {"paths": {}, "max_abs_diff": {}, "skipped": {}}
+    # Each file is written under a temporary name, loaded back and checked; only predictors
+    # within tolerance are renamed into place, so a failed export never leaves a wrong file.
     if "ts" in formats:
-        path = out_dir / f"{name}.ts"
+        path = out_dir / f".tmp-{name}.ts"
         scripted = script_quietly(predictor)
         with quiet_jit():
             torch.jit.save(scripted, str(path), _extra_files={"meta.json": meta_json})
@@ -156,7 +159,7 @@ def export_predictor(
             d = max(_max_abs(loaded(x), ref), _max_abs(loaded.dense(big), ref_dense))
         report["paths"]["ts"], report["max_abs_diff"]["ts"] = str(path), d
     if "pt2" in formats:
-        path = out_dir / f"{name}.pt2"
+        path = out_dir / f".tmp-{name}.pt2"
         try:
             batch = torch.export.Dim("batch", min=1, max=1 << 20)
             with torch.no_grad():
@@ -191,10 +194,16 @@ def export_predictor(
     for fmt, d in report["max_abs_diff"].items():
         log.info("export %s: max abs difference to eager %.3g", fmt, d)
         if not d <= tolerance:
+            for tmp in report["max_abs_diff"]:
+                Path(report["paths"][tmp]).unlink(missing_ok=True)
             raise ExportParityError(
-                f"{report['paths'][fmt]}: exported predictor differs from the eager model by {d:.3g} "
-                f"(tolerance {tolerance:g})"
+                f"{out_dir / (name + '.' + fmt)}: exported predictor differs from the eager model by {d:.3g} "
+                f"(tolerance {tolerance:g}); nothing was written"
             )
+    for fmt in report["max_abs_diff"]:
+        final = out_dir / f"{name}.{fmt}"
+        os.replace(report["paths"][fmt], final)
+        report["paths"][fmt] = str(final)
     return report
 
 
