@@ -6,8 +6,8 @@ from omegaconf import DictConfig
 
 @hydra.main(config_path="conf", config_name="simulate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from trav_nets.sim import simulate_recordings
     from trav_nets.configs import to_plain
+    from trav_nets.sim import simulate_recordings
 
     world = to_plain(cfg.world)
     world.setdefault("name", cfg.world.get("name", "world"))

@@ -425,7 +425,8 @@ def test_load_robot_config(tmp_path: Path):
     assert robot["wheel_radius_m"] == 0.1 and resolve_topics(robot)["imu"] == "/rover/imu"
     assert resolve_topics(robot)["odometry"] == "/odom"  # defaults fill the rest
     with pytest.raises(
-        RecordingError, match=r"robot='husky': no robot config named 'husky' .*available: \['rover'\]"
+        RecordingError,
+        match=r"robot='husky': no robot config named 'husky' .*available: \['rover'\]",
     ):
         load_robot_config("husky", conf_dir=tmp_path)
     with pytest.raises(RecordingError, match="unknown keys"):

@@ -205,7 +205,10 @@ def test_cli_bag_round_trip(tmp_path: Path, capsys):
         )
         == 2
     )
-    assert "no robot config named 'nobot'" in (err := capsys.readouterr().err) and "available: ['testbot']" in err
+    assert (
+        "no robot config named 'nobot'" in (err := capsys.readouterr().err)
+        and "available: ['testbot']" in err
+    )
 
 
 def test_module_help_lists_commands():
