@@ -20,12 +20,16 @@ refuses files from a newer version than it knows.
 from __future__ import annotations
 
 import inspect
+import io
 import os
 import warnings
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import torch
+
+from trav_nets.atomic import write_bytes
 
 FORMAT = "trav_nets.baselines"
 FORMAT_VERSION = 1
@@ -99,7 +103,9 @@ class BaselineModel:
             "state": state,
             "trav_nets_version": __version__,
         }
-        torch.save(payload, os.fspath(path))
+        buf = io.BytesIO()
+        torch.save(payload, buf)
+        write_bytes(Path(path), buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> BaselineModel:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ import torch
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.compare import compare_on_statistics, table_markdown
 from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
 from trav_nets.eval.metrics import binary_metrics
@@ -155,8 +155,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             rows,
             f"Table 5 on held-out maps ({len(y_test)} test patches, {len(dm.splits['test'])} maps)",
         )
-        (out / "table.md").write_text(md)
-        (out / "table.json").write_text(json.dumps(rows, indent=2))
+        write_text(out / "table.md", md)
+        write_json(out / "table.json", rows)
         results["table"] = rows
         print(md)
         for fname, fig in (
@@ -202,5 +202,5 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 f"{p.name}: {heights.shape[1]}x{heights.shape[0]} cells at {res:.4f} m; "
                 f"{frac:.1%} traversable in every heading -> {files[1]}"
             )
-    (out / "metrics.json").write_text(json.dumps(results, indent=2, default=str))
+    write_json(out / "metrics.json", results)
     return results

@@ -10,12 +10,14 @@ pessimistic heading.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
+from trav_nets.atomic import npz_bytes, write_bytes
 from trav_nets.maps.grid import _sample, rotated_grid
 
 
@@ -39,14 +41,15 @@ class OrientedMaps:
         return np.fmin.reduce(self.probability, axis=0)
 
     def save_npz(self, path: Any) -> None:
-        np.savez_compressed(
-            path,
-            probability=self.probability,
-            minimum=self.minimum,
-            headings_rad=self.headings_rad,
-            resolution_m=self.resolution_m,
-            origin_xy=np.asarray(self.origin_xy),
-        )
+        """The maps as a compressed ``.npz`` (written atomically, byte-reproducible)."""
+        arrays = {
+            "probability": self.probability,
+            "minimum": self.minimum,
+            "headings_rad": self.headings_rad,
+            "resolution_m": np.asarray(self.resolution_m),
+            "origin_xy": np.asarray(self.origin_xy),
+        }
+        write_bytes(Path(path), npz_bytes(arrays))
 
 
 def _predictor_geometry(predictor: Any, meta: dict[str, Any] | None) -> tuple[int, float, int]:

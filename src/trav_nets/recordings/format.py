@@ -7,21 +7,19 @@ each stream.
 
 from __future__ import annotations
 
-import io
 import json
-import os
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from trav_nets.atomic import TMP_PREFIX, npz_bytes, write_bytes, write_text  # noqa: F401 (re-exported)
+
 FORMAT_NAME = "trav_nets.recording"
 FORMAT_VERSION = 1
 RECORDING_JSON = "recording.json"
 CALIBRATION_JSON = "calibration.json"
-TMP_PREFIX = ".tmp-"
 OLD_PREFIX = ".old-"
 OUTCOMES = ("reached", "stuck", "capsized", "timeout", "unknown")
 RGB_FORMATS = ("png", "jpg")
@@ -212,38 +210,3 @@ def read_json(path: Path, label: str) -> Any:
         return json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise RecordingError(f"{label}: file {path} is not valid JSON: {e}") from e
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
-    write_bytes(path, text.encode("utf-8"))
-
-
-def write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
-    path = Path(path)
-    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
-    """A compressed ``.npz`` archive of ``arrays`` with fixed zip timestamps (byte-reproducible).
-
-    ``np.savez_compressed`` stamps the current time into the zip entries, which would make two
-    identical simulations write different files.
-    """
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for key in arrays:
-            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            arr_buf = io.BytesIO()
-            np.lib.format.write_array(
-                arr_buf, np.ascontiguousarray(arrays[key]), allow_pickle=False
-            )
-            zf.writestr(info, arr_buf.getvalue())
-    return buf.getvalue()

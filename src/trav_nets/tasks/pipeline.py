@@ -16,6 +16,7 @@ from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 
+from trav_nets.atomic import write_json
 from trav_nets.export import export_predictor, predictor_meta
 
 log = logging.getLogger(__name__)
@@ -148,7 +149,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             lg.log_hyperparams(hp, metrics=final or {"hp/none": 0.0})
             lg.finalize("success")
     if trainer.is_global_zero:
-        (run_dir / "metrics.json").write_text(json.dumps(results, indent=2, default=str))
+        write_json(run_dir / "metrics.json", results)
     return results
 
 
