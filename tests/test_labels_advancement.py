@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from trav_nets.geometry import yaw_to_quat
-from trav_nets.labels import advancement_labels, up_z_from_quat
+from trav_nets.geometry import quat_up_z, yaw_to_quat
+from trav_nets.labels import advancement_labels
 from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
 
 
@@ -58,7 +58,7 @@ def test_flipped_steps_dropped():
     t, xy, yaw, up = straight()
     q = np.tile([1.0, 0, 0, 0], (len(t), 1))
     q[(t > 4) & (t < 6)] = [0.0, 1.0, 0, 0]  # upside down
-    up = up_z_from_quat(q)
+    up = quat_up_z(q)
     assert up.min() == pytest.approx(-1.0)
     lab = advancement_labels(
         t, xy, yaw, up, t_start=0, t_end=10, window_s=0.75, threshold_m=0.1, stride_s=0.25
@@ -69,7 +69,7 @@ def test_flipped_steps_dropped():
 
 def test_yaw_of_quaternion_is_used_consistently():
     q = yaw_to_quat(np.array([0.0, np.pi]))
-    np.testing.assert_allclose(up_z_from_quat(q), 1.0)
+    np.testing.assert_allclose(quat_up_z(q), 1.0)
 
 
 def test_bad_input_names_problem():

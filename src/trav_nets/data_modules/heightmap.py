@@ -35,7 +35,8 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from trav_nets.features import centre_heights
-from trav_nets.labels import advancement_labels, up_z_from_quat
+from trav_nets.geometry import quat_to_yaw, quat_up_z
+from trav_nets.labels import advancement_labels
 from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
 from trav_nets.maps.grid import extract_patches
 from trav_nets.recordings import list_recordings, open_recording
@@ -107,10 +108,8 @@ def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dic
     pose = rec.stream("pose")
     xy = pose[["x", "y"]]
     q = pose[["qw", "qx", "qy", "qz"]]
-    yaw = np.arctan2(
-        2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2)
-    )
-    up_z = up_z_from_quat(q)
+    yaw = quat_to_yaw(q)
+    up_z = quat_up_z(q)
     ratio = float(labels.get("progress_ratio", PAPER_PROGRESS_RATIO))
     window_s = float(labels["window_s"])
     parts = []

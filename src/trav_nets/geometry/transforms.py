@@ -115,6 +115,14 @@ def quat_to_yaw(q: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def quat_up_z(q: np.ndarray) -> np.ndarray:
+    """World z component of the body's up axis for quaternions (..., 4): cos of the tilt."""
+    q = np.asarray(q, dtype=np.float64)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.where(n > 0, n, 1.0)
+    return 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
+
+
 def rotation_z(yaw: float) -> np.ndarray:
     """(3, 3) rotation about +z by ``yaw`` radians."""
     c, s = np.cos(yaw), np.sin(yaw)

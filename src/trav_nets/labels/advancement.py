@@ -20,20 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+
 PAPER_PROGRESS_RATIO = 0.10 / (0.15 * 0.75)
 
 
 def progress_threshold_m(speed_m_s: float, window_s: float, ratio: float) -> float:
     """Advancement threshold: ``ratio`` of the progress a run at ``speed_m_s`` makes in ``window_s``."""
     return float(ratio) * float(speed_m_s) * float(window_s)
-
-
-def up_z_from_quat(q: np.ndarray) -> np.ndarray:
-    """z component of the body's up axis in the world, from (..., 4) quaternions (w, x, y, z)."""
-    q = np.asarray(q, dtype=np.float64)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    q = q / np.where(n > 0, n, 1.0)
-    return 1.0 - 2.0 * (q[..., 1] ** 2 + q[..., 2] ** 2)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from trav_nets.geometry import quat_to_matrix, yaw_to_quat
+from trav_nets.geometry import quat_up_z, yaw_to_quat
 from trav_nets.sim.model import BuiltModel
 
 
@@ -50,8 +50,7 @@ class Rover:
     def tilt_deg(self) -> float:
         """Angle between the base z axis and world up, degrees (covers roll and pitch)."""
         _, q = self.pose()
-        z = quat_to_matrix(q)[:, 2]
-        return float(np.degrees(np.arccos(np.clip(z[2], -1.0, 1.0))))
+        return float(np.degrees(np.arccos(np.clip(quat_up_z(q), -1.0, 1.0))))
 
     def wheel_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Wheel angles (4,) rad and speeds (4,) rad/s, order fl, fr, rl, rr, positive = forward."""
