@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
 PAPER_PROGRESS_RATIO = 0.10 / (0.15 * 0.75)
 
 
