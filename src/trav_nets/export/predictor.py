@@ -97,8 +97,10 @@ class HeightmapPatchPredictor(nn.Module):
                 name + ": expected a rank-4 tensor (N, 1, H, W), got rank " + str(heights.dim())
             )
         if heights.dtype != torch.float32:
+            # TorchScript prints a dtype as its enum number; say how to fix it instead.
             raise ValueError(
-                name + ": expected float32 heights in metres, got " + str(heights.dtype)
+                name
+                + ": expected float32 heights in metres, got another dtype; pass heights.float()"
             )
         if heights.shape[1] != 1:
             raise ValueError(name + ": expected 1 channel, got " + str(heights.shape[1]))
