@@ -4,7 +4,8 @@ Both artifacts carry ``meta.json`` (``torch.jit.load(path, _extra_files={"meta.j
 and ``torch.export.load(path, extra_files={"meta.json": ""})``). After writing, each file
 is loaded back and compared with the eager predictor on example patches; the largest
 absolute difference is reported and an export whose difference exceeds ``tolerance``
-(1e-4 by default) fails.
+(1e-4 by default) fails. The optional ONNX file (when onnxscript is installed) carries no
+metadata and is reported as ``unchecked``: no ONNX runtime is a dependency.
 
 Why two formats: TorchScript is what libtorch (C++) and ROS nodes load today and it keeps
 the ``dense`` method for whole maps; ``torch.export`` is PyTorch's supported path forward
@@ -189,7 +190,8 @@ def export_predictor(
                 dynamic_axes={"heights": {0: "N"}},
             )
             report["paths"]["onnx"] = str(path)
-        except Exception as e:  # onnx / onnxscript are optional
+            report["unchecked"] = ["onnx"]  # no onnxruntime here to load it back
+        except ImportError as e:  # onnx / onnxscript are optional dependencies
             report["skipped"]["onnx"] = f"{type(e).__name__}: {e}"[:200]
     for fmt, d in report["max_abs_diff"].items():
         log.info("export %s: max abs difference to eager %.3g", fmt, d)
