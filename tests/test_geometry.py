@@ -16,6 +16,7 @@ from trav_nets.geometry import (
     quat_slerp,
     quat_to_matrix,
     quat_to_yaw,
+    rpy_to_matrix,
     transform_points,
     yaw_to_quat,
 )
@@ -87,3 +88,12 @@ def test_pinhole_projection_hand_computed():
     uv_back, _ = cam.project(rays * 3.0)
     u, v = np.meshgrid(np.arange(101), np.arange(81))
     np.testing.assert_allclose(uv_back, np.stack([u.ravel(), v.ravel()], axis=1), atol=1e-9)
+
+
+def test_rpy_matches_scipy_fixed_axes():
+    r, p, y = 0.3, -0.2, 1.4
+    np.testing.assert_allclose(
+        rpy_to_matrix(r, p, y),
+        Rotation.from_euler("xyz", [r, p, y]).as_matrix(),
+        atol=1e-12,
+    )

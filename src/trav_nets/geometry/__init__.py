@@ -16,6 +16,7 @@ from trav_nets.geometry.transforms import (
     quat_to_yaw,
     quat_up_z,
     rotation_z,
+    rpy_to_matrix,
     transform_points,
     yaw_to_quat,
 )
@@ -32,6 +33,7 @@ __all__ = [
     "quat_to_yaw",
     "quat_up_z",
     "rotation_z",
+    "rpy_to_matrix",
     "transform_points",
     "yaw_to_quat",
 ]

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from trav_nets.geometry import make_transform
+from trav_nets.geometry import make_transform, matrix_to_quat, rotation_z, rpy_to_matrix
 
 # Geom groups: which ones the camera renders is chosen in the renderer.
 GROUP_VISUAL = 0  # textured terrain, robot body
@@ -124,27 +124,17 @@ def camera_transform(cam_cfg: Mapping[str, Any]) -> np.ndarray:
     x_cam = np.array([0.0, -1.0, 0.0])
     y_cam = np.cross(z_cam, x_cam)
     R = np.stack([x_cam, y_cam, z_cam], axis=1)
-    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1.0]])
-    return make_transform(Rz @ R, cam_cfg["translation"])
+    return make_transform(rotation_z(yaw) @ R, cam_cfg["translation"])
 
 
 def imu_transform(imu_cfg: Mapping[str, Any]) -> np.ndarray:
     """``T_base_imu`` from ``translation`` and ``rpy_deg`` (roll, pitch, yaw about x, y, z)."""
     r, p, y = np.deg2rad(np.asarray(imu_cfg.get("rpy_deg", [0, 0, 0]), dtype=float))
-    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
-    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
-    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
-    return make_transform(Rz @ Ry @ Rx, imu_cfg["translation"])
+    return make_transform(rpy_to_matrix(r, p, y), imu_cfg["translation"])
 
 
 def _fmt(values: Any) -> str:
     return " ".join(f"{float(v):.9g}" for v in np.atleast_1d(values))
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    return q
 
 
 def _hfield_geometry(
@@ -281,7 +271,7 @@ def build_model(
     # Camera in MuJoCo's convention: looks along -z, y up. x_gl = x_cv, y_gl = -y_cv.
     R_cv = T_base_cam[:3, :3]
     cam_xyaxes = np.concatenate([R_cv[:, 0], -R_cv[:, 1]])
-    imu_quat = _quat_wxyz(T_base_imu[:3, :3])
+    imu_quat = matrix_to_quat(T_base_imu[:3, :3])
     width, height = int(cam_cfg["width"]), int(cam_cfg["height"])
     near = float(cam_cfg.get("near_m", 0.05))
     far = float(cam_cfg.get("far_m", 40.0))
