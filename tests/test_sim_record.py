@@ -62,17 +62,7 @@ def test_same_seed_same_terrain_and_streams(tmp_path, small_park):
 
 
 def test_streams_have_their_rates_and_consistent_values(tmp_path):
-    path = simulate_recording(
-        tmp_path,
-        0,
-        seed=1,
-        world=_straight_world(),
-        robot="pioneer3at",
-        driver={"type": "goal_seeking", "start_pose": [-9.0, 0.0, 0.0], "goal_distance_m": 5.0},
-        duration_s=4.0,
-        camera=False,
-    )
-    rec = open_recording(path)
+    rec = _goal_drive(tmp_path, [-9.0, 0.0, 0.0], 4.0, seed=1, goal_distance_m=5.0)
     for name, rate in {
         "imu": 200.0,
         "pose": 50.0,
@@ -107,23 +97,25 @@ def _straight_world(obstacles=()):
     return dataclasses.replace(world, obstacles=list(obstacles))
 
 
-def test_goal_seeking_reaches_a_goal_on_flat_ground(tmp_path):
+def _goal_drive(
+    tmp_path, start_pose, duration_s, seed=0, robot="pioneer3at", obstacles=(), **driver
+):
+    """One goal-seeking drive on the flat strip world, without camera; returns the recording."""
     path = simulate_recording(
         tmp_path,
         0,
-        seed=0,
-        world=_straight_world(),
-        robot="pioneer3at",
-        driver={
-            "type": "goal_seeking",
-            "start_pose": [-8.0, 0.0, 0.3],
-            "goal_distance_m": 3.0,
-            "speed_m_s": 0.4,
-        },
-        duration_s=15.0,
+        seed=seed,
+        world=_straight_world(obstacles),
+        robot=robot,
+        driver={"type": "goal_seeking", "start_pose": start_pose, **driver},
+        duration_s=duration_s,
         camera=False,
     )
-    rec = open_recording(path)
+    return open_recording(path)
+
+
+def test_goal_seeking_reaches_a_goal_on_flat_ground(tmp_path):
+    rec = _goal_drive(tmp_path, [-8.0, 0.0, 0.3], 15.0, goal_distance_m=3.0, speed_m_s=0.4)
     assert [s["outcome"] for s in rec.segments] == ["reached"]
     seg = rec.segments[0]
     end = rec.T_world_base(seg["t_end"])[:2, 3]
@@ -141,22 +133,9 @@ def test_a_wall_gets_the_rover_stuck_and_fires_the_bumper(tmp_path):
         rgba=(0.6, 0.6, 0.6, 1),
         label="wall",
     )
-    path = simulate_recording(
-        tmp_path,
-        0,
-        seed=0,
-        world=_straight_world([wall]),
-        robot="pioneer3at",
-        driver={
-            "type": "goal_seeking",
-            "start_pose": [-8.0, 0.0, 0.0],
-            "goal_distance_m": 4.0,
-            "speed_m_s": 0.4,
-        },
-        duration_s=12.0,
-        camera=False,
+    rec = _goal_drive(
+        tmp_path, [-8.0, 0.0, 0.0], 12.0, obstacles=[wall], goal_distance_m=4.0, speed_m_s=0.4
     )
-    rec = open_recording(path)
     assert rec.segments[0]["outcome"] == "stuck"
     bumper = rec.stream("bumper")
     assert bumper["contact"].max() == 1.0
@@ -299,22 +278,9 @@ def test_bad_arguments_name_what_is_wrong(tmp_path):
 
 
 def test_robots_are_config_the_husky_drives_too(tmp_path):
-    path = simulate_recording(
-        tmp_path,
-        0,
-        seed=0,
-        world=_straight_world(),
-        robot="husky",
-        driver={
-            "type": "goal_seeking",
-            "start_pose": [-8.0, 0.0, 0.0],
-            "goal_distance_m": 6.0,
-            "speed_m_s": 0.8,
-        },
-        duration_s=5.0,
-        camera=False,
+    rec = _goal_drive(
+        tmp_path, [-8.0, 0.0, 0.0], 5.0, robot="husky", goal_distance_m=6.0, speed_m_s=0.8
     )
-    rec = open_recording(path)
     assert rec.robot["name"] == "husky"
     assert len(rec.stream("imu")) == pytest.approx(
         5.0 * 100, abs=1
