@@ -17,12 +17,14 @@ train: $(STAMP)
 	if [ -f train.py ]; then $(PY) train.py $(ARGS); else $(PY) simulate.py $(ARGS); fi
 
 test: $(STAMP)
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -q $(ARGS)
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m "" $(ARGS)
 
 lint: $(STAMP)
+	$(VENV)/bin/lint-imports
 	$(VENV)/bin/ruff check src tests benchmarks *.py
 	$(VENV)/bin/ruff format --check src tests benchmarks *.py
 

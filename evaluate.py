@@ -10,6 +10,8 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
+from trav_nets.run import evaluate
+
 
 def _shorthand(argv: list[str]) -> list[str]:
     return [
@@ -19,8 +21,6 @@ def _shorthand(argv: list[str]) -> list[str]:
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
-    from trav_nets.eval.pipeline import evaluate
-
     results = evaluate(cfg)
     tests = {k: v for k, v in results.items() if k.startswith("test/")}
     for k, v in sorted(tests.items()):

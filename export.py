@@ -7,11 +7,11 @@ after checking that they reproduce the eager model (max abs difference <= tolera
 import hydra
 from omegaconf import DictConfig
 
+from trav_nets.run import export_checkpoint
+
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="export")
 def main(cfg: DictConfig) -> None:
-    from trav_nets.export.pipeline import export_checkpoint
-
     report = export_checkpoint(cfg)
     for fmt, path in report["paths"].items():
         d = report["max_abs_diff"].get(fmt)

@@ -43,7 +43,9 @@ def main() -> None:
         task = HeightmapTraversabilityTask().eval()
         tmp = Path(tempfile.mkdtemp())
         export_predictor(
-            task.build_predictor(json.dumps(predictor_meta(60, 0.02, 4))), tmp, formats=("ts",)
+            task.build_predictor(json.dumps(predictor_meta(task.build_predictor()))),
+            tmp,
+            formats=("ts",),
         )
         args.predictor = tmp / "predictor.ts"
     predictor, meta = load_predictor(args.predictor)

@@ -13,14 +13,8 @@ from sklearn.tree import DecisionTreeClassifier
 
 from trav_nets.baselines import AdaBoost
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# the 2-core CI box is shared; intra-op threads only add contention at these sizes
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _split(x, y):

@@ -17,14 +17,8 @@ from trav_nets.baselines import (
     load,
 )
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# the 2-core CI box is shared; intra-op threads only add contention at these sizes
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 RNG = np.random.default_rng(0)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.cluster import KMeans as SkKMeans
@@ -10,14 +9,8 @@ from sklearn.datasets import load_digits, load_iris, make_blobs
 
 from trav_nets.baselines import KMeans, KMeansRegressor
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# the 2-core CI box is shared; intra-op threads only add contention at these sizes
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 DATA = {

@@ -11,14 +11,8 @@ from sklearn.preprocessing import StandardScaler
 
 from trav_nets.baselines import LogisticRegression, load
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# the 2-core CI box is shared; intra-op threads only add contention at these sizes
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _datasets():

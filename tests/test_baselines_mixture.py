@@ -11,14 +11,8 @@ from sklearn.mixture import GaussianMixture as SkGaussianMixture
 
 from trav_nets.baselines import GaussianMixture, MixtureDiscriminant
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # the 2-core CI box is shared; intra-op threads only add contention at these sizes
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+# the 2-core CI box is shared; intra-op threads only add contention at these sizes
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 DATA = {

@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-import torch
 
 from trav_nets.baselines import AdaBoost, GaussianProcess, KMeans
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_thread")]
 
 
 def _gp_data(n, d, seed):
@@ -24,14 +23,6 @@ def _pixels(n, seed):
     light = rng.uniform(0.7, 1.3, (n, 1))
     x = base[rng.integers(0, 4, n)] * light + 0.04 * rng.normal(size=(n, 3))
     return np.clip(x, 0, 1).astype(np.float32)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def test_adaboost_10000x112_matches_sklearn():

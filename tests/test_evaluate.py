@@ -7,24 +7,22 @@ import cv2
 import numpy as np
 import pytest
 
-from conftest import ROOT, compose_config
+from helpers import ROOT, compose_config
 from trav_nets.eval.compare import compare_on_statistics, table_markdown
 from trav_nets.export import export_predictor, predictor_meta
+from trav_nets.run import evaluate
 from trav_nets.tasks import HeightmapTraversabilityTask
 
 
 def _predictor_file(tmp_path, s=24, res=0.04):
     task = HeightmapTraversabilityTask(patch_size=s, resolution_m=res).eval()
-    report = export_predictor(
-        task.build_predictor(json.dumps(predictor_meta(s, res, 4))), tmp_path / "pred"
-    )
+    meta = predictor_meta(task.build_predictor())
+    report = export_predictor(task.build_predictor(json.dumps(meta)), tmp_path / "pred")
     return report["paths"]
 
 
 @pytest.mark.parametrize("fmt", ["ts", "pt2"])
 def test_evaluate_heightmap_image(tmp_path, fmt):
-    from trav_nets.eval.pipeline import evaluate
-
     rng = np.random.default_rng(0)
     img = np.cumsum(np.cumsum(rng.normal(size=(90, 90)), 0), 1)
     img = np.round((img - img.min()) / np.ptp(img) * 255).astype(np.uint8)

@@ -40,7 +40,7 @@ def test_libtorch_loads_predictor(tmp_path: Path):
     torch.manual_seed(0)
     s = 24
     task = HeightmapTraversabilityTask(patch_size=s, resolution_m=0.04).eval()
-    predictor = task.build_predictor(json.dumps(predictor_meta(s, 0.04, 4)))
+    predictor = task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
     path = export_predictor(predictor, tmp_path, formats=("ts",))["paths"]["ts"]
     tdir = Path(torch.__file__).parent
     src = tmp_path / "loader.cpp"

@@ -11,14 +11,14 @@ import torch
 
 from trav_nets.export import (
     ExportParityError,
+    example_patches,
     export_predictor,
     load_predictor,
     predictor_meta,
     quiet_jit,
     read_meta,
 )
-from trav_nets.export.exporter import example_patches
-from trav_nets.tasks import ClassicalTask, HeightmapTraversabilityTask
+from trav_nets.tasks import BaselineTask, HeightmapTraversabilityTask
 
 S = 24
 
@@ -31,16 +31,15 @@ def cnn_predictor():
     with torch.no_grad():
         task.net(example_patches(S, 32))
     task.eval()
-    return task, task.build_predictor(json.dumps(predictor_meta(S, 0.04, 4)))
+    return task, task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
 
 
 def logreg_predictor():
-    task = ClassicalTask(patch_size=S, resolution_m=0.04)
+    task = BaselineTask(patch_size=S, resolution_m=0.04)
     x = example_patches(S, 64, seed=1)
-    y = (x.flatten(1).amax(1) - x.flatten(1).amin(1) < 0.3).long()
-    task.learner.fit(task.features(x).double(), y)
-    task.fitted = True
-    return task, task.build_predictor(json.dumps(predictor_meta(S, 0.04, 4)))
+    y = (x.flatten(1).amax(1) - x.flatten(1).amin(1) < 0.3).float()
+    task.fit_baseline([(x, y)])
+    return task, task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
 
 
 BUILDERS = {"heightmap_cnn": cnn_predictor, "logreg_stats": logreg_predictor}
@@ -143,19 +142,36 @@ BAD = {
     "size": (torch.zeros(2, 1, S + 2, S + 2), f"{S}x{S}"),
     "nan": (torch.full((2, 1, S, S), float("nan")), "NaN"),
 }
+# torch.export specialises shapes and dtype: the .pt2 program's own guards fire, naming the
+# dimension of ``heights`` they check; a float64 input reaches the first kernel
+# (tracked in docs/reliability.md until the .pt2 checks dtypes itself)
+BAD_PT2 = {
+    "rank": (AssertionError, r"Guard failed: heights\.size\(\)"),
+    "channels": (AssertionError, r"Guard failed: heights\.size\(\)\[1\] == 1"),
+    # the CNN's first convolution / the linear baseline's matrix-vector product
+    "dtype": (RuntimeError, r"Input type \(double\)|addmv input tensors must have the same dtype"),
+    "size": (AssertionError, rf"Guard failed: heights\.size\(\)\[2\] == {S}"),
+    "nan": (RuntimeError, "heights: contains NaN or infinite heights"),
+}
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
-@pytest.mark.parametrize("fmt", ["eager", "ts", "pt2"])
+@pytest.mark.parametrize("fmt", ["eager", "ts"])
 def test_bad_inputs_give_clear_errors(exported, case, fmt):
     _, _, predictor, report = exported
     module = predictor if fmt == "eager" else report["loaded"][fmt]
     x, message = BAD[case]
-    if fmt == "pt2" and case in ("rank", "channels", "size", "dtype"):
-        # torch.export specialises shapes and dtype: its own guard or kernel error fires
-        message = None
-    with pytest.raises((ValueError, RuntimeError, AssertionError, torch.jit.Error), match=message):
+    error = ValueError if fmt == "eager" else torch.jit.Error
+    with pytest.raises(error, match=f"heights: .*{message}"):
         module(x)
+
+
+@pytest.mark.parametrize("case", sorted(BAD_PT2))
+def test_bad_inputs_to_the_pt2_program_fail_in_its_guards(exported, case):
+    _, _, _, report = exported
+    error, message = BAD_PT2[case]
+    with pytest.raises(error, match=message):
+        report["loaded"]["pt2"](BAD[case][0])
 
 
 def test_dense_rejects_map_smaller_than_patch(exported):

@@ -1,12 +1,16 @@
-"""Oriented patches, the heightmap data module: split by map, cache, class balance."""
+"""Oriented patches, the heightmap data module: split by recording, cache, class balance."""
+
+import json
+import shutil
 
 import numpy as np
 import pytest
 import torch
 
 from trav_nets.data_modules import HeightmapTraversalDataModule
-from trav_nets.data_modules.heightmap import split_maps
+from trav_nets.data_modules.heightmap import label_recording, split_recordings
 from trav_nets.maps import extract_patches
+from trav_nets.recordings import list_recordings
 
 
 def wall_map(x_wall=6.0, res=0.1, n=100):
@@ -49,12 +53,12 @@ def test_patch_bilinear_on_plane_and_outside_flag():
     np.testing.assert_allclose(p[0, 0].numpy(), 0.2 * wx + 0.1 * wy, atol=1e-5)
 
 
-def test_split_by_map_is_disjoint_and_complete():
-    s = split_maps(20, 0.15, 0.2, seed=1)
+def test_split_by_recording_is_disjoint_and_complete():
+    s = split_recordings(20, 0.15, 0.2, seed=1)
     assert sorted(s["train"] + s["val"] + s["test"]) == list(range(20))
     assert len(s["test"]) == 4 and len(s["val"]) == 3
     with pytest.raises(ValueError, match="keep one for training"):
-        split_maps(2, 1, 1, seed=0)
+        split_recordings(2, 1, 1, seed=0)
 
 
 def make_dm(tiny_recordings, tmp_path, **kw):
@@ -64,24 +68,27 @@ def make_dm(tiny_recordings, tmp_path, **kw):
         cache_dir=str(tmp_path / "cache"),
         patch_size=24,
         patch_resolution_m=0.04,
-        val_maps=1,
-        test_maps=1,
+        val_recordings=1,
+        test_recordings=1,
         batch_size=32,
     )
     args.update(kw)
     return HeightmapTraversalDataModule(**args)
 
 
-def test_datamodule_splits_by_map_cache_and_balance(tiny_recordings, tmp_path):
+def test_datamodule_splits_by_recording_cache_and_balance(tiny_recordings, tmp_path):
     dm = make_dm(tiny_recordings, tmp_path)
     dm.prepare_data()
     dm.setup("fit")
     data = dm.data
-    maps = {
-        k: set(data["map_index"][torch.isin(data["map_index"], torch.tensor(v))].tolist())
+    members = {
+        k: set(
+            data["recording_index"][torch.isin(data["recording_index"], torch.tensor(v))].tolist()
+        )
         for k, v in dm.splits.items()
     }
-    assert maps["train"].isdisjoint(maps["test"]) and maps["val"].isdisjoint(maps["test"])
+    assert members["train"].isdisjoint(members["test"])
+    assert members["val"].isdisjoint(members["test"])
     summary = dm.summary()
     assert sum(v["samples"] for v in summary.values()) == len(data["label"])
     y = dm.datasets["train"].labels
@@ -102,21 +109,49 @@ def test_datamodule_splits_by_map_cache_and_balance(tiny_recordings, tmp_path):
     assert dm3.cache_key(dm.recording_paths) != dm.data["cache_key"]
 
 
-def test_threshold_follows_configured_speed(tiny_recordings, tmp_path):
-    dm = make_dm(
-        tiny_recordings, tmp_path, cache_dir=None, labels={"window_s": 0.75, "threshold_m": 0.0}
-    )
-    dm.setup()
-    # threshold 0: every step that moves forward at all is traversable
-    assert dm.summary()["train"]["positive_fraction"] > make_positive_fraction(
-        tiny_recordings, tmp_path
-    )
+LABELS = {"window_s": 0.75, "progress_ratio": 0.8, "drivers": ["straight_segments"]}
 
 
-def make_positive_fraction(tiny_recordings, tmp_path):
-    dm = make_dm(tiny_recordings, tmp_path, cache_dir=None)
-    dm.setup()
-    return dm.summary()["train"]["positive_fraction"]
+def _segment_speeds(path):
+    """Commanded speed of each straight segment, read from recording.json by hand."""
+    meta = json.loads((path / "recording.json").read_text())
+    return [s.get("speed_m_s") for s in meta["segments"] if s["driver"] == "straight_segments"]
+
+
+def test_threshold_is_ratio_times_segment_speed_times_window(tiny_recordings):
+    labels = []
+    for path in list_recordings(tiny_recordings):
+        (speed,) = set(_segment_speeds(path))
+        lab = label_recording(path, LABELS, speed_m_s=None)
+        threshold = 0.8 * speed * 0.75  # progress_ratio * commanded speed * window
+        np.testing.assert_array_equal(lab["label"], lab["advancement_m"] >= threshold)
+        labels.append(lab["label"])
+    assert 0 < np.concatenate(labels).mean() < 1
+
+
+def test_threshold_follows_configured_speed_when_segments_have_none(tiny_recordings, tmp_path):
+    # the recording with the most traversable steps (so that a higher threshold can drop some)
+    src = max(
+        list_recordings(tiny_recordings),
+        key=lambda p: label_recording(p, LABELS, speed_m_s=None)["label"].mean(),
+    )
+    rec = tmp_path / src.name
+    shutil.copytree(src, rec)
+    meta = json.loads((rec / "recording.json").read_text())
+    for seg in meta["segments"]:
+        seg.pop("speed_m_s", None)
+    (rec / "recording.json").write_text(json.dumps(meta))
+    (speed,) = set(_segment_speeds(src))
+    for configured in (speed, 2 * speed):
+        lab = label_recording(rec, LABELS, speed_m_s=configured)
+        expected = lab["advancement_m"] >= 0.8 * configured * 0.75
+        np.testing.assert_array_equal(lab["label"], expected)
+    # twice the speed, twice the threshold: strictly fewer positives on the same steps
+    slow = label_recording(rec, LABELS, speed_m_s=speed)["label"].mean()
+    fast = label_recording(rec, LABELS, speed_m_s=2 * speed)["label"].mean()
+    assert fast < slow
+    with pytest.raises(ValueError, match="no speed_m_s"):
+        label_recording(rec, LABELS, speed_m_s=None)
 
 
 def test_empty_folder_without_simulate_config_fails_clearly(tmp_path):

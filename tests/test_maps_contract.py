@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import compose_config
+from helpers import compose_config
 from trav_nets.export import load_predictor
-from trav_nets.tasks.pipeline import train
+from trav_nets.run import train
 
 
 def patch(kind: str, s: int = 60, res: float = 0.02, base: float = 3.0) -> torch.Tensor:
@@ -29,10 +29,10 @@ def test_trained_predictor_answers_known_patches(tmp_path):
         "train",
         [
             "data=heightmap_kinematic",
-            "data.simulate.maps=8",
-            "data.simulate.size_m=8.0",
-            "data.val_maps=1",
-            "data.test_maps=1",
+            "data.simulate.recordings=8",
+            "data.simulate.world.size_m=[8.0,8.0]",
+            "data.val_recordings=1",
+            "data.test_recordings=1",
             "trainer.max_epochs=4",
             "logger=[]",
             "callbacks.lr_monitor=null",

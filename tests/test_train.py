@@ -9,10 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import CONF_DIR, ROOT, compose_config
-from trav_nets.tasks.pipeline import train
-
-EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+from helpers import EXPERIMENTS, ROOT, compose_config
+from trav_nets.run import evaluate, load_run, train
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
@@ -73,35 +71,34 @@ def test_overfit_one_batch_cnn(tiny_data_overrides, tmp_path):
     assert bce < 0.15
 
 
-def test_overfit_one_batch_logreg_matches_sklearn(tiny_data_overrides, tmp_path):
+def test_baseline_fitted_on_the_whole_train_split_matches_sklearn(tiny_data_overrides, tmp_path):
     sklearn = pytest.importorskip("sklearn.linear_model")
     cfg, results = _fit(
         tmp_path,
         [
             "model=logreg_stats",
-            "debug=overfit",
             "logger=[]",
             "callbacks.lr_monitor=null",
+            "callbacks.figures=null",
             "test=false",
             "export.enabled=false",
-            "model.learner_kwargs.l2=0.01",
+            "model.baseline_kwargs.l2=0.01",
             *tiny_data_overrides,
         ],
-        "overfit_lr",
+        "baseline",
     )
-    from hydra.utils import get_class, instantiate
+    task = load_run(results["best_checkpoint"]).task
+    from hydra.utils import instantiate
 
-    task = get_class(cfg.model._target_).load_from_checkpoint(
-        Path(cfg.paths.output_dir) / "checkpoints" / "last.ckpt", weights_only=False
-    )
     dm = instantiate(cfg.data)
     dm.setup()
-    x, y = dm.datasets["train"].__getitems__(list(range(64)))
+    x, y = dm.datasets["train"].patches.float(), dm.datasets["train"].labels
+    assert results["train/samples"] == len(y)
     f = task.features(x).double().numpy()
     mu, sd = f.mean(0), f.std(0)
     sd[sd == 0] = 1
     # same objective: C = 1 / (l2 * N) on standardised features
-    ref = sklearn.LogisticRegression(C=1.0 / (0.01 * 64), tol=1e-10, max_iter=10000).fit(
+    ref = sklearn.LogisticRegression(C=1.0 / (0.01 * len(y)), tol=1e-10, max_iter=10000).fit(
         (f - mu) / sd, y.numpy()
     )
     np.testing.assert_allclose(
@@ -143,8 +140,6 @@ def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_override
         ],
         "train",
     )
-    from trav_nets.eval.pipeline import evaluate
-
     ecfg = compose_config(
         "evaluate",
         [f"ckpt_path={results['best_checkpoint']}", "compare=false", "maps=1", "headings=2"],
@@ -188,7 +183,7 @@ def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_override
         tmp_path / "eval_folder",
     )
     evf = evaluate(fcfg)
-    assert evf["data"]["test"]["maps"] == 4 and evf["data"]["train"]["samples"] == 0
+    assert evf["data"]["test"]["recordings"] == 4 and evf["data"]["train"]["samples"] == 0
 
 
 @pytest.mark.slow

@@ -7,6 +7,4 @@ defaults:
 recordings_dir: ${paths.data_dir}/heightmap_kinematic
 source: kinematic
 simulate:
-  maps: 12
-  size_m: 10.0
-  resolution_m: 0.02
+  recordings: 12

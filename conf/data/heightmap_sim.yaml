@@ -1,19 +1,22 @@
-# Oriented heightmap patches labelled by simulated straight runs (Chavez-Garcia et al. 2018):
-# Pioneer 3-AT at 0.15 m/s over procedural 10 m x 10 m maps at 2 cm, physics simulator.
+# Oriented heightmap patches labelled by simulated straight segments (Chavez-Garcia et al.
+# 2018): Pioneer 3-AT over procedural 10 m x 10 m worlds at 2 cm, MuJoCo simulator. The
+# world, robot and driver are the conf/world, conf/robot and conf/driver groups, composed
+# into data.simulate (override e.g. world@data.simulate.world=heightmap_steps).
+defaults:
+  - /world@simulate.world: heightmap_mix
+  - /robot@simulate.robot: pioneer3at
+  - /driver@simulate.driver: straight_segments
+  - _self_
+
 _target_: trav_nets.data_modules.HeightmapTraversalDataModule
 _convert_: all
 recordings_dir: ${paths.data_dir}/heightmap_sim
-source: simulator
+source: sim
 simulate:
-  maps: 32
+  recordings: 32
   seed: 0
-  world: heightmap_mix
-  robot: pioneer3at
   driver:
-    type: straight_runs
-    speed_m_s: 0.15
-    run_duration_s: 10.0
-    runs_per_recording: 20
+    segments_per_recording: 20
   workers: 2
 cache_dir: ${paths.cache_dir}
 patch_size: 60
@@ -26,11 +29,11 @@ labels:
   skip_end_s: 1.0
   stride_s: 0.25
   max_tilt_deg: 70.0
-  drivers: [straight_runs]
-val_maps: 0.15
-test_maps: 0.2
+  drivers: [straight_segments]
+val_recordings: 0.15
+test_recordings: 0.2
 split_seed: 0
-test_all_maps: false
+test_all_recordings: false
 batch_size: 128
 num_workers: 0
 pin_memory: false

@@ -1,8 +1,8 @@
 # Seed 004's classifier: logistic regression on six patch statistics (trav_nets.baselines).
-_target_: trav_nets.tasks.ClassicalTask
+_target_: trav_nets.tasks.BaselineTask
 _convert_: all
-learner: LogisticRegression
-learner_kwargs:
+baseline: LogisticRegression
+baseline_kwargs:
   l2: 1.0e-4
   standardize: true
 features: heightmap_stats

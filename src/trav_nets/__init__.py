@@ -13,8 +13,13 @@ Data flows top to bottom (docs/frames.md has the frames and units):
 - ``data_modules``: cached datasets and LightningDataModules built from recordings.
 - ``nets`` (plain nn.Modules) and ``tasks`` (thin LightningModules): what ``train.py`` fits.
 - ``export``: TorchScript / torch.export predictors with preprocessing and metadata inside.
-- ``eval`` (metrics, tables, figures) and ``maps`` (traversability maps) for ``evaluate.py``.
+- ``eval`` (metrics, tables, figures) and ``maps`` (grid and traversability maps).
+- ``run``: orchestration of ``train.py``, ``evaluate.py`` and ``export.py``; reopening
+  run directories.
 - ``configs``: loading ``conf/`` without Hydra.
+
+docs/architecture.md has the import layers (checked by ``lint-imports``) and how a model
+family is added.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -2,8 +2,9 @@
 
 Every learner has the same interface: ``fit(X, y=None, sample_weight=None) -> self``,
 ``predict(X)`` and, where meaningful, ``predict_proba``/``decision_function``/
-``predict(X, return_std=True)``; ``save(path)``/``load(path)`` (format in
-:mod:`trav_nets.baselines.io`) and ``to_torchscript()``. Inputs may be numpy arrays or
+``predict(X, return_std=True)``; ``save(path)``/``load(path)`` and
+``state_dict()``/``from_state_dict(d)`` (format in :mod:`trav_nets.baselines.io`),
+``create(name, **kwargs)`` and ``to_torchscript()``. Inputs may be numpy arrays or
 torch tensors (float32/float64, CPU or CUDA); outputs come back in the input's kind.
 See docs/baselines.md for the equations and the comparison with scikit-learn.
 
@@ -17,7 +18,7 @@ See docs/baselines.md for the equations and the comparison with scikit-learn.
 
 from trav_nets.baselines.adaboost import AdaBoost
 from trav_nets.baselines.gaussian_process import GaussianProcess
-from trav_nets.baselines.io import FORMAT_VERSION, BaselineModel, load
+from trav_nets.baselines.io import FORMAT_VERSION, BaselineModel, create, from_state_dict, load
 from trav_nets.baselines.kmeans import KMeans, KMeansRegressor
 from trav_nets.baselines.logistic import LogisticRegression
 from trav_nets.baselines.mixture import GaussianMixture, MixtureDiscriminant
@@ -34,5 +35,7 @@ __all__ = [
     "LogisticRegression",
     "MixtureDiscriminant",
     "OnlineClusters",
+    "create",
+    "from_state_dict",
     "load",
 ]

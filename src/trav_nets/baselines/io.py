@@ -24,11 +24,12 @@ import io
 import os
 import warnings
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import IO, Any, ClassVar
 
 import numpy as np
 import torch
 
+from trav_nets import __version__
 from trav_nets.atomic import write_bytes
 
 FORMAT = "trav_nets.baselines"
@@ -90,12 +91,10 @@ class BaselineModel:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"{type(self).__name__}({args})"
 
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the learner to ``path`` (format described in :mod:`trav_nets.baselines.io`)."""
-        from trav_nets import __version__
-
+    def state_dict(self) -> dict[str, Any]:
+        """The learner as a plain dictionary (the file format above, without the file)."""
         state = {name: _encode(getattr(self, name, None)) for name in self._state_attrs}
-        payload = {
+        return {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "class": type(self).__name__,
@@ -103,8 +102,11 @@ class BaselineModel:
             "state": state,
             "trav_nets_version": __version__,
         }
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the learner to ``path`` (format described in :mod:`trav_nets.baselines.io`)."""
         buf = io.BytesIO()
-        torch.save(payload, buf)
+        torch.save(self.state_dict(), buf)
         write_bytes(Path(path), buf.getvalue())
 
     @classmethod
@@ -125,21 +127,41 @@ class BaselineModel:
             return torch.jit.script(module.eval())
 
 
-def load(path: str | os.PathLike) -> BaselineModel:
-    """Read any learner written by ``save``; the class is taken from the file."""
-    path = os.fspath(path)
-    payload = torch.load(path, map_location="cpu", weights_only=True)
+def from_state_dict(payload: Any, source: str = "state_dict") -> BaselineModel:
+    """The learner described by ``payload`` (a :meth:`BaselineModel.state_dict`).
+
+    Args:
+        payload: the dictionary.
+        source: what to name in errors (a file path, "checkpoint ...").
+    """
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"{path}: not a trav_nets.baselines file (missing format tag {FORMAT!r})")
+        raise ValueError(
+            f"{source}: not a trav_nets.baselines file (missing format tag {FORMAT!r})"
+        )
     version = payload.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise ValueError(
-            f"{path}: format_version {version!r} is newer than this code reads ({FORMAT_VERSION})"
+            f"{source}: format_version {version!r} (written by trav_nets "
+            f"{payload.get('trav_nets_version', '?')}) is newer than this code reads ({FORMAT_VERSION})"
         )
     name = payload.get("class")
     if name not in _REGISTRY:
-        raise ValueError(f"{path}: unknown learner class {name!r}")
+        raise ValueError(f"{source}: unknown baseline class {name!r}")
     model = _REGISTRY[name](**_decode(payload["params"]))
     for attr, value in payload["state"].items():
         setattr(model, attr, _decode(value))
     return model
+
+
+def create(name: str, **kwargs: Any) -> BaselineModel:
+    """A new, unfitted baseline by class name (``"LogisticRegression"``, ...)."""
+    if name not in _REGISTRY:
+        raise ValueError(f"baseline {name!r}: expected one of {sorted(_REGISTRY)}")
+    return _REGISTRY[name](**kwargs)
+
+
+def load(path: str | os.PathLike | IO[bytes]) -> BaselineModel:
+    """Read any learner written by ``save``; the class is taken from the file."""
+    source = path if hasattr(path, "read") else os.fspath(path)
+    payload = torch.load(source, map_location="cpu", weights_only=True)
+    return from_state_dict(payload, "a stream" if hasattr(path, "read") else os.fspath(path))

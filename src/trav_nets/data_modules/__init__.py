@@ -1,5 +1,15 @@
-"""Cached datasets and LightningDataModules built from recordings."""
+"""Cached datasets and LightningDataModules built from recordings.
+
+One module per model family; each data module class names its ``family`` and is listed in
+:data:`DATA_MODULES` (what the registry tests and ``train.py``'s compatibility check read).
+A data module provides, besides Lightning's hooks: ``summary()`` (samples per split),
+``predictor_meta()`` (what its labels mean, for meta.json) and ``example_inputs()``
+(inputs for the exporter's parity check).
+"""
 
 from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule
 
-__all__ = ["HeightmapTraversalDataModule"]
+#: data module name -> class
+DATA_MODULES = {"heightmap": HeightmapTraversalDataModule}
+
+__all__ = ["DATA_MODULES", "HeightmapTraversalDataModule"]

@@ -2,14 +2,15 @@
 
 Pipeline, from configured folder to batches:
 
-1. **Recordings.** ``recordings_dir`` holds one recording per map. When it holds none, they
-   are produced first: by the physics simulator (``source: simulator``, through
-   ``trav_nets.sim.simulate_recordings``) or by the kinematic stand-in
-   (``source: kinematic``, :mod:`trav_nets.data_modules.kinematic`). Both calls live in
-   :func:`ensure_recordings`, the one place to adjust if the simulator's signature moves.
-2. **Labels.** Every ``straight_runs`` segment of the ``pose`` stream is labelled by
+1. **Recordings.** ``recordings_dir`` holds recordings, each driven in one world. When it
+   holds none, they are produced first: by the physics simulator (``source: sim``,
+   :func:`trav_nets.sim.simulate_recordings`) or by its kinematic stand-in
+   (``source: kinematic``, :func:`trav_nets.sim.write_kinematic_recordings`), from the
+   ``simulate`` block whose ``world``, ``robot`` and ``driver`` are the composed
+   ``conf/world``, ``conf/robot`` and ``conf/driver`` groups.
+2. **Labels.** Every ``straight_segments`` segment of the ``pose`` stream is labelled by
    advancement (:func:`trav_nets.labels.advancement_labels`); the threshold is derived
-   from the segment's ``speed_m_s`` (falling back to the configured speed).
+   from the segment's ``speed_m_s`` (falling back to the configured driver's speed).
 3. **Patches.** For every labelled step, the oriented patch around the robot is cut from
    the recording's heightmap and centred on the height under the robot. Seed 004 assumes
    the terrain map is known beforehand (an aerial or prior elevation map); in simulation
@@ -17,8 +18,9 @@ Pipeline, from configured folder to batches:
 4. **Cache.** The built tensors are saved in ``cache_dir`` under a hash of everything that
    produced them (recording names and sizes, label and patch settings), so a second run
    with the same config loads them in a second.
-5. **Split by map.** Whole recordings (maps) go to train, val or test, never single
-   patches, so no terrain seen in training is tested on.
+5. **Split by recording.** Whole recordings go to train, val or test, never single
+   patches, so no terrain seen in training is tested on (with one recording per world,
+   as the default data sets have).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import hashlib
 import json
 import logging
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import lightning as L
 import numpy as np
@@ -40,16 +42,33 @@ from trav_nets.labels import advancement_labels
 from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
 from trav_nets.maps.grid import extract_patches
 from trav_nets.recordings import list_recordings, open_recording
+from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 log = logging.getLogger(__name__)
 
 BUILD_VERSION = 1
 
+SOURCES = ("sim", "kinematic")
+
+
+def _straight_segments_duration_s(driver: dict[str, Any]) -> float:
+    """Simulated time that lets the straight-segments driver finish all its segments."""
+    per_segment = float(driver["segment_duration_s"]) + float(driver["settle_s"])
+    # with slack: the driver itself ends the recording after its last segment
+    return int(driver["segments_per_recording"]) * per_segment * 1.1 + 5.0
+
 
 def ensure_recordings(
     recordings_dir: Path, source: str, simulate: dict[str, Any] | None
 ) -> list[Path]:
-    """Recordings in ``recordings_dir``, simulating them first when there are none."""
+    """Recordings in ``recordings_dir``, simulating them first when there are none.
+
+    Args:
+        recordings_dir: the data folder.
+        source: "sim" (MuJoCo) or "kinematic" (the fast stand-in).
+        simulate: recordings, seed, workers, progress and the composed world, robot and
+            driver configs.
+    """
     recordings_dir = Path(recordings_dir)
     if recordings_dir.is_dir():
         # Sub-folders that are not recordings are reported (warning), never silently dropped.
@@ -60,50 +79,42 @@ def ensure_recordings(
         raise FileNotFoundError(
             f"data.recordings_dir={recordings_dir} holds no recordings and data.simulate is empty"
         )
+    if source not in SOURCES:
+        raise ValueError(f"data.source={source!r}: expected one of {list(SOURCES)}")
     sim = dict(simulate)
-    log.info(
-        "no recordings in %s: producing them with the %s source (%s)", recordings_dir, source, sim
-    )
-    if source == "simulator":
-        from trav_nets.sim import simulate_recordings
-
-        driver = {"type": "straight_runs", **dict(sim.get("driver", {}))}
-        # time budget: every run plus its settling, with slack (the driver ends the recording)
-        per_run = float(driver.get("run_duration_s", 10.0)) + float(driver.get("settle_s", 0.5))
-        duration_s = int(driver.get("runs_per_recording", 50)) * per_run * 1.1 + 5.0
+    log.info("no recordings in %s: producing them with the %s source", recordings_dir, source)
+    common = {
+        "recordings": int(sim["recordings"]),
+        "seed": int(sim["seed"]),
+        "world": sim["world"],
+        "robot": sim["robot"],
+        "driver": dict(sim["driver"]),
+        "progress": bool(sim.get("progress", True)),
+    }
+    if source == "sim":
         simulate_recordings(
             recordings_dir,
-            runs=int(sim["maps"]),
-            seed=int(sim.get("seed", 0)),
-            world=sim.get("world", "heightmap_mix"),
-            robot=sim.get("robot", "pioneer3at"),
-            driver=driver,
-            duration_s=duration_s,
+            duration_s=_straight_segments_duration_s(common["driver"]),
             camera=False,
             workers=int(sim.get("workers", 2)),
-            progress=bool(sim.get("progress", True)),
-        )
-    elif source == "kinematic":
-        from trav_nets.data_modules.kinematic import write_kinematic_recordings
-
-        driver = dict(sim.get("driver", {}))
-        write_kinematic_recordings(
-            recordings_dir,
-            maps=int(sim["maps"]),
-            seed=int(sim.get("seed", 0)),
-            size_m=float(sim.get("size_m", 10.0)),
-            resolution_m=float(sim.get("resolution_m", 0.02)),
-            runs_per_recording=int(driver.get("runs_per_recording", 50)),
-            speed_m_s=float(driver.get("speed_m_s", 0.15)),
-            run_duration_s=float(driver.get("run_duration_s", 10.0)),
+            **common,
         )
     else:
-        raise ValueError(f"data.source={source!r}: expected 'simulator' or 'kinematic'")
+        write_kinematic_recordings(recordings_dir, **common)
     return list_recordings(recordings_dir)
 
 
-def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dict[str, np.ndarray]:
-    """Advancement labels of every straight run of one recording, concatenated."""
+def label_recording(
+    path: Path, labels: dict[str, Any], speed_m_s: float | None
+) -> dict[str, np.ndarray]:
+    """Advancement labels of every straight segment of one recording, concatenated.
+
+    Args:
+        path: the recording.
+        labels: the ``labels`` config (window_s, progress_ratio, threshold_m, ...).
+        speed_m_s: commanded speed for segments that do not record their own; None: every
+            segment must carry ``speed_m_s`` unless ``labels.threshold_m`` is set.
+    """
     rec = open_recording(path)
     pose = rec.stream("pose")
     xy = pose[["x", "y"]]
@@ -114,11 +125,17 @@ def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dic
     window_s = float(labels["window_s"])
     parts = []
     for seg in rec.segments:
-        if seg.get("driver") not in labels.get("drivers", ["straight_runs"]):
+        if seg.get("driver") not in labels.get("drivers", ["straight_segments"]):
             continue
-        speed = float(seg.get("speed_m_s", speed_m_s))
         thr = labels.get("threshold_m")
-        thr = progress_threshold_m(speed, window_s, ratio) if thr is None else float(thr)
+        if thr is None:
+            speed = seg.get("speed_m_s", speed_m_s)
+            if speed is None:
+                raise ValueError(
+                    f"recording '{path.name}': segment at t={seg['t_start']} has no speed_m_s "
+                    "and no driver speed is configured; set data.labels.threshold_m"
+                )
+            thr = progress_threshold_m(float(speed), window_s, ratio)
         lab = advancement_labels(
             pose.t,
             xy,
@@ -127,7 +144,7 @@ def label_recording(path: Path, labels: dict[str, Any], speed_m_s: float) -> dic
             t_start=float(seg["t_start"]),
             t_end=float(seg["t_end"]),
             window_s=window_s,
-            threshold_m=thr,
+            threshold_m=float(thr),
             skip_start_s=float(labels.get("skip_start_s", 1.0)),
             skip_end_s=float(labels.get("skip_end_s", 1.0)),
             stride_s=float(labels.get("stride_s", 0.25)),
@@ -146,23 +163,23 @@ def build_heightmap_dataset(
     labels: dict[str, Any],
     patch_size: int,
     patch_resolution_m: float,
-    speed_m_s: float,
+    speed_m_s: float | None,
 ) -> dict[str, Any]:
     """Patches and labels of all recordings (see the module docstring).
 
     Returns:
         dict with patches (N, 1, S, S) float16 centred heights, metres; label (N,) float32;
-        map_index (N,) int64 into ``maps`` (recording names); advancement_m (N,);
+        recording_index (N,) int64 into ``recordings`` (names); advancement_m (N,);
         pose (N, 3) float32 x, y, yaw.
     """
     out: dict[str, list] = {
         "patches": [],
         "label": [],
-        "map_index": [],
+        "recording_index": [],
         "advancement_m": [],
         "pose": [],
     }
-    maps = []
+    names = []
     for m, path in enumerate(paths):
         lab = label_recording(path, labels, speed_m_s)
         truth = open_recording(path).truth
@@ -183,7 +200,7 @@ def build_heightmap_dataset(
         p = p - centre_heights(p)
         out["patches"].append(p.to(torch.float16))
         out["label"].append(torch.as_tensor(lab["label"][keep], dtype=torch.float32))
-        out["map_index"].append(torch.full((int(keep.sum()),), m, dtype=torch.int64))
+        out["recording_index"].append(torch.full((int(keep.sum()),), m, dtype=torch.int64))
         out["advancement_m"].append(
             torch.as_tensor(lab["advancement_m"][keep], dtype=torch.float32)
         )
@@ -192,26 +209,29 @@ def build_heightmap_dataset(
                 np.column_stack([lab["x"], lab["y"], lab["yaw"]])[keep], dtype=torch.float32
             )
         )
-        maps.append(path.name)
+        names.append(path.name)
     data = {k: torch.cat(v) if v else torch.zeros(0) for k, v in out.items()}
-    data["maps"] = maps
+    data["recordings"] = names
     return data
 
 
-def split_maps(n_maps: int, val_maps: float, test_maps: float, seed: int) -> dict[str, list[int]]:
-    """Assign whole maps to train/val/test; fractions or (if >= 1) counts of maps."""
+def split_recordings(
+    n: int, val_recordings: float, test_recordings: float, seed: int
+) -> dict[str, list[int]]:
+    """Assign whole recordings to train/val/test; fractions or (if >= 1) counts of them."""
 
     def count(f: float) -> int:
-        return int(f) if f >= 1 else int(round(f * n_maps))
+        return int(f) if f >= 1 else int(round(f * n))
 
-    n_test, n_val = count(test_maps), count(val_maps)
-    if n_maps >= 3:
+    n_test, n_val = count(test_recordings), count(val_recordings)
+    if n >= 3:
         n_test, n_val = max(n_test, 1), max(n_val, 1)
-    if n_test + n_val >= n_maps:
+    if n_test + n_val >= n:
         raise ValueError(
-            f"split: {n_maps} maps cannot give {n_val} val and {n_test} test maps and keep one for training"
+            f"split: {n} recordings cannot give {n_val} val and {n_test} test recordings and "
+            "keep one for training"
         )
-    order = np.random.default_rng(seed).permutation(n_maps).tolist()
+    order = np.random.default_rng(seed).permutation(n).tolist()
     return {
         "test": sorted(order[:n_test]),
         "val": sorted(order[n_test : n_test + n_val]),
@@ -242,37 +262,42 @@ def _batch_collate(batch: Any) -> Any:
 
 
 class HeightmapTraversalDataModule(L.LightningDataModule):
-    """Oriented heightmap patches labelled by simulated traversal, split by map.
+    """Oriented heightmap patches labelled by simulated traversal, split by recording.
 
     Args:
-        recordings_dir: folder of recordings, one per map (simulated first when empty).
-        source: what produces missing recordings: "simulator" or "kinematic".
-        simulate: how to produce them: maps, seed, world, robot, driver {speed_m_s,
-            run_duration_s, runs_per_recording, ...}, workers.
+        recordings_dir: folder of recordings (simulated first when empty).
+        source: what produces missing recordings: "sim" or "kinematic".
+        simulate: how to produce them: recordings, seed, workers, progress, and the
+            composed ``world``, ``robot`` and ``driver`` configs (conf/data composes them
+            from the conf/world, conf/robot and conf/driver groups).
         cache_dir: where built tensors are cached; None disables the cache.
         patch_size: S, cells per patch side.
         patch_resolution_m: patch cell size, metres.
         labels: window_s, progress_ratio, threshold_m (None: derived), skip_start_s,
             skip_end_s, stride_s, max_tilt_deg, drivers.
-        val_maps, test_maps: fractions (< 1) or counts of maps held out.
-        split_seed: seed of the map shuffle.
-        test_all_maps: put every map in the test split (evaluating on a new folder).
+        val_recordings, test_recordings: fractions (< 1) or counts of recordings held out.
+        split_seed: seed of the recording shuffle.
+        test_all_recordings: put every recording in the test split (evaluating on a new
+            folder).
         batch_size, num_workers, pin_memory: DataLoader settings.
     """
+
+    #: the model family this data feeds (tasks of the same family train on it)
+    family: ClassVar[str] = "heightmap"
 
     def __init__(
         self,
         recordings_dir: str,
-        source: str = "simulator",
+        source: str = "sim",
         simulate: dict[str, Any] | None = None,
         cache_dir: str | None = None,
         patch_size: int = 60,
         patch_resolution_m: float = 0.02,
         labels: dict[str, Any] | None = None,
-        val_maps: float = 0.15,
-        test_maps: float = 0.15,
+        val_recordings: float = 0.15,
+        test_recordings: float = 0.15,
         split_seed: int = 0,
-        test_all_maps: bool = False,
+        test_all_recordings: bool = False,
         batch_size: int = 128,
         num_workers: int = 0,
         pin_memory: bool = False,
@@ -289,8 +314,10 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         self.recording_paths: list[Path] = []
 
     @property
-    def speed_m_s(self) -> float:
-        return float(self.simulate.get("driver", {}).get("speed_m_s", 0.15))
+    def speed_m_s(self) -> float | None:
+        """The configured driver's commanded speed (None: no driver configured)."""
+        speed = dict(self.simulate.get("driver") or {}).get("speed_m_s")
+        return None if speed is None else float(speed)
 
     def cache_key(self, paths: list[Path]) -> str:
         """Hash of everything the built tensors depend on."""
@@ -352,29 +379,62 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         if self.datasets:
             return
         data = self._load()
-        n_maps = len(data["maps"])
-        if self.hparams.test_all_maps:
-            self.splits = {"train": [], "val": [], "test": list(range(n_maps))}
+        n = len(data["recordings"])
+        if self.hparams.test_all_recordings:
+            self.splits = {"train": [], "val": [], "test": list(range(n))}
         else:
-            self.splits = split_maps(
-                n_maps, self.hparams.val_maps, self.hparams.test_maps, self.hparams.split_seed
+            self.splits = split_recordings(
+                n,
+                self.hparams.val_recordings,
+                self.hparams.test_recordings,
+                self.hparams.split_seed,
             )
-        for name, maps in self.splits.items():
-            mask = torch.isin(data["map_index"], torch.as_tensor(maps, dtype=torch.int64))
+        for name, members in self.splits.items():
+            mask = torch.isin(data["recording_index"], torch.as_tensor(members, dtype=torch.int64))
             self.datasets[name] = PatchDataset(data["patches"][mask], data["label"][mask])
         log.info("heightmap data: %s", json.dumps(self.summary()))
 
     def summary(self) -> dict[str, Any]:
-        """Samples, maps and positive fraction per split (the class balance report)."""
+        """Samples, recordings and positive fraction per split (the class balance report)."""
         out = {}
         for name, ds in self.datasets.items():
             n = len(ds)
             out[name] = {
-                "maps": len(self.splits[name]),
+                "recordings": len(self.splits[name]),
                 "samples": n,
                 "positive_fraction": float(ds.labels.mean()) if n else float("nan"),
             }
         return out
+
+    def predictor_meta(self) -> dict[str, Any]:
+        """Fields of meta.json that describe the training labels (what the output means)."""
+        labels = self.labels_cfg
+        window = float(labels["window_s"])
+        thr = labels.get("threshold_m")
+        speed = self.speed_m_s
+        if thr is None and speed is not None:
+            ratio = float(labels.get("progress_ratio", PAPER_PROGRESS_RATIO))
+            thr = progress_threshold_m(speed, window, ratio)
+        robot = self.simulate.get("robot")
+        return {
+            "labels": {
+                "window_s": window,
+                "threshold_m": None if thr is None else float(thr),
+                "speed_m_s": speed,
+                "definition": "advancement",
+            },
+            "robot": robot.get("name", "unknown")
+            if isinstance(robot, dict)
+            else robot or "unknown",
+            "training_source": self.hparams.source,
+        }
+
+    def example_inputs(self, split: str = "test", n: int = 64) -> torch.Tensor | None:
+        """Up to ``n`` input patches of a split (for the exporter's parity check)."""
+        ds = self.datasets.get(split)
+        if ds is None or len(ds) < 2:
+            return None
+        return ds.__getitems__(list(range(min(n, len(ds)))))[0]
 
     @property
     def pos_weight(self) -> float:
@@ -383,14 +443,14 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         pos = float(y.sum())
         return float((len(y) - pos) / pos) if pos > 0 else 1.0
 
-    def map_names(self, split: str) -> list[str]:
-        return [self.data["maps"][i] for i in self.splits[split]]
+    def recording_names(self, split: str) -> list[str]:
+        return [self.data["recordings"][i] for i in self.splits[split]]
 
     def heightmap(
         self, split: str = "val", index: int = 0
     ) -> tuple[np.ndarray, float, tuple[float, float]]:
-        """(heights (H, W) float32, resolution_m, origin_xy) of one map of a split."""
-        names = self.map_names(split) or self.map_names("test")
+        """(heights (H, W) float32, resolution_m, origin_xy) of one recording's world."""
+        names = self.recording_names(split) or self.recording_names("test")
         truth = open_recording(self.recordings_dir / names[index]).truth
         return (
             np.asarray(truth.heights, dtype=np.float32),

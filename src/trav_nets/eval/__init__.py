@@ -1,5 +1,19 @@
-"""Metrics, paper-style tables and figures."""
+"""Metrics, paper-style tables and figures; one evaluation module per model family.
 
-from trav_nets.eval.metrics import BinaryBalancedAccuracy, binary_metrics
+:data:`EVALUATIONS` maps a family to the function ``evaluate.py`` runs for its models
+(``heightmap``: Table 5, ROC / confusion / patch figures and oriented maps).
+"""
 
-__all__ = ["BinaryBalancedAccuracy", "binary_metrics"]
+from trav_nets.eval.heightmap import evaluate_heightmap
+from trav_nets.eval.metrics import BinaryBalancedAccuracy, binary_metric_collection, binary_metrics
+
+#: family -> evaluation(predict, datamodule | None, options, out, name, results, meta) -> results
+EVALUATIONS = {"heightmap": evaluate_heightmap}
+
+__all__ = [
+    "EVALUATIONS",
+    "BinaryBalancedAccuracy",
+    "binary_metric_collection",
+    "binary_metrics",
+    "evaluate_heightmap",
+]

@@ -14,6 +14,7 @@ import numpy as np
 import scipy.stats
 import torch
 
+from trav_nets.baselines import LogisticRegression as TorchLogReg
 from trav_nets.eval.metrics import binary_metrics
 
 log = logging.getLogger(__name__)
@@ -21,7 +22,7 @@ log = logging.getLogger(__name__)
 
 def sklearn_methods(seed: int = 0) -> dict[str, Any]:
     """Seed 004's classifiers (Table 5) as scikit-learn pipelines; {} without scikit-learn."""
-    try:
+    try:  # deferred: scikit-learn is an optional (dev) dependency
         from sklearn.dummy import DummyClassifier
         from sklearn.linear_model import LogisticRegression
         from sklearn.naive_bayes import GaussianNB
@@ -75,8 +76,6 @@ def compare_on_statistics(
         keep = rng.choice(len(y_train), max_train, replace=False)
         X_train, y_train = X_train[keep], y_train[keep]
     rows: dict[str, dict[str, float]] = {}
-    from trav_nets.baselines import LogisticRegression as TorchLogReg
-
     methods: dict[str, Any] = {"LogisticRegression [trav_nets.baselines]": TorchLogReg(l2=1e-4)}
     methods.update(sklearn_methods(seed))
     for name, model in methods.items():

@@ -3,7 +3,14 @@
 from __future__ import annotations
 
 import torch
-from torchmetrics.classification import MulticlassAccuracy
+from torchmetrics import MetricCollection
+from torchmetrics.classification import (
+    BinaryAccuracy,
+    BinaryAUROC,
+    BinaryAveragePrecision,
+    BinaryF1Score,
+    MulticlassAccuracy,
+)
 from torchmetrics.functional.classification import (
     binary_accuracy,
     binary_auroc,
@@ -22,6 +29,19 @@ class BinaryBalancedAccuracy(MulticlassAccuracy):
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
         super().update((preds >= self.threshold).long(), target.long())
+
+
+def binary_metric_collection() -> MetricCollection:
+    """The metrics the binary tasks log per split (clone it with a split prefix)."""
+    return MetricCollection(
+        {
+            "auc": BinaryAUROC(),
+            "acc": BinaryAccuracy(),
+            "bacc": BinaryBalancedAccuracy(),
+            "f1": BinaryF1Score(),
+            "ap": BinaryAveragePrecision(),
+        }
+    )
 
 
 def binary_metrics(p: torch.Tensor, y: torch.Tensor, prefix: str = "") -> dict[str, float]:

@@ -1,8 +1,11 @@
 """Write predictors as TorchScript (``.ts``) and ``torch.export`` (``.pt2``) with checks.
 
-Both artifacts carry ``meta.json`` (``torch.jit.load(path, _extra_files={"meta.json": ""})``
+The exporter works on any predictor of :data:`trav_nets.export.PREDICTORS`: it asks the
+predictor for its example inputs and for the inputs of each scripted method to compare
+(``example_inputs()``, ``parity_inputs(examples)``), and for the names of its input and
+output (ONNX). Both artifacts carry ``meta.json`` (``torch.jit.load(path, _extra_files={"meta.json": ""})``
 and ``torch.export.load(path, extra_files={"meta.json": ""})``). After writing, each file
-is loaded back and compared with the eager predictor on example patches; the largest
+is loaded back and compared with the eager predictor on example inputs; the largest
 absolute difference is reported and an export whose difference exceeds ``tolerance``
 (1e-4 by default) fails. The optional ONNX file (when onnxscript is installed) carries no
 metadata and is reported as ``unchecked``: no ONNX runtime is a dependency.
@@ -28,10 +31,14 @@ import torch
 from torch import nn
 
 from trav_nets import __version__
+from trav_nets.export.heightmap import HeightmapPatchPredictor
 
 log = logging.getLogger(__name__)
 
-PREDICTOR_KIND = "heightmap_patch_traversability"
+#: meta.json ``kind`` -> predictor class: one entry per model family
+PREDICTORS: dict[str, type[nn.Module]] = {HeightmapPatchPredictor.kind: HeightmapPatchPredictor}
+
+#: version of the meta.json layout (the fields common to every kind)
 META_FORMAT_VERSION = 1
 
 
@@ -39,33 +46,18 @@ class ExportParityError(RuntimeError):
     """An exported predictor does not reproduce the eager one."""
 
 
-def predictor_meta(
-    patch_size: int, resolution_m: float, stride: int, extra: dict[str, Any] | None = None
-) -> dict[str, Any]:
-    """The meta.json object of a heightmap patch predictor (fields in docs/predictors.md)."""
-    meta = {
-        "kind": PREDICTOR_KIND,
+class PredictorFormatError(ValueError):
+    """A file is not a predictor this version of trav_nets can read."""
+
+
+def predictor_meta(predictor: nn.Module, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The meta.json object of ``predictor``: common fields, its contract, then ``extra``."""
+    meta: dict[str, Any] = {
         "version": META_FORMAT_VERSION,
         "trav_nets_version": __version__,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "resolution_m": float(resolution_m),
-        "patch_size": int(patch_size),
-        "dense_stride": int(stride),
-        "input": {
-            "name": "heights",
-            "shape": ["N", 1, int(patch_size), int(patch_size)],
-            "dtype": "float32",
-            "units": "m",
-            "layout": "absolute heights (centred inside), robot at the patch centre, heading "
-            "along increasing column index, robot's left toward row 0",
-        },
-        "output": {
-            "shape": ["N"],
-            "dtype": "float32",
-            "meaning": "probability that the robot gets across the patch driving along its heading "
-            "(advancement over the label window at least the label threshold)",
-        },
     }
+    meta.update(predictor.contract())
     meta.update(extra or {})
     return meta
 
@@ -90,30 +82,128 @@ def script_quietly(module: nn.Module) -> torch.jit.ScriptModule:
         return torch.jit.script(module)
 
 
+def _check_meta(path: str, meta: dict[str, Any]) -> None:
+    """Refuse predictors of an unknown kind or a newer meta format, naming who wrote them."""
+    wrote = meta.get("trav_nets_version", "an unknown version")
+    version = meta.get("version")
+    missing = [k for k in ("version", "kind") if k not in meta]
+    if missing:
+        raise PredictorFormatError(
+            f"{path}: meta.json lacks {missing}: not a predictor written by trav_nets' exporter"
+        )
+    if not isinstance(version, int) or version > META_FORMAT_VERSION:
+        raise PredictorFormatError(
+            f"{path}: meta.json version {version!r} (written by trav_nets {wrote}) is newer "
+            f"than this trav_nets {__version__} reads ({META_FORMAT_VERSION}); upgrade trav_nets"
+        )
+    if meta.get("kind") not in PREDICTORS:
+        raise PredictorFormatError(
+            f"{path}: predictor kind {meta.get('kind')!r} (written by trav_nets {wrote}) is not "
+            f"one of {sorted(PREDICTORS)}"
+        )
+
+
 def load_predictor(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
-    """Load a ``.ts`` or ``.pt2`` predictor and its meta.json (no trav_nets code needed)."""
+    """Load a ``.ts`` or ``.pt2`` predictor and its meta.json (no trav_nets code needed).
+
+    Raises:
+        FileNotFoundError: no such file.
+        PredictorFormatError: not a predictor, or one of an unknown kind or newer format.
+    """
     path = str(path)
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"{path}: no such predictor file")
     extra = {"meta.json": ""}
-    if path.endswith(".pt2"):
-        module = torch.export.load(path, extra_files=extra).module()
-    else:
-        with quiet_jit():
-            module = torch.jit.load(path, _extra_files=extra, map_location="cpu")
-    return module, json.loads(extra["meta.json"])
+    try:
+        if path.endswith(".pt2"):
+            module = torch.export.load(path, extra_files=extra).module()
+        else:
+            with quiet_jit():
+                module = torch.jit.load(path, _extra_files=extra, map_location="cpu")
+        meta = json.loads(extra["meta.json"])
+    except (RuntimeError, ValueError) as e:  # torch's zip reader and json both say little
+        raise PredictorFormatError(
+            f"{path}: not a trav_nets predictor (.ts or .pt2 with meta.json): "
+            f"{str(e).splitlines()[0][:200]}"
+        ) from e
+    _check_meta(path, meta)
+    return module, meta
 
 
 def _max_abs(a: torch.Tensor, b: torch.Tensor) -> float:
     return float((a.double() - b.double()).abs().max()) if a.numel() else 0.0
 
 
-def example_patches(patch_size: int, n: int = 16, seed: int = 0) -> torch.Tensor:
-    """(n, 1, S, S) smooth random terrain patches with steps, metres (for parity checks)."""
-    g = torch.Generator().manual_seed(seed)
-    x = torch.randn(n, 1, patch_size, patch_size, generator=g).cumsum(-1).cumsum(-2)
-    x = x / x.flatten(1).abs().amax(1)[:, None, None, None] * 0.2
-    step = (torch.arange(patch_size) > patch_size // 2).float() * 0.15
-    x[n // 2 :] += step
-    return (x + 1.5).float()
+def _holds_torchscript(predictor: nn.Module) -> bool:
+    return any(isinstance(m, torch.jit.ScriptModule) for m in predictor.modules())
+
+
+def _write_ts(
+    predictor: nn.Module, path: Path, checks: dict[str, torch.Tensor], refs: dict[str, Any]
+) -> float:
+    """Script and save ``predictor``; largest difference of every checked method."""
+    with quiet_jit():
+        torch.jit.save(
+            script_quietly(predictor), str(path), _extra_files={"meta.json": predictor.meta_json}
+        )
+        loaded = torch.jit.load(str(path))
+    with torch.no_grad():
+        return max(_max_abs(getattr(loaded, m)(x), refs[m]) for m, x in checks.items())
+
+
+def _write_pt2(predictor: nn.Module, path: Path, x: torch.Tensor, ref: torch.Tensor) -> float:
+    """torch.export ``forward`` with a dynamic batch dimension; its largest difference."""
+    batch = torch.export.Dim("batch", min=1, max=1 << 20)
+    with torch.no_grad():
+        ep = torch.export.export(predictor, (x,), dynamic_shapes=({0: batch},))
+    torch.export.save(ep, str(path), extra_files={"meta.json": predictor.meta_json})
+    loaded = torch.export.load(str(path)).module()
+    with torch.no_grad():
+        return _max_abs(loaded(x), ref)
+
+
+def _write_onnx(predictor: nn.Module, path: Path, x: torch.Tensor) -> None:
+    torch.onnx.export(
+        predictor,
+        (x,),
+        str(path),
+        input_names=[predictor.input_name],
+        output_names=[predictor.output_name],
+        dynamic_axes={predictor.input_name: {0: "N"}},
+    )
+
+
+def _write_formats(
+    predictor: nn.Module, out_dir: Path, name: str, x: torch.Tensor, formats: tuple[str, ...]
+) -> dict[str, Any]:
+    """Each format under a temporary name, with its parity figure (see export_predictor)."""
+    checks = predictor.parity_inputs(x)
+    with torch.no_grad():
+        refs = {m: getattr(predictor, m)(inp) for m, inp in checks.items()}
+    report: dict[str, Any] = {"paths": {}, "max_abs_diff": {}, "skipped": {}}
+    if "ts" in formats:
+        path = out_dir / f".tmp-{name}.ts"
+        report["max_abs_diff"]["ts"] = _write_ts(predictor, path, checks, refs)
+        report["paths"]["ts"] = str(path)
+    if "pt2" in formats:
+        path = out_dir / f".tmp-{name}.pt2"
+        try:
+            report["max_abs_diff"]["pt2"] = _write_pt2(predictor, path, x, refs["forward"])
+            report["paths"]["pt2"] = str(path)
+        except Exception as e:  # a learner that only exists as TorchScript cannot be exported
+            if not _holds_torchscript(predictor):
+                raise
+            report["skipped"]["pt2"] = f"holds a TorchScript-only learner ({type(e).__name__})"
+            log.warning("%s.pt2 not written: %s", name, report["skipped"]["pt2"])
+    if "onnx" in formats:
+        path = out_dir / f"{name}.onnx"
+        try:
+            _write_onnx(predictor, path, x)
+            report["paths"]["onnx"] = str(path)
+            report["unchecked"] = ["onnx"]  # no onnxruntime here to load it back
+        except ImportError as e:  # onnx / onnxscript are optional dependencies
+            report["skipped"]["onnx"] = f"{type(e).__name__}: {e}"[:200]
+    return report
 
 
 def export_predictor(
@@ -127,12 +217,12 @@ def export_predictor(
     """Script/export ``predictor`` into ``out_dir`` and check parity with it.
 
     Args:
-        predictor: an eager :class:`~trav_nets.export.predictor.HeightmapPatchPredictor`.
+        predictor: an eager predictor of :data:`PREDICTORS` (its ``meta_json`` is stored).
         out_dir: folder for ``<name>.ts`` / ``<name>.pt2``.
-        examples: (N, 1, S, S) float32 input patches for the parity check (N >= 2);
-            default :func:`example_patches`.
+        examples: a batch of inputs for the parity check (N >= 2); default: the
+            predictor's ``example_inputs()``.
         formats: any of "ts", "pt2", "onnx".
-        tolerance: largest allowed absolute difference of probabilities.
+        tolerance: largest allowed absolute difference of outputs.
 
     Returns:
         {"paths": {fmt: str}, "max_abs_diff": {fmt: float}, "skipped": {fmt: reason}}.
@@ -140,67 +230,18 @@ def export_predictor(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     predictor = predictor.eval().cpu()
-    meta_json = predictor.meta_json
-    s = predictor.patch_size
-    x = example_patches(s) if examples is None else examples.detach().float().cpu()
-    with torch.no_grad():
-        ref = predictor(x)
-        big = x[:1].repeat(1, 1, 2, 2) if x.shape[0] else example_patches(s, 1).repeat(1, 1, 2, 2)
-        ref_dense = predictor.dense(big)
-    report: dict[str, Any] = {"paths": {}, "max_abs_diff": {}, "skipped": {}}
+    x = predictor.example_inputs() if examples is None else examples.detach().float().cpu()
     # Each file is written under a temporary name, loaded back and checked; only predictors
     # within tolerance are renamed into place, so a failed export never leaves a wrong file.
-    if "ts" in formats:
-        path = out_dir / f".tmp-{name}.ts"
-        scripted = script_quietly(predictor)
-        with quiet_jit():
-            torch.jit.save(scripted, str(path), _extra_files={"meta.json": meta_json})
-            loaded = torch.jit.load(str(path))
-        with torch.no_grad():
-            d = max(_max_abs(loaded(x), ref), _max_abs(loaded.dense(big), ref_dense))
-        report["paths"]["ts"], report["max_abs_diff"]["ts"] = str(path), d
-    if "pt2" in formats:
-        path = out_dir / f".tmp-{name}.pt2"
-        try:
-            batch = torch.export.Dim("batch", min=1, max=1 << 20)
-            with torch.no_grad():
-                ep = torch.export.export(predictor, (x,), dynamic_shapes=({0: batch},))
-            torch.export.save(ep, str(path), extra_files={"meta.json": meta_json})
-            loaded = torch.export.load(str(path)).module()
-            with torch.no_grad():
-                d = _max_abs(loaded(x), ref)
-            report["paths"]["pt2"], report["max_abs_diff"]["pt2"] = str(path), d
-        except Exception as e:  # a learner that only exists as TorchScript cannot be exported
-            if isinstance(predictor.scorer, torch.jit.ScriptModule) or any(
-                isinstance(m, torch.jit.ScriptModule) for m in predictor.modules()
-            ):
-                report["skipped"]["pt2"] = f"holds a TorchScript-only learner ({type(e).__name__})"
-                log.warning("predictor.pt2 not written: %s", report["skipped"]["pt2"])
-            else:
-                raise
-    if "onnx" in formats:
-        path = out_dir / f"{name}.onnx"
-        try:
-            torch.onnx.export(
-                predictor,
-                (x,),
-                str(path),
-                input_names=["heights"],
-                output_names=["probability"],
-                dynamic_axes={"heights": {0: "N"}},
-            )
-            report["paths"]["onnx"] = str(path)
-            report["unchecked"] = ["onnx"]  # no onnxruntime here to load it back
-        except ImportError as e:  # onnx / onnxscript are optional dependencies
-            report["skipped"]["onnx"] = f"{type(e).__name__}: {e}"[:200]
+    report = _write_formats(predictor, out_dir, name, x, tuple(formats))
     for fmt, d in report["max_abs_diff"].items():
         log.info("export %s: max abs difference to eager %.3g", fmt, d)
         if not d <= tolerance:
             for tmp in report["max_abs_diff"]:
                 Path(report["paths"][tmp]).unlink(missing_ok=True)
             raise ExportParityError(
-                f"{out_dir / (name + '.' + fmt)}: exported predictor differs from the eager model by {d:.3g} "
-                f"(tolerance {tolerance:g}); nothing was written"
+                f"{out_dir / (name + '.' + fmt)}: exported predictor differs from the eager "
+                f"model by {d:.3g} (tolerance {tolerance:g}); nothing was written"
             )
     for fmt in report["max_abs_diff"]:
         final = out_dir / f"{name}.{fmt}"

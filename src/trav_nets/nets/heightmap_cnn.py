@@ -19,6 +19,8 @@ Two properties make it cheap to turn into maps:
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -43,6 +45,8 @@ class HeightmapCNN(nn.Module):
         height_scale_m: heights are divided by this before the first layer, so that
             typical obstacles (about 0.1 m) give activations of order one.
     """
+
+    family: ClassVar[str] = "heightmap"
 
     def __init__(
         self,

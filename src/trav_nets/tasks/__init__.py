@@ -1,5 +1,25 @@
-"""Thin LightningModules around plain nets and baseline learners."""
+"""LightningModules (tasks) and callbacks; nothing here orchestrates a run (that is ``run``).
 
-from trav_nets.tasks.traversability import ClassicalTask, HeightmapTraversabilityTask
+A task owns loss, metrics and optimiser, takes primitives (so ``load_from_checkpoint``
+needs no Hydra) and builds its family's exported predictor. Each task class names its
+``family``; :data:`NET_TASKS` says which task trains the nets of a family (the registry
+the per-net tests iterate over).
+"""
 
-__all__ = ["ClassicalTask", "HeightmapTraversabilityTask"]
+from trav_nets.tasks.baseline import BaselineTask
+from trav_nets.tasks.binary import CHECKPOINT_FORMAT, BinaryTraversabilityTask
+from trav_nets.tasks.heightmap import HeightmapTraversabilityTask
+
+#: family -> the task that trains that family's nets (trav_nets.nets.NETS)
+NET_TASKS = {"heightmap": HeightmapTraversabilityTask}
+#: family -> the task that fits that family's baselines (trav_nets.baselines)
+BASELINE_TASKS = {"heightmap": BaselineTask}
+
+__all__ = [
+    "BASELINE_TASKS",
+    "CHECKPOINT_FORMAT",
+    "NET_TASKS",
+    "BaselineTask",
+    "BinaryTraversabilityTask",
+    "HeightmapTraversabilityTask",
+]

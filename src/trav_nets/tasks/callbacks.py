@@ -10,6 +10,8 @@ import torch
 from lightning.pytorch.loggers import TensorBoardLogger
 
 from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
+from trav_nets.maps import oriented_traversability_maps
+from trav_nets.maps.render import overlay_figure
 
 log = logging.getLogger(__name__)
 
@@ -67,9 +69,6 @@ class TraversabilityFigures(L.Callback):
             and hasattr(dm, "heightmap")
             and hasattr(pl_module, "build_predictor")
         ):
-            from trav_nets.maps import oriented_traversability_maps
-            from trav_nets.maps.render import overlay_figure
-
             try:
                 heights, res, origin = dm.heightmap(split)
                 predictor = pl_module.build_predictor()
@@ -80,7 +79,11 @@ class TraversabilityFigures(L.Callback):
                 log.warning("no traversability map figure: %s", e)
                 return
             fig = overlay_figure(
-                heights, res, origin, maps, title=f"{split} map {dm.map_names(split)[0]}"
+                heights,
+                res,
+                origin,
+                maps,
+                title=f"{split} recording {dm.recording_names(split)[0]}",
             )
             tb.add_figure(f"{split}/traversability_map", fig, global_step=step)
             plt.close(fig)

@@ -1,4 +1,4 @@
-"""The heightmap patch predictor: the object that leaves the training run.
+"""The heightmap patch predictor: the object that leaves a heightmap training run.
 
 Contract (docs/predictors.md)::
 
@@ -19,10 +19,14 @@ fails with a message naming the argument and what was expected.
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import nn
 
 from trav_nets.features.heightmap import centre_heights, heightmap_stats, heightmap_stats_dense
+
+KIND = "heightmap_patch_traversability"
 
 
 class CNNScorer(nn.Module):
@@ -75,8 +79,29 @@ class StatsScorer(nn.Module):
         return p.reshape(n, 1, h, w)
 
 
+def example_patches(patch_size: int, n: int = 16, seed: int = 0) -> torch.Tensor:
+    """(n, 1, S, S) smooth random terrain patches with steps, metres (for parity checks)."""
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(n, 1, patch_size, patch_size, generator=g).cumsum(-1).cumsum(-2)
+    x = x / x.flatten(1).abs().amax(1)[:, None, None, None] * 0.2
+    step = (torch.arange(patch_size) > patch_size // 2).float() * 0.15
+    x[n // 2 :] += step
+    return (x + 1.5).float()
+
+
 class HeightmapPatchPredictor(nn.Module):
-    """Input checks + centring + a scorer; see the module docstring for the contract."""
+    """Input checks + centring + a scorer; see the module docstring for the contract.
+
+    Besides the scripted methods, it tells the exporter what it is (:meth:`contract`,
+    the family-specific fields of meta.json) and how to check it
+    (:meth:`example_inputs`, :meth:`parity_inputs`): the interface every predictor in
+    :data:`trav_nets.export.PREDICTORS` has.
+    """
+
+    kind = KIND
+    family = "heightmap"
+    input_name = "heights"
+    output_name = "probability"
 
     def __init__(
         self, scorer: nn.Module, patch_size: int, resolution_m: float, stride: int, meta_json: str
@@ -91,7 +116,11 @@ class HeightmapPatchPredictor(nn.Module):
         self.requires_grad_(False)
 
     def _check(self, heights: torch.Tensor, name: str, square: bool) -> None:
-        s = self.patch_size
+        self._check_layout(heights, name)
+        self._check_size(heights, name, square)
+        self._check_finite(heights, name)
+
+    def _check_layout(self, heights: torch.Tensor, name: str) -> None:
         if heights.dim() != 4:
             raise ValueError(
                 name + ": expected a rank-4 tensor (N, 1, H, W), got rank " + str(heights.dim())
@@ -104,41 +133,48 @@ class HeightmapPatchPredictor(nn.Module):
             )
         if heights.shape[1] != 1:
             raise ValueError(name + ": expected 1 channel, got " + str(heights.shape[1]))
-        if square:
-            if heights.shape[2] != s or heights.shape[3] != s:
-                raise ValueError(
-                    name
-                    + ": expected patches of "
-                    + str(s)
-                    + "x"
-                    + str(s)
-                    + " cells at "
-                    + str(self.resolution_m)
-                    + " m, got "
-                    + str(heights.shape[2])
-                    + "x"
-                    + str(heights.shape[3])
-                )
-        elif heights.shape[2] < s or heights.shape[3] < s:
+
+    def _check_size(self, heights: torch.Tensor, name: str, square: bool) -> None:
+        s = self.patch_size
+        h, w = heights.shape[2], heights.shape[3]
+        if square and (h != s or w != s):
+            raise ValueError(
+                name
+                + ": expected patches of "
+                + str(s)
+                + "x"
+                + str(s)
+                + " cells at "
+                + str(self.resolution_m)
+                + " m, got "
+                + str(h)
+                + "x"
+                + str(w)
+            )
+        if not square and (h < s or w < s):
             raise ValueError(
                 name
                 + ": map of "
-                + str(heights.shape[2])
+                + str(h)
                 + "x"
-                + str(heights.shape[3])
+                + str(w)
                 + " cells is smaller than one patch ("
                 + str(s)
                 + "x"
                 + str(s)
                 + ")"
             )
+
+    def _check_finite(self, heights: torch.Tensor, name: str) -> None:
         if torch.jit.is_scripting():
             if not bool(torch.isfinite(heights).all()):
                 raise ValueError(name + ": contains NaN or infinite heights")
-        else:
+        elif torch.compiler.is_compiling():  # torch.export: a check inside the program
             torch._assert_async(
                 torch.isfinite(heights).all(), name + ": contains NaN or infinite heights"
             )
+        elif not bool(torch.isfinite(heights).all()):
+            raise ValueError(name + ": contains NaN or infinite heights")
 
     def forward(self, heights: torch.Tensor) -> torch.Tensor:
         self._check(heights, "heights", True)
@@ -153,3 +189,37 @@ class HeightmapPatchPredictor(nn.Module):
     @torch.jit.export
     def meta(self) -> str:
         return self.meta_json
+
+    # Plain Python below: not reachable from the scripted methods, so not compiled.
+    def contract(self) -> dict[str, Any]:
+        """The family-specific fields of meta.json (docs/predictors.md)."""
+        s = self.patch_size
+        return {
+            "kind": KIND,
+            "resolution_m": self.resolution_m,
+            "patch_size": s,
+            "dense_stride": self.stride,
+            "input": {
+                "name": self.input_name,
+                "shape": ["N", 1, s, s],
+                "dtype": "float32",
+                "units": "m",
+                "layout": "absolute heights (centred inside), robot at the patch centre, heading "
+                "along increasing column index, robot's left toward row 0",
+            },
+            "output": {
+                "shape": ["N"],
+                "dtype": "float32",
+                "meaning": "probability that the robot gets across the patch driving along its "
+                "heading (advancement over the label window at least the label threshold)",
+            },
+        }
+
+    def example_inputs(self, n: int = 16, seed: int = 0) -> torch.Tensor:
+        """(n, 1, S, S) plausible patches for the exporter's parity check."""
+        return example_patches(self.patch_size, n, seed)
+
+    def parity_inputs(self, examples: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Inputs per scripted method that an exported copy must reproduce."""
+        big = examples[:1].repeat(1, 1, 2, 2)
+        return {"forward": examples, "dense": big}

@@ -1,0 +1,168 @@
+"""The heightmap family's evaluation: Table 5, ROC / confusion / patch figures, oriented maps.
+
+:func:`evaluate_heightmap` is what ``evaluate.py`` runs for a heightmap model (registered
+in :data:`trav_nets.eval.EVALUATIONS`). It receives a prediction function (an eager or
+exported predictor: (N, 1, S, S) heights -> (N,) probabilities), the set-up data module
+(or None when only heightmap images are evaluated), the evaluation options and the
+output folder, and writes everything there.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from trav_nets.atomic import write_json, write_text
+from trav_nets.eval.compare import compare_on_statistics, table_markdown
+from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
+from trav_nets.eval.metrics import binary_metrics
+from trav_nets.features import heightmap_stats
+from trav_nets.maps import oriented_traversability_maps
+from trav_nets.maps.heightmap_io import load_heightmap_image
+from trav_nets.maps.render import save_map_outputs
+
+log = logging.getLogger(__name__)
+
+Predict = Callable[[torch.Tensor], torch.Tensor]
+
+
+@torch.no_grad()
+def predict_batched(predict: Predict, x: torch.Tensor, batch: int = 1024) -> torch.Tensor:
+    """(N,) probabilities of (N, 1, S, S) patches, ``batch`` patches at a time."""
+    if not len(x):
+        return torch.zeros(0)
+    return torch.cat([predict(x[a : a + batch]) for a in range(0, len(x), batch)])
+
+
+def _table(
+    name: str,
+    results: dict[str, Any],
+    datamodule: Any,
+    x_test: torch.Tensor,
+    y_test: torch.Tensor,
+    options: Mapping[str, Any],
+) -> dict[str, dict[str, float]]:
+    """Seed 004's Table 5: the model's row, then the methods on the six statistics."""
+    rows = {name: {k: results[f"test/{k}"] for k in ("auc", "acc", "bacc")}}
+    train = datamodule.datasets.get("train")
+    if options.get("compare", True) and train is not None and len(train) > 0:
+        res = float(datamodule.hparams.patch_resolution_m)
+        rows.update(
+            compare_on_statistics(
+                heightmap_stats(train.patches.float(), res).double().numpy(),
+                train.labels.numpy(),
+                heightmap_stats(x_test, res).double().numpy(),
+                y_test.numpy(),
+                int(options.get("compare_max_train", 5000)),
+                int(options.get("seed", 0)),
+            )
+        )
+    return rows
+
+
+def _figures(
+    out: Path, curves: dict, p: torch.Tensor, x: torch.Tensor, y: torch.Tensor, res: float
+) -> None:
+    for fname, fig in (
+        ("roc.png", roc_figure(curves)),
+        ("confusion.png", confusion_figure(p, y)),
+        ("patches.png", patch_grid_figure(x[:24], y[:24], p[:24], resolution_m=res)),
+    ):
+        fig.savefig(out / fname, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+
+
+def evaluate_test_split(
+    predict: Predict,
+    datamodule: Any,
+    options: Mapping[str, Any],
+    out: Path,
+    name: str,
+    results: dict[str, Any],
+    meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Metrics (unless ``results`` has them), Table 5, figures and maps of the test split."""
+    test = datamodule.datasets["test"]
+    x_test, y_test = test.patches.float(), test.labels
+    p_test = predict_batched(predict, x_test)
+    if "test/auc" not in results:
+        results.update(binary_metrics(p_test, y_test, prefix="test/"))
+    results["data"] = datamodule.summary()
+    rows = _table(name, results, datamodule, x_test, y_test, options)
+    n_rec = len(datamodule.splits["test"])
+    md = table_markdown(
+        rows, f"Table 5 on held-out recordings ({len(y_test)} test patches, {n_rec} recordings)"
+    )
+    write_text(out / "table.md", md)
+    write_json(out / "table.json", rows)
+    results["table"] = rows
+    print(md)
+    res = float(datamodule.hparams.patch_resolution_m)
+    _figures(out, {name.split(" [")[0]: (p_test, y_test)}, p_test, x_test, y_test, res)
+    headings = int(options.get("headings", 8))
+    for i, rec in enumerate(datamodule.recording_names("test")[: int(options.get("maps", 1))]):
+        heights, res_m, origin = datamodule.heightmap("test", i)
+        maps = oriented_traversability_maps(predict, heights, res_m, origin, headings, meta=meta)
+        save_map_outputs(heights, res_m, origin, maps, out / "maps", rec)
+    return results
+
+
+def evaluate_heightmap_images(
+    predict: Predict, hm: Mapping[str, Any], headings: int, out: Path, meta: dict | None
+) -> dict[str, Any]:
+    """Oriented maps of a heightmap PNG or a folder of them (``hm``: path, size_m, height_range_m)."""
+    path = Path(hm["path"])
+    paths = sorted(path.glob("*.png")) if path.is_dir() else [path]
+    found: dict[str, Any] = {}
+    for p in paths:
+        heights, res = load_heightmap_image(p, hm.get("size_m"), hm.get("height_range_m"))
+        maps = oriented_traversability_maps(predict, heights, res, (0.0, 0.0), headings, meta=meta)
+        files = save_map_outputs(heights, res, (0.0, 0.0), maps, out / "maps", p.stem)
+        known = maps.minimum[np.isfinite(maps.minimum)]  # NaN: too close to the map edge
+        frac = float((known >= 0.5).mean()) if known.size else float("nan")
+        found[p.name] = {
+            "resolution_m": res,
+            "traversable_fraction_min": frac,
+            "files": [str(f) for f in files],
+        }
+        print(
+            f"{p.name}: {heights.shape[1]}x{heights.shape[0]} cells at {res:.4f} m; "
+            f"{frac:.1%} traversable in every heading -> {files[1]}"
+        )
+    return found
+
+
+def evaluate_heightmap(
+    predict: Predict,
+    datamodule: Any | None,
+    options: Mapping[str, Any],
+    out: Path,
+    name: str,
+    results: dict[str, Any],
+    meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Everything ``evaluate.py`` writes for a heightmap model; returns the updated results.
+
+    Args:
+        predict: (N, 1, S, S) float32 heights -> (N,) probabilities.
+        datamodule: the set-up heightmap data module, or None (heightmap images only).
+        options: evaluate.yaml's keys: compare, compare_max_train, seed, maps, headings,
+            heightmap {path, size_m, height_range_m}.
+        out: output folder.
+        name: the model's row name in Table 5.
+        results: metrics known so far (a checkpoint's ``trainer.test`` metrics).
+        meta: the predictor's meta.json (patch geometry when ``predict`` has none).
+    """
+    if datamodule is not None:
+        results = evaluate_test_split(predict, datamodule, options, out, name, results, meta)
+    hm = options.get("heightmap") or {}
+    if hm.get("path"):
+        headings = int(options.get("headings", 8))
+        results["heightmaps"] = evaluate_heightmap_images(predict, hm, headings, out, meta)
+    return results

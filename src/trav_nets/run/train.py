@@ -1,0 +1,190 @@
+"""What ``train.py`` does, as a function of its composed config (testable without a CLI).
+
+One path for every model family: check that ``model=`` and ``data=`` agree, build the data
+module, task, callbacks, loggers and trainer, fit (nets by ``trainer.fit``, baselines by
+their one-pass ``fit_baseline``), test the best checkpoint, export the predictor, and write
+``metrics.json``. The run directory's layout is described in docs/training.md.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+from hydra.utils import instantiate
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import TensorBoardLogger
+from lightning.pytorch.utilities import rank_zero_only
+from omegaconf import DictConfig, OmegaConf
+
+from trav_nets.atomic import write_json
+from trav_nets.export import export_predictor
+from trav_nets.run.families import check_compatible
+from trav_nets.run.loading import load_task
+from trav_nets.run.meta import build_meta
+
+log = logging.getLogger(__name__)
+
+
+def _instantiate_group(cfg: DictConfig | None) -> list[Any]:
+    if not cfg:
+        return []
+    return [instantiate(c) for c in cfg.values() if c is not None and "_target_" in c]
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}/" if prefix or k else ""))
+        return out
+    key = prefix.rstrip("/")
+    out[key] = d if isinstance(d, (int, float, str, bool)) else str(d)
+    return out
+
+
+def _best_checkpoint(callbacks: list[Any]) -> str | None:
+    """The monitored checkpoint if one was saved (not with a constant val/auc), else the latest."""
+    ckpts = [c for c in callbacks if isinstance(c, ModelCheckpoint)]
+    monitored = [c.best_model_path for c in ckpts if c.monitor and c.best_model_path]
+    latest = [c.best_model_path or c.last_model_path for c in ckpts if not c.monitor]
+    return ([*monitored, *(p for p in latest if p)] or [None])[0]
+
+
+def _baseline_batches(trainer: L.Trainer, datamodule: L.LightningDataModule) -> Any:
+    """The training batches a baseline is fitted on, honouring the debug limits."""
+    loader = datamodule.train_dataloader()
+    limit = trainer.overfit_batches or trainer.limit_train_batches
+    if trainer.fast_dev_run:
+        limit = int(trainer.fast_dev_run)
+    n = int(round(limit * len(loader))) if isinstance(limit, float) else int(limit)
+    for i, batch in enumerate(loader):
+        if i >= max(n, 1):
+            break
+        yield batch
+
+
+def fit_baseline(
+    task: L.LightningModule, trainer: L.Trainer, datamodule: L.LightningDataModule, run_dir: Path
+) -> tuple[str, dict[str, float]]:
+    """Fit a baseline in one pass, validate it and save its checkpoint; (path, train metrics)."""
+    datamodule.prepare_data()
+    datamodule.setup("fit")
+    train_metrics = task.fit_baseline(_baseline_batches(trainer, datamodule))
+    log.info("baseline %s fitted: %s", task.model_name, train_metrics)
+    trainer.validate(task, datamodule=datamodule, verbose=False)
+    dirs = [Path(c.dirpath) for c in trainer.callbacks if isinstance(c, ModelCheckpoint)]
+    path = (dirs[0] if dirs else run_dir / "checkpoints") / "baseline.ckpt"
+    trainer.save_checkpoint(path)
+    return str(path), train_metrics
+
+
+def _fit(
+    cfg: DictConfig,
+    task: L.LightningModule,
+    trainer: L.Trainer,
+    datamodule: L.LightningDataModule,
+    callbacks: list[Any],
+) -> tuple[str | None, dict[str, Any]]:
+    run_dir = Path(cfg.paths.output_dir)
+    if task.fitted_by_trainer:
+        trainer.fit(task, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=False)
+        return _best_checkpoint(callbacks), {}
+    if cfg.get("ckpt_path"):  # a fitted baseline has nothing left to resume: reuse it
+        task.load_state_dict(load_task(Path(cfg.ckpt_path), cfg).state_dict())
+        trainer.validate(task, datamodule=datamodule, verbose=False)
+        return str(cfg.ckpt_path), {}
+    return fit_baseline(task, trainer, datamodule, run_dir)
+
+
+def _export(
+    cfg: DictConfig,
+    task: L.LightningModule,
+    datamodule: L.LightningDataModule,
+    results: dict[str, Any],
+) -> dict[str, Any]:
+    export_cfg = cfg.get("export") or {}
+    meta = build_meta(task, datamodule.predictor_meta(), results)
+    return export_predictor(
+        task.build_predictor(json.dumps(meta)),
+        Path(cfg.paths.output_dir),
+        "predictor",
+        datamodule.example_inputs("test"),
+        tuple(export_cfg.get("formats", ["ts", "pt2"])),
+        float(export_cfg.get("tolerance", 1e-4)),
+    )
+
+
+def _log_hparams(cfg: DictConfig, trainer: L.Trainer, results: dict[str, Any]) -> None:
+    for lg in trainer.loggers:
+        if isinstance(lg, TensorBoardLogger):
+            hp = _flat(OmegaConf.to_container(cfg.model, resolve=True), "model/")
+            hp.update(_flat(OmegaConf.to_container(cfg.data, resolve=True), "data/"))
+            final = {
+                f"hp/{k}": v
+                for k, v in results.items()
+                if k.startswith("test/") and isinstance(v, float) and math.isfinite(v)
+            }
+            lg.log_hyperparams(hp, metrics=final or {"hp/none": 0.0})
+            lg.finalize("success")
+
+
+def train(cfg: DictConfig) -> dict[str, Any]:
+    """Fit, test the best checkpoint, export; returns the content of metrics.json."""
+    check_compatible(cfg)
+    L.seed_everything(int(cfg.seed), workers=True)
+    run_dir = Path(cfg.paths.output_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+
+    log.info("data: %s", cfg.data._target_)
+    datamodule: L.LightningDataModule = instantiate(cfg.data)
+    log.info("model: %s", cfg.model._target_)
+    task: L.LightningModule = instantiate(cfg.model)
+    callbacks = _instantiate_group(cfg.get("callbacks"))
+    loggers = _instantiate_group(cfg.get("logger"))
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+
+    best, results = _fit(cfg, task, trainer, datamodule, callbacks)
+    if cfg.get("test", True):
+        trainer.test(task, datamodule=datamodule, ckpt_path=best, weights_only=False)
+        results.update(
+            {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("test/")}
+        )
+    results["trainer/global_step"] = int(trainer.global_step)
+    results["trainer/epochs"] = int(trainer.current_epoch)
+    results["best_checkpoint"] = best
+    results["data"] = datamodule.summary()
+
+    if (cfg.get("export") or {}).get("enabled", True) and trainer.is_global_zero:
+        results["export"] = _export(cfg, task, datamodule, results)
+    _log_hparams(cfg, trainer, results)
+    if trainer.is_global_zero:
+        write_json(run_dir / "metrics.json", results)
+    return results
+
+
+def print_summary(results: dict[str, Any], run_dir: Path) -> None:
+    """What a user wants to read at the end of ``train.py``; the last line names the run directory.
+
+    Printed by the global-zero process only (DDP runs one process per device).
+    """
+    if rank_zero_only.rank != 0:
+        return
+    tests = {k: v for k, v in results.items() if k.startswith("test/")}
+    if tests:
+        print("test metrics (held-out recordings):")
+        for k, v in sorted(tests.items()):
+            print(f"  {k:12s} {v:.4f}")
+    for fmt, path in results.get("export", {}).get("paths", {}).items():
+        d = results["export"]["max_abs_diff"].get(fmt)
+        print(
+            f"exported {fmt}: {path}"
+            + (f" (max abs diff to eager {d:.2g})" if d is not None else "")
+        )
+    print(f"TensorBoard: tensorboard --logdir {run_dir / 'tensorboard'}")
+    print(f"run directory: {run_dir}")

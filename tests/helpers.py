@@ -1,0 +1,81 @@
+"""Shared test helpers (imported by tests as ``helpers``; fixtures live in conftest.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import DictConfig, open_dict
+
+from trav_nets.configs import load_group
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF_DIR = ROOT / "conf"
+SHARED = ROOT.parent / "shared"
+DATA = Path(__file__).resolve().parent / "data"
+
+DATA_CONFIGS = sorted(p.stem for p in (CONF_DIR / "data").glob("*.yaml"))
+MODEL_CONFIGS = sorted(p.stem for p in (CONF_DIR / "model").glob("*.yaml"))
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+def compose_config(
+    config_name: str, overrides: list[str] | None = None, output_dir: Path | None = None
+) -> DictConfig:
+    """Compose ``conf/<config_name>.yaml`` like the CLI would, with ``paths`` set to ``output_dir``.
+
+    ``paths.output_dir`` (normally the Hydra run directory) and ``paths.root_dir`` point
+    into ``output_dir`` so nothing is written outside the test's tmp_path.
+    """
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name=config_name, overrides=list(overrides or []))
+    finally:
+        GlobalHydra.instance().clear()
+    if output_dir is not None:
+        with open_dict(cfg):
+            cfg.paths.root_dir = str(output_dir)
+            cfg.paths.output_dir = str(output_dir / "run")
+    return cfg
+
+
+# tiny heightmap data: 4 recordings of 4 m x 4 m worlds at 4 cm, 24-cell patches (0.96 m)
+TINY_RECORDINGS = 4
+
+
+def tiny_world(size_m: float = 4.0, resolution_m: float = 0.04) -> dict[str, Any]:
+    """The default heightmap world (conf/world/heightmap_mix.yaml), smaller and coarser."""
+    world = load_group("world", "heightmap_mix")
+    world["size_m"] = [size_m, size_m]
+    world["resolution_m"] = resolution_m
+    world["texture_resolution_m"] = resolution_m
+    return world
+
+
+def straight_segments_driver(**overrides: Any) -> dict[str, Any]:
+    """conf/driver/straight_segments.yaml with ``overrides``."""
+    driver = load_group("driver", "straight_segments")
+    driver.update(overrides)
+    return driver
+
+
+TINY_DATA_OVERRIDES = [
+    "data.source=kinematic",
+    "data.patch_size=24",
+    "data.patch_resolution_m=0.04",
+    "data.val_recordings=1",
+    "data.test_recordings=1",
+    "data.batch_size=64",
+    "trainer.enable_progress_bar=false",
+    "trainer.enable_model_summary=false",
+]
+
+#: per family: a function (inputs (N, ...)) -> random targets the family's task trains on.
+#: A new family adds its entry here; the registry tests fail until it does.
+FAMILY_TARGETS = {
+    "heightmap": lambda x, g: (torch.rand(x.shape[0], generator=g) < 0.5).float(),
+}

@@ -1,0 +1,112 @@
+"""Every registered part of every model family: nets overfit and export, pairs run a step.
+
+The registries (``trav_nets.nets.NETS``, ``tasks.NET_TASKS``, ``export.PREDICTORS``,
+``eval.EVALUATIONS``, ``data_modules.DATA_MODULES``) are what a new model family extends;
+these tests then run on it without being edited (besides its entry in
+``helpers.FAMILY_TARGETS``).
+"""
+
+import json
+from pathlib import Path
+
+import lightning as L
+import pytest
+import torch
+from hydra.utils import get_class
+from torch.utils.data import DataLoader, TensorDataset
+
+from helpers import DATA_CONFIGS, FAMILY_TARGETS, MODEL_CONFIGS, compose_config
+from trav_nets.data_modules import DATA_MODULES
+from trav_nets.eval import EVALUATIONS
+from trav_nets.export import PREDICTORS, export_predictor, load_predictor, predictor_meta
+from trav_nets.nets import NETS
+from trav_nets.run import train
+from trav_nets.tasks import BASELINE_TASKS, NET_TASKS
+
+
+def test_every_family_has_its_parts():
+    families = {cls.family for cls in DATA_MODULES.values()}
+    assert families, "no data module registered"
+    for family in families:
+        assert family in NET_TASKS or family in BASELINE_TASKS, family
+        assert family in EVALUATIONS, family
+        assert family in FAMILY_TARGETS, f"add an example-target maker for {family!r} to helpers"
+        assert any(p.family == family for p in PREDICTORS.values()), family
+    for name, net in NETS.items():
+        assert net.family in NET_TASKS, f"net {name!r}: no task trains {net.family!r} nets"
+    for kind, cls in PREDICTORS.items():
+        assert cls.kind == kind and cls.family in EVALUATIONS
+
+
+def _net_task(name: str, **kwargs):
+    cls = NETS[name]
+    return NET_TASKS[cls.family](net=name, **kwargs)
+
+
+@pytest.mark.parametrize("name", sorted(NETS))
+def test_every_net_exports_with_parity(name, tmp_path):
+    torch.manual_seed(0)
+    task = _net_task(name)
+    predictor = task.build_predictor()
+    x = predictor.example_inputs(16, seed=1)
+    # non-trivial batch-norm statistics, so that eval mode matters
+    task.train()
+    with torch.no_grad():
+        task(x)
+    task.eval()
+    predictor = task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
+    report = export_predictor(predictor, tmp_path, examples=x)
+    assert set(report["paths"]) == {"ts", "pt2"}
+    with torch.no_grad():
+        ref = task.predict_proba(x)
+    for fmt, path in report["paths"].items():
+        module, meta = load_predictor(path)
+        assert meta["kind"] == type(predictor).kind
+        with torch.no_grad():
+            got = module(x)
+        assert (got - ref).abs().max() <= 1e-4, fmt
+
+
+@pytest.mark.parametrize("name", sorted(NETS))
+def test_every_net_overfits_a_tiny_batch(name):
+    torch.manual_seed(0)
+    g = torch.Generator().manual_seed(0)
+    task = _net_task(name, lr=1e-2, flip_augment=False, noise_augment_m=0.0)
+    x = task.build_predictor().example_inputs(32, seed=3)
+    y = FAMILY_TARGETS[NETS[name].family](x, g)
+    loader = DataLoader(TensorDataset(x, y), batch_size=len(y))
+    trainer = L.Trainer(
+        max_epochs=80,
+        accelerator="cpu",
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+    )
+    before = torch.nn.functional.binary_cross_entropy(task.eval().predict_proba(x), y)
+    trainer.fit(task, train_dataloaders=loader)
+    task.eval()
+    with torch.no_grad():
+        p = task.predict_proba(x)
+    # random labels: only memorising the batch gets them right
+    assert ((p >= 0.5).float() == y).float().mean() >= 0.95
+    after = torch.nn.functional.binary_cross_entropy(p.clamp(1e-6, 1 - 1e-6), y)
+    assert after < 0.25 < before
+
+
+PAIRS = [(m, d) for m in MODEL_CONFIGS for d in DATA_CONFIGS]
+
+
+@pytest.mark.parametrize("model,data", PAIRS)
+def test_every_compatible_pair_runs_a_fast_dev_run_step(tiny_data_overrides, tmp_path, model, data):
+    cfg = compose_config("train", [f"model={model}", f"data={data}"], tmp_path)
+    if get_class(cfg.model._target_).family != get_class(cfg.data._target_).family:
+        pytest.skip("incompatible pair: test_configs checks its error")
+    cfg = compose_config(
+        "train", [f"model={model}", f"data={data}", "debug=fdr", *tiny_data_overrides], tmp_path
+    )
+    results = train(cfg)
+    run = Path(cfg.paths.output_dir)
+    assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()
+    assert "test/auc" in json.loads((run / "metrics.json").read_text())
+    assert results["export"]["max_abs_diff"]["ts"] <= 1e-4
