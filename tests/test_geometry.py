@@ -97,3 +97,97 @@ def test_rpy_matches_scipy_fixed_axes():
         Rotation.from_euler("xyz", [r, p, y]).as_matrix(),
         atol=1e-12,
     )
+
+
+# ------------------------------------------------------------------------------ Grid2D
+
+
+def test_grid_bilinear_hand_computed_cases():
+    from trav_nets.geometry import Grid2D
+
+    values = np.array([[0.0, 1.0, 2.0], [10.0, 11.0, 12.0]])  # rows grow with +y
+    grid = Grid2D(0.5, (1.0, -2.0), values.shape)
+    # cell centres give the cell values; x picks the column, y the row
+    assert grid.bilinear(values, 1.5, -1.5) == pytest.approx(11.0)
+    # halfway between four centres: their mean
+    assert grid.bilinear(values, 1.25, -1.75) == pytest.approx((0 + 1 + 10 + 11) / 4)
+    # a quarter cell along x, three quarters along y: 0.75 * 10.25 + 0.25 * 0.25
+    assert grid.bilinear(values, 1.125, -1.625) == pytest.approx(0.25 * 0.25 + 0.75 * 10.25)
+    # outside the centres: clamped to the edge, or NaN
+    assert grid.bilinear(values, 0.0, -3.0) == pytest.approx(0.0)
+    assert grid.bilinear(values, 9.0, -1.75) == pytest.approx(7.0)
+    assert np.isnan(grid.bilinear(values, 0.9, -2.0, outside="nan"))
+    assert grid.bilinear(values, 2.0, -1.5, outside="nan") == pytest.approx(12.0)
+
+
+def test_grid_bilinear_matches_scipy_on_a_random_field():
+    from scipy import ndimage
+
+    from trav_nets.geometry import Grid2D
+
+    rng = np.random.default_rng(4)
+    values = rng.normal(size=(37, 53)).astype(np.float32)
+    grid = Grid2D(0.07, (-1.3, 0.4), values.shape)
+    x = rng.uniform(-2.0, 3.0, 500)
+    y = rng.uniform(-0.5, 3.6, 500)
+    i = (y - 0.4) / 0.07
+    j = (x + 1.3) / 0.07
+    ref = ndimage.map_coordinates(values.astype(np.float64), [i, j], order=1, mode="nearest")
+    np.testing.assert_allclose(grid.bilinear(values, x, y), ref, atol=1e-12)
+    inside = (i >= 0) & (i <= 36) & (j >= 0) & (j <= 52)
+    assert 0 < inside.sum() < 500
+    got = grid.bilinear(values, x, y, outside="nan")
+    np.testing.assert_allclose(got[inside], ref[inside], atol=1e-12)
+    assert np.isnan(got[~inside]).all()
+    np.testing.assert_array_equal(grid.contains(x, y), inside)
+
+
+def test_grid_torch_sampler_matches_numpy():
+    import torch
+
+    from trav_nets.geometry import Grid2D
+    from trav_nets.geometry.grid_torch import bilinear_at_index_torch, world_to_index_torch
+
+    rng = np.random.default_rng(5)
+    values = rng.normal(size=(20, 30)).astype(np.float32)
+    grid = Grid2D(0.1, (0.5, -1.0), values.shape)
+    x = rng.uniform(0.0, 4.0, (6, 7))
+    y = rng.uniform(-1.5, 1.5, (6, 7))
+    got, inside = bilinear_at_index_torch(
+        torch.as_tensor(values), *world_to_index_torch(grid, torch.as_tensor(x), torch.as_tensor(y))
+    )
+    np.testing.assert_allclose(got.numpy(), grid.bilinear(values, x, y), atol=1e-5)
+    np.testing.assert_array_equal(inside.numpy(), grid.contains(x, y))
+
+
+def test_grid_world_index_round_trip_cells_and_extent():
+    from trav_nets.geometry import Grid2D, Grid3D
+
+    grid = Grid2D.centred((3.0, 2.0), 0.25)  # 8 rows along y, 12 columns along x
+    assert grid.shape == (8, 12)
+    assert grid.origin_xy == pytest.approx((-1.375, -0.875))
+    assert grid.size_m == pytest.approx((3.0, 2.0))
+    assert grid.extent_m == pytest.approx((-1.5, 1.5, -1.0, 1.0))
+    assert grid.centre_extent_m == pytest.approx((-1.375, 1.375, -0.875, 0.875))
+    rng = np.random.default_rng(6)
+    i, j = rng.uniform(-3, 10, 50), rng.uniform(-3, 14, 50)
+    np.testing.assert_allclose(grid.to_index(*grid.to_world(i, j)), (i, j), atol=1e-12)
+    ci, cj, inside = grid.cell_of(*grid.to_world(i, j))
+    np.testing.assert_array_equal(ci, np.clip(np.rint(i), 0, 7))
+    np.testing.assert_array_equal(cj, np.clip(np.rint(j), 0, 11))
+    np.testing.assert_array_equal(inside, (np.rint(i) >= 0) & (np.rint(i) <= 7)
+                                  & (np.rint(j) >= 0) & (np.rint(j) <= 11))  # fmt: skip
+    x, y = grid.cell_centres()
+    assert x.shape == (1, 12) and y.shape == (8, 1)
+    assert (x[0, 0], y[0, 0]) == pytest.approx(grid.origin_xy)
+    # the window of cells within 0.3 m of a centre: 2 cells each side (0.5 m > 0.3 m > 0.25 m)
+    assert grid.window(float(x[0, 5]), float(y[3, 0]), 0.3) == (1, 6, 3, 8)
+    assert grid.window(-1.375, -0.875, 0.1) == (0, 2, 0, 2)  # clipped at the corner
+    vox = Grid3D(0.5, (0.0, 0.0, -1.0), (2, 3, 4))
+    assert vox.extent_m == pytest.approx((-0.25, 1.25, -0.25, 0.75, -1.25, 0.75))
+    np.testing.assert_allclose(vox.to_index(*vox.to_world(1.0, 2.0, 3.0)), (1.0, 2.0, 3.0))
+    assert vox.contains(1.0, 0.5, 0.5) and not vox.contains(1.0, 0.5, 0.6)
+    with pytest.raises(ValueError, match="resolution_m"):
+        Grid2D(0.0, (0.0, 0.0), (2, 2))
+    with pytest.raises(ValueError, match="values of shape"):
+        grid.bilinear(np.zeros((3, 3)), 0.0, 0.0)

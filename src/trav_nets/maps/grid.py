@@ -1,6 +1,6 @@
 """Sampling a world heightmap in the robot's frame: oriented patches and rotated grids.
 
-World grids follow the recordings convention: ``heights[i, j]`` is at
+World grids follow ``trav_nets.geometry.Grid2D``: ``heights[i, j]`` is at
 x = origin_x + j * resolution_m, y = origin_y + i * resolution_m (row index grows with +y).
 
 Oriented patches follow the predictor contract (docs/predictors.md): cell (r, c) of an
@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-import torch.nn.functional as F
+
+from trav_nets.geometry.grid import Grid2D
+from trav_nets.geometry.grid_torch import bilinear_at_index_torch, world_to_index_torch
 
 
 def _as_map(heights: np.ndarray | torch.Tensor) -> torch.Tensor:
@@ -27,20 +29,6 @@ def _as_map(heights: np.ndarray | torch.Tensor) -> torch.Tensor:
     if h.ndim != 2:
         raise ValueError(f"heights: expected a 2-D (H, W) map, got shape {tuple(h.shape)}")
     return h.to(torch.float32)
-
-
-def _sample(h: torch.Tensor, i: torch.Tensor, j: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Bilinear sample of (H, W) map h at fractional indices (i, j) of any shape (..., A, B)."""
-    hh, ww = h.shape
-    inside = (i >= -1e-6) & (i <= hh - 1 + 1e-6) & (j >= -1e-6) & (j <= ww - 1 + 1e-6)
-    gx = j / max(ww - 1, 1) * 2 - 1
-    gy = i / max(hh - 1, 1) * 2 - 1
-    lead = i.shape[:-2]
-    n = int(np.prod(lead)) if len(lead) else 1
-    grid = torch.stack([gx, gy], dim=-1).reshape(n, i.shape[-2], i.shape[-1], 2)
-    src = h[None, None].expand(n, 1, hh, ww)
-    out = F.grid_sample(src, grid, mode="bilinear", padding_mode="border", align_corners=True)
-    return out.reshape(*lead, i.shape[-2], i.shape[-1]), inside
 
 
 def patch_offsets(patch_size: int, patch_resolution_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,6 +67,7 @@ def extract_patches(
         when the whole patch lies on the map (outside cells repeat the border).
     """
     h = _as_map(heights)
+    grid = Grid2D(resolution_m, origin_xy, tuple(h.shape))
     res_p = float(patch_resolution_m or resolution_m)
     xb, yb = (
         torch.as_tensor(a.copy(), dtype=torch.float64) for a in patch_offsets(patch_size, res_p)
@@ -94,9 +83,7 @@ def extract_patches(
         c, sn = torch.cos(yaw[a:b])[:, None, None], torch.sin(yaw[a:b])[:, None, None]
         wx = x[a:b, None, None] + c * xb - sn * yb
         wy = y[a:b, None, None] + sn * xb + c * yb
-        j = ((wx - origin_xy[0]) / resolution_m).to(torch.float32)
-        i = ((wy - origin_xy[1]) / resolution_m).to(torch.float32)
-        vals, ins = _sample(h, i, j)
+        vals, ins = bilinear_at_index_torch(h, *world_to_index_torch(grid, wx, wy))
         patches[a:b, 0] = vals
         inside[a:b] = ins.flatten(1).all(dim=1)
     return patches, inside
@@ -128,10 +115,11 @@ def rotated_grid(
 ) -> RotatedGrid:
     """Resample a whole map on a grid aligned with heading ``yaw`` covering all of it."""
     h = _as_map(heights)
+    grid = Grid2D(resolution_m, origin_xy, tuple(h.shape))
     res = float(out_resolution_m or resolution_m)
-    hh, ww = h.shape
-    xs = origin_xy[0] + np.array([0, ww - 1, 0, ww - 1]) * resolution_m
-    ys = origin_xy[1] + np.array([0, 0, hh - 1, hh - 1]) * resolution_m
+    x_lo, x_hi, y_lo, y_hi = grid.centre_extent_m
+    xs = np.array([x_lo, x_hi, x_lo, x_hi])
+    ys = np.array([y_lo, y_lo, y_hi, y_hi])
     c, s = np.cos(yaw), np.sin(yaw)
     us, vs = xs * c + ys * s, -xs * s + ys * c
     u0, v0 = float(us.min()), float(vs.max())
@@ -141,7 +129,5 @@ def rotated_grid(
     v = torch.as_tensor(v0 - np.arange(nr) * res, dtype=torch.float64)[:, None]
     wx = u * c - v * s
     wy = u * s + v * c
-    j = ((wx - origin_xy[0]) / resolution_m).to(torch.float32)
-    i = ((wy - origin_xy[1]) / resolution_m).to(torch.float32)
-    vals, inside = _sample(h, i, j)
+    vals, inside = bilinear_at_index_torch(h, *world_to_index_torch(grid, wx, wy))
     return RotatedGrid(vals, inside, float(yaw), u0, v0, res)

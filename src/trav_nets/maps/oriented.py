@@ -18,7 +18,8 @@ import torch
 import torch.nn.functional as F
 
 from trav_nets.atomic import npz_bytes, write_bytes
-from trav_nets.maps.grid import _sample, rotated_grid
+from trav_nets.geometry.grid_torch import bilinear_at_index_torch
+from trav_nets.maps.grid import rotated_grid
 
 
 @dataclass(frozen=True)
@@ -135,8 +136,8 @@ def oriented_traversability_maps(
         b = ((u - g.u0) / res_p - half) / stride
         a = ((g.v0 - v) / res_p - half) / stride
         a32, b32 = a.float(), b.float()
-        val, inside = _sample(p, a32, b32)
-        okv, _ = _sample(ok.float(), a32, b32)
+        val, inside = bilinear_at_index_torch(p, a32, b32)
+        okv, _ = bilinear_at_index_torch(ok.float(), a32, b32)
         good = inside & (okv > 0.999)
         probs[k] = torch.where(good, val, torch.full_like(val, float("nan"))).numpy()
     return OrientedMaps(
