@@ -16,7 +16,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from trav_nets.geometry.grid import Grid2D
 from trav_nets.sim._relief import unit_noise
+from trav_nets.sim.stamping import stamp_roots, stamp_stones
 
 # Light direction baked into stone/root shading: from the north-west, 45 degrees up. Only the
 # small features get it; the scene lighting itself is the renderer's job.
@@ -141,8 +143,6 @@ def terrain_texture(
         (Ht, Wt, 3) uint8 RGB, Ht = round(H * resolution_m / texture_resolution_m); row 0 is the
         south (min y) edge, as in ``class_map``.
     """
-    from trav_nets.sim.terrain import stamp_roots, stamp_stones
-
     h, w = class_map.shape
     ht = max(int(round(h * resolution_m / texture_resolution_m)), 1)
     wt = max(int(round(w * resolution_m / texture_resolution_m)), 1)
@@ -169,11 +169,12 @@ def terrain_texture(
     # Stones and roots, drawn on the texture's own grid from their world-frame description.
     if origin_xy is None:
         origin_xy = -np.array([w * resolution_m, h * resolution_m]) / 2 + resolution_m / 2
-    origin = np.asarray(origin_xy, np.float64) - resolution_m / 2 + px / 2
+    # texture pixel [0, 0] is centred half a pixel inside the corner of cell [0, 0]
+    tex_grid = Grid2D(px, np.asarray(origin_xy, np.float64) - resolution_m / 2 + px / 2, (ht, wt))
     frng = np.random.default_rng(int(rng.integers(2**32)))
     if stones is not None and len(stones):
         sh = np.zeros((ht, wt), np.float64)
-        stamp_stones(sh, origin, px, stones)
+        stamp_stones(sh, tex_grid, stones)
         scfg = stone_cfg or {}
         scol = np.asarray(scfg.get("color", [0.5, 0.48, 0.45]), np.float32)
         var = float(scfg.get("color_variation", 0.12))
@@ -181,7 +182,7 @@ def terrain_texture(
         _overlay(rgb, sh, scol, rock, px)
     if root_segments is not None and len(root_segments):
         rh = np.zeros((ht, wt), np.float64)
-        stamp_roots(rh, origin, px, root_segments)
+        stamp_roots(rh, tex_grid, root_segments)
         rcol = np.asarray((root_cfg or {}).get("color", [0.33, 0.22, 0.13]), np.float32)
         bark = 1.0 + 0.1 * frng.standard_normal((ht, wt)).astype(np.float32)
         _overlay(rgb, rh, rcol, bark, px)
