@@ -550,3 +550,19 @@ def test_concurrent_writer_loses_cleanly(tmp_path: Path):
         open_recording(tmp_path / "r1").stream("imu").values, drive_arrays()["imu"][1]
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r1"]
+
+
+def test_legacy_driver_names_are_normalised_when_reading(tmp_path):
+    from trav_nets.recordings.format import LEGACY_DRIVER_NAMES
+
+    assert LEGACY_DRIVER_NAMES == {"straight_runs": "straight_segments"}
+    path = make_recording(tmp_path)
+    meta = json.loads((path / "recording.json").read_text())
+    meta["segments"][0]["driver"] = "straight_runs"  # as written before the rename
+    (path / "recording.json").write_text(json.dumps(meta))
+    rec = open_recording(path)
+    assert [s["driver"] for s in rec.segments] == ["straight_segments", "straight"]
+    # the file on disk is not rewritten
+    assert json.loads((path / "recording.json").read_text())["segments"][0]["driver"] == (
+        "straight_runs"
+    )

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 
 def conf_dir() -> Path:
@@ -66,13 +67,8 @@ def load_robot_config(
 
 def to_plain(cfg: Any) -> Any:
     """Convert OmegaConf containers (or nested mappings) to plain dicts and lists."""
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig | ListConfig):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
-        pass
+    if isinstance(cfg, DictConfig | ListConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
     if isinstance(cfg, Mapping):
         return {k: to_plain(v) for k, v in cfg.items()}
     if isinstance(cfg, list | tuple):

@@ -1,15 +1,17 @@
 """Recordings: the on-disk format of one drive, shared by the simulator and real robots.
 
-- ``format``: names, standard stream schemas, exact CSV/JSON I/O (docs/recordings.md).
+- ``format``: names, standard stream schemas, exact CSV/JSON/image I/O, legacy names
+  (docs/recordings.md).
 - ``writer``: ``RecordingWriter``, atomic (temporary folder, validated, renamed on close).
 - ``reader``: ``open_recording`` -> ``Recording`` (lazy streams and frames, poses, truth),
   ``list_recordings``, ``diff_recordings``.
 - ``validate``: ``validate_recording`` (errors name recording, stream or file, and problem)
   and ``repair_recording`` (explicit removal of bad samples, with counts).
 - ``stats``: pure functions for gravity-removed vertical acceleration per terrain class.
-- ``bag``: ROS bag export (MCAP, sqlite3, ROS 1) and import with rosbags.
+- ``bag``: ROS bag export (MCAP, sqlite3, ROS 1) and import with rosbags (``bag.messages``,
+  ``bag.export``, ``bag.importer``).
 - ``borealtc``: BorealTC CSV folders -> recordings.
-- ``inspect``, ``cli``: summaries and the ``python -m trav_nets`` commands.
+- ``summary``, ``cli``: summaries (``python -m trav_nets inspect``) and the other commands.
 """
 
 from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from trav_nets.recordings.bag.messages import load_robot_config
 from trav_nets.recordings.format import RecordingError, read_stream_csv
 from trav_nets.recordings.writer import RecordingWriter
 
@@ -97,8 +98,6 @@ def import_borealtc(
     result = BorealImportResult()
     if robot is None:
         try:
-            from trav_nets.recordings.bag import load_robot_config
-
             robot = load_robot_config("husky")
         except RecordingError:
             robot = dict(HUSKY_FALLBACK)

@@ -8,7 +8,12 @@ import json
 import sys
 from pathlib import Path
 
+from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config
+from trav_nets.recordings.borealtc import import_borealtc
 from trav_nets.recordings.format import RecordingError
+from trav_nets.recordings.reader import list_recordings
+from trav_nets.recordings.summary import format_summary, inspect_path
+from trav_nets.recordings.validate import repair_recording, validate_recording
 
 
 def _key_value(text: str) -> tuple[str, str]:
@@ -124,8 +129,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _bag_export(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.bag import export_bag
-
     out = export_bag(
         args.recording,
         args.out,
@@ -139,8 +142,6 @@ def _bag_export(args: argparse.Namespace) -> int:
 
 
 def _bag_import(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.bag import import_bag, load_robot_config
-
     robot = load_robot_config(args.robot, args.conf_dir)
     result = import_bag(
         args.bag,
@@ -160,8 +161,6 @@ def _bag_import(args: argparse.Namespace) -> int:
 
 
 def _import_borealtc(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.borealtc import import_borealtc
-
     result = import_borealtc(
         args.src_dir,
         args.out_dir,
@@ -180,8 +179,6 @@ def _import_borealtc(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.inspect import format_summary, inspect_path
-
     summaries, stray = inspect_path(args.path, min_speed_m_s=args.min_speed)
     for s in stray:
         print(f"warning: {s}", file=sys.stderr)
@@ -193,9 +190,6 @@ def _inspect(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.reader import list_recordings
-    from trav_nets.recordings.validate import validate_recording
-
     stray: list[str] = []
     paths = list_recordings(args.path, stray)
     bad = len(stray)
@@ -212,8 +206,6 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _repair(args: argparse.Namespace) -> int:
-    from trav_nets.recordings.validate import repair_recording
-
     report = repair_recording(
         args.recording, args.stream, args.max_removed_fraction, dry_run=args.dry_run
     )

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from trav_nets.atomic import TMP_PREFIX, npz_bytes, write_bytes, write_text  # noqa: F401 (re-exported)
@@ -25,6 +26,11 @@ OUTCOMES = ("reached", "stuck", "capsized", "timeout", "unknown")
 RGB_FORMATS = ("png", "jpg")
 DEPTH_FORMATS = ("png16_mm", "npy_f16")
 DEPTH_PNG_SCALE_M = 0.001  # one count of a png16_mm depth image, metres
+
+# Driver names that recordings written by older versions carry in their segments, and the
+# name each has now. Readers see only the new names (``normalise_segments``); the files on
+# disk are never rewritten.
+LEGACY_DRIVER_NAMES: dict[str, str] = {"straight_runs": "straight_segments"}
 
 
 class RecordingError(ValueError):
@@ -108,6 +114,24 @@ def check_name(name: str, what: str = "recording name") -> str:
             f"{what} {name!r}: expected no path separators, no leading '.' and no surrounding spaces"
         )
     return name
+
+
+def normalise_segments(segments: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Segments with legacy driver names (``LEGACY_DRIVER_NAMES``) replaced by today's.
+
+    Args:
+        segments: recording.json ``segments`` (each a dict with an optional ``driver``).
+
+    Returns:
+        a new list; segments that needed no change are the same objects.
+    """
+    out = []
+    for seg in segments:
+        driver = seg.get("driver") if isinstance(seg, dict) else None
+        if isinstance(driver, str) and driver in LEGACY_DRIVER_NAMES:
+            seg = {**seg, "driver": LEGACY_DRIVER_NAMES[driver]}
+        out.append(seg)
+    return out
 
 
 def format_float(x: float) -> str:
@@ -210,3 +234,43 @@ def read_json(path: Path, label: str) -> Any:
         return json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise RecordingError(f"{label}: file {path} is not valid JSON: {e}") from e
+
+
+def read_rgb(path: Path, label: str) -> np.ndarray:
+    """(H, W, 3) uint8 RGB from a PNG/JPEG file; RecordingError naming the file if unreadable."""
+    if not path.is_file():
+        raise RecordingError(f"{label}: rgb file {path} is missing")
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise RecordingError(f"{label}: rgb file {path} is unreadable (not a valid image)")
+    if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
+        raise RecordingError(
+            f"{label}: rgb file {path} holds {img.shape} {img.dtype}, expected (H, W, 3) uint8"
+        )
+    return np.ascontiguousarray(img[:, :, ::-1])
+
+
+def read_depth(path: Path, fmt: str, label: str) -> np.ndarray:
+    """(H, W) float32 depth in metres (NaN = no return) from a png16_mm or npy_f16 file."""
+    if not path.is_file():
+        raise RecordingError(f"{label}: depth file {path} is missing")
+    if fmt == "png16_mm":
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise RecordingError(f"{label}: depth file {path} is unreadable (not a valid PNG)")
+        if img.dtype != np.uint16 or img.ndim != 2:
+            raise RecordingError(
+                f"{label}: depth file {path} holds {img.shape} {img.dtype}, expected (H, W) uint16"
+            )
+        d = img.astype(np.float32) * np.float32(DEPTH_PNG_SCALE_M)
+        d[img == 0] = np.nan
+        return d
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as e:
+        raise RecordingError(f"{label}: depth file {path} is unreadable: {e}") from e
+    if arr.dtype != np.float16 or arr.ndim != 2:
+        raise RecordingError(
+            f"{label}: depth file {path} holds {arr.shape} {arr.dtype}, expected (H, W) float16"
+        )
+    return arr.astype(np.float32)

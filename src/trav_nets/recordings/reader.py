@@ -10,20 +10,23 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, overload
 
-import cv2
 import numpy as np
 
 from trav_nets.geometry import PinholeCamera, interpolate_poses, quat_to_matrix
+from trav_nets.geometry.grid import Grid2D
 from trav_nets.recordings.format import (
     CALIBRATION_JSON,
-    DEPTH_PNG_SCALE_M,
     FORMAT_NAME,
     RECORDING_JSON,
     TMP_PREFIX,
     RecordingError,
+    normalise_segments,
+    read_depth,
     read_json,
+    read_rgb,
     read_stream_csv,
 )
+from trav_nets.recordings.validate import validate_recording
 
 
 @dataclass(frozen=True)
@@ -66,46 +69,6 @@ class Stream:
     @property
     def duration_s(self) -> float:
         return float(self.t[-1] - self.t[0]) if len(self) > 1 else 0.0
-
-
-def read_rgb(path: Path, label: str) -> np.ndarray:
-    """(H, W, 3) uint8 RGB from a PNG/JPEG file; RecordingError naming the file if unreadable."""
-    if not path.is_file():
-        raise RecordingError(f"{label}: rgb file {path} is missing")
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise RecordingError(f"{label}: rgb file {path} is unreadable (not a valid image)")
-    if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
-        raise RecordingError(
-            f"{label}: rgb file {path} holds {img.shape} {img.dtype}, expected (H, W, 3) uint8"
-        )
-    return np.ascontiguousarray(img[:, :, ::-1])
-
-
-def read_depth(path: Path, fmt: str, label: str) -> np.ndarray:
-    """(H, W) float32 depth in metres (NaN = no return) from a png16_mm or npy_f16 file."""
-    if not path.is_file():
-        raise RecordingError(f"{label}: depth file {path} is missing")
-    if fmt == "png16_mm":
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise RecordingError(f"{label}: depth file {path} is unreadable (not a valid PNG)")
-        if img.dtype != np.uint16 or img.ndim != 2:
-            raise RecordingError(
-                f"{label}: depth file {path} holds {img.shape} {img.dtype}, expected (H, W) uint16"
-            )
-        d = img.astype(np.float32) * np.float32(DEPTH_PNG_SCALE_M)
-        d[img == 0] = np.nan
-        return d
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as e:
-        raise RecordingError(f"{label}: depth file {path} is unreadable: {e}") from e
-    if arr.dtype != np.float16 or arr.ndim != 2:
-        raise RecordingError(
-            f"{label}: depth file {path} holds {arr.shape} {arr.dtype}, expected (H, W) float16"
-        )
-    return arr.astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -252,15 +215,14 @@ class Truth:
         """(H, W) uint8: 0 free, 1 rigid, 2 compliant."""
         return self._load()["obstacle_map"]
 
+    @property
+    def grid(self) -> Grid2D:
+        """The truth arrays' grid (``trav_nets.geometry.Grid2D``)."""
+        return Grid2D(self.resolution_m, self.origin_xy, self.class_map.shape)
+
     def cell_of(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest cell (i, j) of world points and a mask of the points inside the map."""
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        j = np.rint((x - self.origin_xy[0]) / self.resolution_m).astype(np.int64)
-        i = np.rint((y - self.origin_xy[1]) / self.resolution_m).astype(np.int64)
-        h, w = self.class_map.shape
-        inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
-        return np.clip(i, 0, h - 1), np.clip(j, 0, w - 1), inside
+        return self.grid.cell_of(x, y)
 
     def class_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Terrain-class id of the cell under world points (x, y); -1 outside the map. int64, shape of x."""
@@ -270,22 +232,7 @@ class Truth:
     def height_at(self, x: np.ndarray, y: np.ndarray, macro: bool = False) -> np.ndarray:
         """Bilinearly interpolated terrain height (m) at world points; NaN outside the map."""
         h = self.heights_macro if macro else self.heights
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        fj = (x - self.origin_xy[0]) / self.resolution_m
-        fi = (y - self.origin_xy[1]) / self.resolution_m
-        rows, cols = h.shape
-        inside = (fi >= 0) & (fi <= rows - 1) & (fj >= 0) & (fj <= cols - 1)
-        i0 = np.clip(np.floor(fi).astype(np.int64), 0, max(rows - 2, 0))
-        j0 = np.clip(np.floor(fj).astype(np.int64), 0, max(cols - 2, 0))
-        i1 = np.minimum(i0 + 1, rows - 1)
-        j1 = np.minimum(j0 + 1, cols - 1)
-        si = np.clip(fi - i0, 0.0, 1.0)
-        sj = np.clip(fj - j0, 0.0, 1.0)
-        hh = h.astype(np.float64)
-        top = hh[i0, j0] * (1 - sj) + hh[i0, j1] * sj
-        bottom = hh[i1, j0] * (1 - sj) + hh[i1, j1] * sj
-        return np.where(inside, top * (1 - si) + bottom * si, np.nan)
+        return self.grid.bilinear(h, x, y, outside="nan")
 
 
 class Recording:
@@ -334,7 +281,9 @@ class Recording:
 
     @property
     def segments(self) -> list[dict[str, Any]]:
-        return self.meta.get("segments", [])
+        """recording.json ``segments``, with legacy driver names normalised
+        (``format.LEGACY_DRIVER_NAMES``: old ``straight_runs`` reads as ``straight_segments``)."""
+        return normalise_segments(self.meta.get("segments", []))
 
     @property
     def outcome(self) -> str:
@@ -490,8 +439,6 @@ def open_recording(path: str | Path, validate: bool = True) -> Recording:
     """
     rec = Recording(path)
     if validate:
-        from trav_nets.recordings.validate import validate_recording
-
         validate_recording(rec, decode_frames=False)
     return rec
 

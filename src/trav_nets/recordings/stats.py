@@ -6,14 +6,10 @@ hand-made signals; ``accel_z_by_class`` wires them to a recording.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from trav_nets.geometry import interpolate_poses, quat_to_matrix
-
-if TYPE_CHECKING:
-    from trav_nets.recordings.reader import Recording
+from trav_nets.recordings.reader import Recording
 
 
 def _inside(t: np.ndarray, t_ref: np.ndarray) -> np.ndarray:

@@ -8,8 +8,9 @@ recording, the stream or file, and what is wrong, and raises one RecordingError 
 from __future__ import annotations
 
 import datetime as _dt
+import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,12 +27,23 @@ from trav_nets.recordings.format import (
     STANDARD_STREAMS,
     RecordingError,
     dump_json,
+    read_depth,
     read_json,
+    read_rgb,
     read_stream_csv,
     write_stream_csv,
     write_text,
 )
-from trav_nets.recordings.reader import Recording, read_depth, read_rgb
+
+
+class StreamCache(Protocol):
+    """What ``validate_recording`` needs of an open recording (``reader.Recording``): its
+    folder, and a place to keep the stream tables it parsed (so they are read once)."""
+
+    path: Path
+
+    def _cache_stream(self, name: str, data: np.ndarray) -> Any: ...
+
 
 _SIGNATURES = {
     "png": b"\x89PNG\r\n\x1a\n",
@@ -350,7 +362,7 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
 
 
 def validate_recording(
-    rec: Recording | str | Path,
+    rec: StreamCache | str | os.PathLike,
     decode_frames: bool = True,
     name: str | None = None,
     raise_on_error: bool = True,
@@ -366,7 +378,7 @@ def validate_recording(
     calibrated size and the declared dtype); segments and outcomes; truth arrays and classes.
 
     Args:
-        rec: a Recording or a recording folder.
+        rec: a ``Recording`` (its parsed streams are kept in it) or a recording folder.
         decode_frames: decode every frame (slow on long recordings); otherwise frame files are
             checked for existence and signature, and only frame 0 is decoded.
         name: name used in messages (default: the folder's name).
@@ -375,7 +387,8 @@ def validate_recording(
     Returns:
         the list of problems (empty when the recording is valid).
     """
-    path = rec.path if isinstance(rec, Recording) else Path(rec)
+    cache = None if isinstance(rec, (str, os.PathLike)) else rec
+    path = Path(rec) if cache is None else Path(cache.path)
     label = f"recording {name or path.name!r}"
     problems: list[str] = []
     try:
@@ -408,8 +421,8 @@ def validate_recording(
             problems.append(f"{label}: no streams declared")
         for sname, info in streams.items():
             data = _check_stream(label, sname, info, path, problems)
-            if data is not None and isinstance(rec, Recording):
-                rec._cache_stream(sname, data)  # open_recording(validate=True) parses once
+            if data is not None and cache is not None:
+                cache._cache_stream(sname, data)  # open_recording(validate=True) parses once
         cal = _check_calibration(label, rec_json, path, problems)
         _check_frames(label, rec_json, cal, path, decode_frames, problems)
         if rec_json.get("outcome", "unknown") not in OUTCOMES:

@@ -38,6 +38,7 @@ from trav_nets.recordings.format import (
     write_stream_csv,
     write_text,
 )
+from trav_nets.recordings.validate import repair_recording, validate_recording
 
 TRUTH_ARRAYS = {
     "heights": np.float32,
@@ -519,14 +520,10 @@ class RecordingWriter:
             write_text(self.tmp_path / CALIBRATION_JSON, dump_json(self._calibration))
             write_text(self.tmp_path / RECORDING_JSON, dump_json(self.recording_json()))
             if repair:
-                from trav_nets.recordings.validate import repair_recording
-
                 self.repair_report = repair_recording(
                     self.tmp_path, max_removed_fraction=max_removed_fraction, name=self.name
                 )
             if self.validate:
-                from trav_nets.recordings.validate import validate_recording
-
                 validate_recording(self.tmp_path, decode_frames=False, name=self.name)
             self._check_target()
             if self.final_path.exists():
