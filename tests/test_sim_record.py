@@ -151,7 +151,7 @@ def test_a_rover_on_its_roof_is_capsized():
     world = _straight_world()
     rover = Rover(build_model(world, load_robot_config("pioneer3at"), Lighting("uniform")), world)
     driver = make_driver(
-        {"type": "straight_runs", "start_pose": [-8.0, 0.0, 0.0], "runs_per_recording": 1},
+        {"type": "straight_segments", "start_pose": [-8.0, 0.0, 0.0], "segments_per_recording": 1},
         np.random.default_rng(0),
     )
     driver.start(rover)
@@ -168,7 +168,7 @@ def test_a_rover_on_its_roof_is_capsized():
     assert [s["outcome"] for s in driver.segments] == ["capsized"]
 
 
-def test_straight_runs_give_one_segment_per_run(tmp_path):
+def test_straight_segments_driver_gives_one_segment_per_straight_drive(tmp_path):
     path = simulate_recording(
         tmp_path,
         0,
@@ -176,9 +176,9 @@ def test_straight_runs_give_one_segment_per_run(tmp_path):
         world=_straight_world(),
         robot="pioneer3at",
         driver={
-            "type": "straight_runs",
-            "runs_per_recording": 4,
-            "run_duration_s": 2.0,
+            "type": "straight_segments",
+            "segments_per_recording": 4,
+            "segment_duration_s": 2.0,
             "speed_m_s": 0.15,
         },
         duration_s=30.0,
@@ -205,17 +205,17 @@ def test_runner_names_shards_resumes_and_runs_in_parallel(tmp_path, small_park, 
         camera=False,
         progress=False,
     )
-    first = simulate_recordings(tmp_path, runs=2, seed=5, start=0, workers=2, **kwargs)
+    first = simulate_recordings(tmp_path, recordings=2, seed=5, start=0, workers=2, **kwargs)
     assert [p.name for p in first] == [recording_name("park", 5, i) for i in (0, 1)]
     # A second shard of the same data set, and a rerun that only fills what is missing.
-    simulate_recordings(tmp_path, runs=1, seed=5, start=2, **kwargs)
+    simulate_recordings(tmp_path, recordings=1, seed=5, start=2, **kwargs)
     mtimes = {p.name: (p / "recording.json").stat().st_mtime_ns for p in first}
     capsys.readouterr()
-    again = simulate_recordings(tmp_path, runs=3, seed=5, start=0, **kwargs)
+    again = simulate_recordings(tmp_path, recordings=3, seed=5, start=0, **kwargs)
     assert "3 already complete" in capsys.readouterr().out
     assert {p.name: (p / "recording.json").stat().st_mtime_ns for p in again[:2]} == mtimes
     # Parallel workers give the same recordings as a single process.
-    single = simulate_recordings(tmp_path / "single", runs=2, seed=5, workers=1, **kwargs)
+    single = simulate_recordings(tmp_path / "single", recordings=2, seed=5, workers=1, **kwargs)
     for p, q in zip(first, single):
         _streams_equal(p, q)
 
@@ -227,7 +227,7 @@ def test_simulate_py_writes_recordings_and_prints_a_summary(tmp_path):
             sys.executable,
             str(ROOT / "simulate.py"),
             "world=flat_test",
-            "runs=1",
+            "recordings=1",
             "duration_s=2",
             "seed=3",
             f"out={tmp_path}",

@@ -8,6 +8,7 @@ speed_m_s: 0.4
 time_limit_s: 10.0
 heading_gain: 2.0
 max_yaw_rate_rad_s: 0.8
+recovery_s: 1.5              # back up for this long after getting stuck (with goals > 1)
 stuck_window_s: 3.0
 stuck_min_progress_m: 0.05
 capsize_deg: 60.0

@@ -1,11 +1,15 @@
 """The simulated world: procedural terrain, a MuJoCo rover with its sensors, drivers, and
 the runner that writes drives as recordings.
 
-- ``terrain``: worlds from config + seed (heights, classes, obstacles, texture);
+- ``terrain``: worlds from config + seed (heights, classes, obstacles, texture), assembled
+  from ``world_config`` (schema, defaults, validation), ``_relief`` (macro relief),
+  ``stamping`` (stones, roots), ``obstacles`` (geoms, footprints) and ``texture`` (colour);
 - ``model``: the MuJoCo model of a robot on a world (collision and visual height fields);
 - ``rover`` / ``sensors`` / ``render``: state and commands, IMU/wheels/odometry/bumper, camera;
-- ``drivers``: goal seeking, random goals, straight runs, with segment outcomes;
-- ``record``: ``simulate_recording`` / ``simulate_recordings`` (parallel, resumable, sharded).
+- ``drivers``: goal seeking, random goals, straight segments, with segment outcomes;
+- ``record``: ``simulate_recording`` / ``simulate_recordings`` (parallel, resumable, sharded);
+- ``kinematic``: ``write_kinematic_recordings``, a rule-based stand-in for the physics, same
+  worlds (relief only) and robot configs, same calling shape as ``simulate_recordings``.
 """
 
 import os
@@ -14,7 +18,8 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from trav_nets.configs import conf_dir, load_robot_config  # noqa: E402
-from trav_nets.sim.drivers import DRIVERS, GoalSeeking, StraightRuns, make_driver  # noqa: E402
+from trav_nets.sim.drivers import DRIVERS, GoalSeeking, StraightSegments, make_driver  # noqa: E402
+from trav_nets.sim.kinematic import write_kinematic_recordings  # noqa: E402
 from trav_nets.sim.model import Lighting, ModelOptions, build_model  # noqa: E402
 from trav_nets.sim.record import recording_name, simulate_recording, simulate_recordings  # noqa: E402
 from trav_nets.sim.rover import Rover  # noqa: E402
@@ -27,7 +32,7 @@ __all__ = [
     "ModelOptions",
     "Obstacle",
     "Rover",
-    "StraightRuns",
+    "StraightSegments",
     "TerrainClass",
     "World",
     "build_model",
@@ -39,4 +44,5 @@ __all__ = [
     "recording_name",
     "simulate_recording",
     "simulate_recordings",
+    "write_kinematic_recordings",
 ]

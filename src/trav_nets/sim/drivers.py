@@ -2,16 +2,17 @@
 
 A driver is called at the command rate with the rover and the time; it returns the
 velocity command ``(v, omega)``. It splits the drive into segments (one per goal or per
-straight run) and records each segment's outcome:
+straight drive) and records each segment's outcome:
 
-- ``reached``: the goal was reached (straight runs: the run ended without failing);
+- ``reached``: the goal was reached (straight segments: the segment ended without failing);
 - ``stuck``: no progress within the progress window;
 - ``capsized``: roll or pitch beyond the configured limit (goal drivers end the recording;
-  straight runs place the rover for the next run);
+  straight segments place the rover for the next segment);
 - ``timeout``: the time limit passed while still making progress;
-- ``unknown``: a straight run cut short by the map edge before ``min_judged_s``.
+- ``unknown``: a straight segment cut short by the map edge before ``min_judged_s``.
 
-The outcome names are ``trav_nets.recordings.OUTCOMES``.
+The outcome names are ``trav_nets.recordings.OUTCOMES``. Every parameter's default lives in
+``conf/driver/<type>.yaml`` (one file per driver type); a config passed in overrides it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from trav_nets.configs import conf_dir, load_group
 from trav_nets.geometry import quat_to_yaw
+from trav_nets.recordings.format import LEGACY_DRIVER_NAMES
 
 
 def _wrap(angle: float) -> float:
@@ -58,17 +61,25 @@ class Driver:
     name = "driver"
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
-        self.cfg = dict(config)
+        self.cfg = {**driver_defaults(str(config.get("type", self.name))), **dict(config)}
         self.rng = rng
         self.segments: list[dict[str, Any]] = []
         self.done = False
-        self.capsize_deg = float(self.cfg.get("capsize_deg", 60.0))
+        self.capsize_deg = self._float("capsize_deg")
         self.monitor = ProgressMonitor(
-            float(self.cfg.get("stuck_window_s", 3.0)),
-            float(self.cfg.get("stuck_min_progress_m", 0.05)),
+            self._float("stuck_window_s"), self._float("stuck_min_progress_m")
         )
-        self.edge_margin_m = float(self.cfg.get("edge_margin_m", 0.6))
+        self.edge_margin_m = self._float("edge_margin_m")
         self._open: dict[str, Any] | None = None
+
+    def _float(self, key: str) -> float:
+        """``float(cfg[key])``; a KeyError naming the driver type and key when it is missing."""
+        if key not in self.cfg:
+            raise KeyError(
+                f"driver config ({self.cfg.get('type', self.name)}): missing key '{key}' "
+                f"(have: {sorted(self.cfg)})"
+            )
+        return float(self.cfg[key])
 
     def start(self, rover: Any) -> None:
         """Place the rover and open the first segment."""
@@ -161,22 +172,22 @@ class GoalSeeking(Driver):
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
         super().__init__(config, rng)
-        self.speed_m_s = float(self.cfg.get("speed_m_s", 0.4))
-        d = self.cfg.get("goal_distance_m", 4.0)
+        self.speed_m_s = self._float("speed_m_s")
+        d = self.cfg["goal_distance_m"]
         self.goal_range_m = (float(d), float(d)) if np.isscalar(d) else (float(d[0]), float(d[1]))
-        self.goal_radius_m = float(self.cfg.get("goal_radius_m", 0.3))
-        self.time_limit_s = float(self.cfg.get("time_limit_s", 20.0))
-        self.max_goals = int(self.cfg.get("goals", 1))
-        self.heading_gain = float(self.cfg.get("heading_gain", 2.0))
-        self.max_yaw_rate_rad_s = float(self.cfg.get("max_yaw_rate_rad_s", 1.2))
-        self.recovery_s = float(self.cfg.get("recovery_s", 1.5))
-        self.settle_s = float(self.cfg.get("settle_s", 0.5))
+        self.goal_radius_m = self._float("goal_radius_m")
+        self.time_limit_s = self._float("time_limit_s")
+        self.max_goals = int(self._float("goals"))
+        self.heading_gain = self._float("heading_gain")
+        self.max_yaw_rate_rad_s = self._float("max_yaw_rate_rad_s")
+        self.recovery_s = self._float("recovery_s")
+        self.settle_s = self._float("settle_s")
         self.goal: np.ndarray | None = None
         self._recover_until = -1.0
         self._settle_until = 0.0
 
     def start(self, rover: Any) -> None:
-        x, y, yaw = self._start_pose(rover, float(self.cfg.get("clearance_m", 1.0)))
+        x, y, yaw = self._start_pose(rover, self._float("clearance_m"))
         rover.place(x, y, yaw)
         # The rover lands on its wheels and comes to rest before the first goal.
         self._settle_until = rover.t + self.settle_s
@@ -245,45 +256,45 @@ class GoalSeeking(Driver):
         return v, omega
 
 
-class StraightRuns(Driver):
-    """Constant-velocity straight runs from random poses and headings (the heightmap
-    labels of seed 004's successor). Before each run the rover is placed and allowed to
+class StraightSegments(Driver):
+    """Constant-velocity straight segments from random poses and headings (the heightmap
+    labels of seed 004's successor). Before each segment the rover is placed and allowed to
     settle for ``settle_s``; the segment starts when the command starts and lasts
-    ``run_duration_s`` unless the rover capsizes, leaves the map or stays stuck for
+    ``segment_duration_s`` unless the rover capsizes, leaves the map or stays stuck for
     ``stuck_window_s``.
     """
 
-    name = "straight_runs"
+    name = "straight_segments"
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
         super().__init__(config, rng)
-        self.speed_m_s = float(self.cfg.get("speed_m_s", 0.15))
-        self.run_duration_s = float(self.cfg.get("run_duration_s", 10.0))
-        self.settle_s = float(self.cfg.get("settle_s", 0.5))
-        self.runs = int(self.cfg.get("runs_per_recording", 50))
-        self.clearance_m = float(self.cfg.get("clearance_m", 0.5))
-        self.max_slope_deg = float(self.cfg.get("max_start_slope_deg", 90.0))
-        self.min_judged_s = float(self.cfg.get("min_judged_s", 2.0))
-        self._run_start = 0.0
+        self.speed_m_s = self._float("speed_m_s")
+        self.segment_duration_s = self._float("segment_duration_s")
+        self.settle_s = self._float("settle_s")
+        self.segments_per_recording = int(self._float("segments_per_recording"))
+        self.clearance_m = self._float("clearance_m")
+        self.max_slope_deg = self._float("max_start_slope_deg")
+        self.min_judged_s = self._float("min_judged_s")
+        self._segment_start = 0.0
         self._started = 0
 
     def start(self, rover: Any) -> None:
         self._place(rover)
 
     def _place(self, rover: Any) -> None:
-        if self._started >= self.runs:
+        if self._started >= self.segments_per_recording:
             self.done = True
             return
         x, y, yaw = self._start_pose(rover, self.clearance_m, self.max_slope_deg, edge_extra_m=1.0)
         rover.place(x, y, yaw)
-        self._run_start = rover.t + self.settle_s
+        self._segment_start = rover.t + self.settle_s
         self._started += 1
 
     def command(self, rover: Any) -> tuple[float, float]:
         if self.done:
             return 0.0, 0.0
         t = rover.t
-        if t < self._run_start - 1e-9:
+        if t < self._segment_start - 1e-9:
             return 0.0, 0.0
         if self._open is None:
             self._open_segment(rover, speed_m_s=self.speed_m_s)
@@ -293,17 +304,17 @@ class StraightRuns(Driver):
             outcome = "capsized"
         elif self.monitor.update(t, p[:2]):
             outcome = "stuck"
-        elif t - self._open["t_start"] >= self.run_duration_s - 1e-9:
-            outcome = self._run_outcome(rover)
+        elif t - self._open["t_start"] >= self.segment_duration_s - 1e-9:
+            outcome = self._segment_outcome(rover)
         elif self._near_edge(rover, p[:2]):
-            outcome = self._run_outcome(rover, cut_short=True)
+            outcome = self._segment_outcome(rover, cut_short=True)
         if outcome is not None:
             self._close_segment(rover, outcome)
             self._place(rover)
             return 0.0, 0.0
         return self.speed_m_s, 0.0
 
-    def _run_outcome(self, rover: Any, cut_short: bool = False) -> str:
+    def _segment_outcome(self, rover: Any, cut_short: bool = False) -> str:
         seg = self._open
         p, _ = rover.pose()
         heading = np.array([np.cos(seg["start_yaw"]), np.sin(seg["start_yaw"])])
@@ -314,14 +325,21 @@ class StraightRuns(Driver):
         return "reached" if advance >= 0.5 * self.speed_m_s * elapsed else "stuck"
 
     def _end_of_time_outcome(self, rover: Any) -> str:
-        return self._run_outcome(rover)
+        return self._segment_outcome(rover)
 
 
 DRIVERS: dict[str, type[Driver]] = {
     "goal_seeking": GoalSeeking,
     "random_goals": GoalSeeking,
-    "straight_runs": StraightRuns,
+    "straight_segments": StraightSegments,
 }
+
+
+def driver_defaults(kind: str) -> dict[str, Any]:
+    """The defaults of driver type ``kind``: ``conf/driver/<kind>.yaml`` ({} without a file)."""
+    if not (conf_dir() / "driver" / f"{kind}.yaml").is_file():
+        return {}
+    return load_group("driver", kind)
 
 
 def make_driver(config: Mapping[str, Any], rng: np.random.Generator) -> Driver:
@@ -330,13 +348,10 @@ def make_driver(config: Mapping[str, Any], rng: np.random.Generator) -> Driver:
     Keys missing from ``config`` take their values from ``conf/driver/<type>.yaml``, so the
     documented defaults hold for every caller (simulate.py, data modules, library users).
     """
-    from trav_nets.configs import conf_dir, load_group
-
     kind = config.get("type")
     if kind not in DRIVERS:
-        raise ValueError(f"driver.type '{kind}' unknown; expected one of {sorted(DRIVERS)}")
-    if (conf_dir() / "driver" / f"{kind}.yaml").is_file():
-        config = {**load_group("driver", kind), **config}
+        hint = f" (renamed to '{LEGACY_DRIVER_NAMES[kind]}')" if kind in LEGACY_DRIVER_NAMES else ""
+        raise ValueError(f"driver.type '{kind}' unknown{hint}; expected one of {sorted(DRIVERS)}")
     driver = DRIVERS[kind](config, rng)
     driver.name = kind
     return driver

@@ -11,6 +11,7 @@ complete in the output folder.
 from __future__ import annotations
 
 import dataclasses
+import json
 import multiprocessing as mp
 import os
 import subprocess
@@ -25,6 +26,7 @@ import numpy as np
 
 from trav_nets.configs import load_robot_config, to_plain
 from trav_nets.geometry import PinholeCamera
+from trav_nets.recordings import RecordingWriter
 from trav_nets.sim.drivers import make_driver
 from trav_nets.sim.model import LIGHTING_MODES, Lighting, ModelOptions, build_model
 from trav_nets.sim.rover import Rover
@@ -55,12 +57,24 @@ def recording_name(world_name: str, seed: int, index: int) -> str:
     return f"{world_name}-s{seed}-{index:05d}"
 
 
-def _seeds(seed: int, index: int, runs_per_world: int) -> tuple[int, np.random.SeedSequence]:
-    """World seed and the drive's seed sequence for recording ``index``."""
+def recording_seeds(
+    seed: int, index: int, recordings_per_world: int
+) -> tuple[int, np.random.SeedSequence]:
+    """World seed and the drive's seed sequence for recording ``index`` of data set ``seed``
+    (recordings ``k * recordings_per_world ..`` share the world of ``k``)."""
     world_seed = int(
-        np.random.SeedSequence([seed, index // runs_per_world, 1]).generate_state(1)[0]
+        np.random.SeedSequence([seed, index // recordings_per_world, 1]).generate_state(1)[0]
     )
     return world_seed, np.random.SeedSequence([seed, index, 2])
+
+
+def world_name_of(world: str | Mapping[str, Any] | World) -> str:
+    """The name recordings of ``world`` carry: the config name, its ``name`` key or the World's."""
+    if isinstance(world, World):
+        return world.name
+    if isinstance(world, str):
+        return world
+    return str(to_plain(world).get("name", "world"))
 
 
 def lighting_mode_for(policy: str, index: int, rng: np.random.Generator) -> str:
@@ -90,13 +104,13 @@ def simulate_recording(
     index: int,
     *,
     seed: int,
-    world: str | Mapping[str, Any],
+    world: str | Mapping[str, Any] | World,
     robot: str | Mapping[str, Any],
     driver: Mapping[str, Any],
     duration_s: float,
     camera: bool = True,
     lighting: str = "alternate",
-    runs_per_world: int = 1,
+    recordings_per_world: int = 1,
     physics: Mapping[str, Any] | None = None,
     overwrite: bool = False,
 ) -> Path:
@@ -112,35 +126,28 @@ def simulate_recording(
         duration_s: simulated time budget of the drive, seconds.
         camera: render RGB and depth frames (the robot's camera config gives size and rate).
         lighting: ``uniform``, ``nonuniform``, ``alternate`` (by index) or ``random``.
-        runs_per_world: consecutive recordings that share one world.
+        recordings_per_world: consecutive recordings that share one world.
         physics: ``ModelOptions`` fields (timestep_s, visual_resolution_m, ...).
         overwrite: replace an existing recording of that name.
 
     Returns:
         The recording's folder.
     """
-    from trav_nets.recordings import RecordingWriter
-
     robot_cfg = load_robot_config(robot)
     driver_cfg = to_plain(driver)
-    given_world = world if isinstance(world, World) else None
-    if given_world is None:
-        world_cfg = load_world_config(world) if isinstance(world, str) else to_plain(world)
-        world_name = world if isinstance(world, str) else str(world_cfg.get("name", "world"))
-    else:
-        world_name = given_world.name
+    world_name = world_name_of(world)
     if duration_s <= 0:
         raise ValueError(f"duration_s must be positive, got {duration_s}")
-    if runs_per_world < 1:
-        raise ValueError(f"runs_per_world must be >= 1, got {runs_per_world}")
-    world_seed, drive_seq = _seeds(seed, index, runs_per_world)
+    if recordings_per_world < 1:
+        raise ValueError(f"recordings_per_world must be >= 1, got {recordings_per_world}")
+    world_seed, drive_seq = recording_seeds(seed, index, recordings_per_world)
     rng_drive, rng_sensors, rng_light = (np.random.default_rng(s) for s in drive_seq.spawn(3))
-    if given_world is None:
-        w = generate_world(world_cfg, world_seed)
+    if isinstance(world, World):
+        w, world_seed = world, world.seed
     else:
-        w, world_seed = given_world, given_world.seed
-    mode = lighting_mode_for(lighting, index, rng_light)
-    light = Lighting.sample(mode, rng_light)
+        world_cfg = load_world_config(world) if isinstance(world, str) else to_plain(world)
+        w = generate_world(world_cfg, world_seed)
+    light = Lighting.sample(lighting_mode_for(lighting, index, rng_light), rng_light)
     options = ModelOptions.from_config(physics)
     built = build_model(w, robot_cfg, light, options)
     rover = Rover(built, w)
@@ -149,79 +156,29 @@ def simulate_recording(
     drv = make_driver(driver_cfg, rng_drive)
     cam_cfg = sensors_cfg["camera"]
     use_camera = bool(camera) and bool(cam_cfg.get("enabled", True))
-    name = recording_name(world_name, seed, index)
-
     meta = {
         "world": {"name": world_name, "seed": world_seed},
-        "dataset": {"seed": seed, "index": index, "runs_per_world": runs_per_world},
+        "dataset": {"seed": seed, "index": index, "recordings_per_world": recordings_per_world},
         "lighting": light.to_dict(),
         "driver": driver_cfg,
         "physics": dataclasses.asdict(options),
         "duration_budget_s": duration_s,
     }
-    robot_desc = {k: robot_cfg[k] for k in ROBOT_DESCRIPTION_KEYS if k in robot_cfg}
     writer = RecordingWriter(
         out_dir,
-        name,
-        robot=robot_desc,
+        recording_name(world_name, seed, index),
+        robot={k: robot_cfg[k] for k in ROBOT_DESCRIPTION_KEYS if k in robot_cfg},
         source="sim",
         meta=meta,
         overwrite=overwrite,
         rgb_format=str(cam_cfg.get("rgb_format", "png")),
         depth_format=str(cam_cfg.get("depth_format", "png16_mm")),
     )
-    cam = None
     with writer:
-        cmd_stride = stride_for(float(sensors_cfg["cmd"]["rate_hz"]), options.timestep_s, "cmd")
-        friction_stride = max(1, int(round(0.02 / options.timestep_s)))
-        cam_stride = 0
-        if use_camera:
-            from trav_nets.sim.render import Camera
-
-            cam_stride = stride_for(float(cam_cfg["rate_hz"]), options.timestep_s, "camera")
-            cam = Camera(
-                built,
-                rover.data,
-                int(cam_cfg["width"]),
-                int(cam_cfg["height"]),
-                bool(cam_cfg.get("depth", True)),
-                rng_light,
-            )
-        drv.start(rover)
-        n_steps = int(round(duration_s / options.timestep_s))
-        for k in range(n_steps):
-            if k % cmd_stride == 0:
-                v, omega = drv.command(rover)
-                rover.command(v, omega)
-                if drv.done:
-                    break
-            if k % friction_stride == 0:
-                rover.update_wheel_friction()
-            rover.step()
-            sensors.after_step()
-            if cam_stride and (k + 1) % cam_stride == 0:
-                rgb, depth = cam.render()
-                writer.add_frame(rover.t, rgb, depth)
-        drv.finish(rover)
-        if cam is not None:
-            cam.close()
-
-        pinhole = PinholeCamera.from_fovy(
-            float(cam_cfg["fovy_deg"]), int(cam_cfg["width"]), int(cam_cfg["height"])
-        )
-        camera_cal = (
-            {
-                "width": pinhole.width,
-                "height": pinhole.height,
-                "K": pinhole.K.tolist(),
-                "T_base_cam": built.T_base_cam.tolist(),
-                "rate_hz": float(cam_cfg["rate_hz"]),
-            }
-            if use_camera
-            else None
-        )
+        cam = _camera(built, rover, cam_cfg, rng_light) if use_camera else None
+        _drive(writer, rover, sensors, drv, cam, sensors_cfg, options.timestep_s, duration_s)
         writer.set_calibration(
-            camera=camera_cal,
+            camera=_camera_calibration(cam_cfg, built) if use_camera else None,
             imu={
                 "T_base_imu": built.T_base_imu.tolist(),
                 "rate_hz": float(sensors_cfg["imu"]["rate_hz"]),
@@ -254,6 +211,68 @@ def simulate_recording(
             world={"name": world_name, "seed": world_seed, "config": w.config},
         )
     return writer.final_path
+
+
+def _camera(built: Any, rover: Rover, cam_cfg: Mapping[str, Any], rng: np.random.Generator):
+    """The offscreen camera (MuJoCo's renderer is imported only when frames are rendered)."""
+    from trav_nets.sim.render import Camera  # deferred: OpenGL context creation
+
+    return Camera(
+        built,
+        rover.data,
+        int(cam_cfg["width"]),
+        int(cam_cfg["height"]),
+        bool(cam_cfg.get("depth", True)),
+        rng,
+    )
+
+
+def _drive(
+    writer: RecordingWriter,
+    rover: Rover,
+    sensors: Sensors,
+    drv: Any,
+    cam: Any,
+    sensors_cfg: Mapping[str, Any],
+    timestep_s: float,
+    duration_s: float,
+) -> None:
+    """Step the physics for ``duration_s`` (or until the driver is done), sampling the
+    sensors at every step and rendering a frame every camera period."""
+    cmd_stride = stride_for(float(sensors_cfg["cmd"]["rate_hz"]), timestep_s, "cmd")
+    friction_stride = max(1, int(round(0.02 / timestep_s)))
+    cam_stride = 0
+    if cam is not None:
+        cam_stride = stride_for(float(sensors_cfg["camera"]["rate_hz"]), timestep_s, "camera")
+    drv.start(rover)
+    for k in range(int(round(duration_s / timestep_s))):
+        if k % cmd_stride == 0:
+            rover.command(*drv.command(rover))
+            if drv.done:
+                break
+        if k % friction_stride == 0:
+            rover.update_wheel_friction()
+        rover.step()
+        sensors.after_step()
+        if cam_stride and (k + 1) % cam_stride == 0:
+            rgb, depth = cam.render()
+            writer.add_frame(rover.t, rgb, depth)
+    drv.finish(rover)
+    if cam is not None:
+        cam.close()
+
+
+def _camera_calibration(cam_cfg: Mapping[str, Any], built: Any) -> dict[str, Any]:
+    pinhole = PinholeCamera.from_fovy(
+        float(cam_cfg["fovy_deg"]), int(cam_cfg["width"]), int(cam_cfg["height"])
+    )
+    return {
+        "width": pinhole.width,
+        "height": pinhole.height,
+        "K": pinhole.K.tolist(),
+        "T_base_cam": built.T_base_cam.tolist(),
+        "rate_hz": float(cam_cfg["rate_hz"]),
+    }
 
 
 # -- many recordings -----------------------------------------------------------------------
@@ -298,99 +317,118 @@ def _run_one(job: tuple[str, int, dict[str, Any]]) -> tuple[int, str, float, str
 
 def simulate_recordings(
     out_dir: str | Path,
-    runs: int,
-    seed: int = 0,
     *,
-    world: str | Mapping[str, Any] = "park",
-    robot: str | Mapping[str, Any] = "pioneer3at",
-    driver: Mapping[str, Any] | None = None,
-    duration_s: float = 60.0,
+    recordings: int,
+    seed: int,
+    world: str | Mapping[str, Any] | World,
+    robot: str | Mapping[str, Any],
+    driver: Mapping[str, Any],
+    duration_s: float,
     camera: bool = True,
     lighting: str = "alternate",
-    runs_per_world: int = 1,
+    recordings_per_world: int = 1,
     physics: Mapping[str, Any] | None = None,
     start: int = 0,
     workers: int = 1,
     progress: bool = True,
     summary: bool = True,
 ) -> list[Path]:
-    """Simulate recordings ``start .. start + runs - 1`` of the data set ``seed`` into ``out_dir``.
+    """Simulate recordings ``start .. start + recordings - 1`` of the data set ``seed``.
 
     Recordings already complete in ``out_dir`` are skipped. Failures of single recordings
-    are collected and raised together at the end (the others are kept).
+    are collected and raised together at the end (the others are kept). The arguments are
+    those of ``simulate_recording``, plus:
+
+    Args:
+        out_dir: folder of the data set (created).
+        recordings: how many recordings, from index ``start``.
+        start: first index (shards of one data set on several machines).
+        workers: worker processes (spawned; 1 runs in this process).
+        progress: show a progress bar.
+        summary: print one line with counts and segment outcomes.
 
     Returns:
         Paths of all requested recordings (existing and new), in index order.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    if runs < 0 or start < 0:
-        raise ValueError(f"runs and start must be >= 0, got runs={runs}, start={start}")
-    if isinstance(world, World):
-        world_name = world.name
-    else:
-        world_name = world if isinstance(world, str) else str(to_plain(world).get("name", "world"))
-    driver = to_plain(driver) if driver is not None else {"type": "random_goals", "goals": 1000}
+    if recordings < 0 or start < 0:
+        raise ValueError(
+            f"recordings and start must be >= 0, got recordings={recordings}, start={start}"
+        )
+    world_name = world_name_of(world)
     kwargs = {
         "seed": seed,
         "world": world if isinstance(world, str | World) else to_plain(world),
         "robot": robot if isinstance(robot, str) else to_plain(robot),
-        "driver": driver,
+        "driver": to_plain(driver),
         "duration_s": duration_s,
         "camera": camera,
         "lighting": lighting,
-        "runs_per_world": runs_per_world,
+        "recordings_per_world": recordings_per_world,
         "physics": to_plain(physics) if physics else None,
     }
-    indices = list(range(start, start + runs))
+    indices = list(range(start, start + recordings))
     paths = {i: out_dir / recording_name(world_name, seed, i) for i in indices}
     todo = [i for i in indices if not (paths[i] / "recording.json").is_file()]
-    skipped = len(indices) - len(todo)
     if camera and todo:
         choose_gl_backend()
-    jobs = [(str(out_dir), i, kwargs) for i in todo]
-    results: list[tuple[int, str, float, str]] = []
     t0 = time.perf_counter()
-    bar = None
-    if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(todo), desc=f"simulating {world_name}", unit="rec", file=sys.stderr)
-    workers = max(1, min(int(workers), len(todo) or 1))
-    if workers == 1:
-        for job in jobs:
-            results.append(_run_one(job))
-            if bar:
-                bar.update(1)
-    else:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(workers) as pool:
-            for res in pool.imap_unordered(_run_one, jobs):
-                results.append(res)
-                if bar:
-                    bar.update(1)
-    if bar:
-        bar.close()
-    failures = [(i, err) for i, _, _, err in results if err]
+    results = _run_jobs(
+        [(str(out_dir), i, kwargs) for i in todo], workers, progress, f"simulating {world_name}"
+    )
     if summary:
         _print_summary(
-            out_dir, [paths[i] for i in indices], skipped, results, time.perf_counter() - t0
+            out_dir,
+            [paths[i] for i in indices],
+            len(indices) - len(todo),
+            results,
+            time.perf_counter() - t0,
         )
+    failures = sorted((i, err) for i, _, _, err in results if err)
     if failures:
-        lines = "\n".join(
-            f"  {recording_name(world_name, seed, i)}: {err}" for i, err in sorted(failures)
-        )
+        lines = "\n".join(f"  {recording_name(world_name, seed, i)}: {err}" for i, err in failures)
         raise RuntimeError(
             f"{len(failures)} of {len(todo)} recordings failed (the others are written):\n{lines}"
         )
     return [paths[i] for i in indices]
 
 
+def _run_jobs(
+    jobs: list[tuple[str, int, dict[str, Any]]], workers: int, progress: bool, desc: str
+) -> list[tuple[int, str, float, str]]:
+    """Run ``_run_one`` on every job, in this process or in ``workers`` spawned processes."""
+    results: list[tuple[int, str, float, str]] = []
+    workers = max(1, min(int(workers), len(jobs) or 1))
+    bar = _progress_bar(len(jobs), desc) if progress and jobs else None
+    if workers == 1:
+        done = map(_run_one, jobs)
+    else:
+        pool = mp.get_context("spawn").Pool(workers)
+        done = pool.imap_unordered(_run_one, jobs)
+    try:
+        for res in done:
+            results.append(res)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if workers > 1:
+            pool.terminate()
+            pool.join()
+        if bar is not None:
+            bar.close()
+    return results
+
+
+def _progress_bar(total: int, desc: str) -> Any:
+    from tqdm import tqdm  # deferred: only needed with progress=True
+
+    return tqdm(total=total, desc=desc, unit="rec", file=sys.stderr)
+
+
 def _print_summary(
     out_dir: Path, paths: list[Path], skipped: int, results: list, wall_s: float
 ) -> None:
-    import json
-
     outcomes: Counter[str] = Counter()
     frames = 0
     sim_s = 0.0
