@@ -18,6 +18,10 @@ from pathlib import Path
 import lightning as L
 import torch
 
+from trav_nets.configs import load_group
+from trav_nets.data_modules import HeightmapTraversalDataModule
+from trav_nets.tasks import HeightmapTraversabilityTask
+
 
 class StepTimer(L.Callback):
     def __init__(self, skip: int = 5) -> None:
@@ -51,17 +55,22 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
-    from trav_nets.data_modules import HeightmapTraversalDataModule
-    from trav_nets.tasks import HeightmapTraversabilityTask
-
     tmp = Path(tempfile.mkdtemp())
+    simulate = {
+        "recordings": 4,
+        "seed": 0,
+        "world": load_group("world", "heightmap_mix"),
+        "robot": load_group("robot", "pioneer3at"),
+        "driver": load_group("driver", "straight_segments"),
+        "progress": False,
+    }
     dm = HeightmapTraversalDataModule(
         recordings_dir=str(tmp / "rec"),
         source="kinematic",
-        simulate={"maps": 4, "seed": 0},
+        simulate=simulate,
         cache_dir=str(tmp / "cache"),
-        val_maps=1,
-        test_maps=1,
+        val_recordings=1,
+        test_recordings=1,
         batch_size=args.batch_size,
         num_workers=args.num_workers,
     )

@@ -38,6 +38,7 @@ from trav_nets.baselines._validation import (
     check_positive,
 )
 from trav_nets.baselines.io import BaselineModel
+from trav_nets.baselines.kmeans import KMeans
 
 _LOG_BOUNDS = (math.log(1e-5), math.log(1e5))  # scikit-learn's default hyperparameter bounds
 
@@ -389,7 +390,6 @@ class GaussianProcess(BaselineModel):
         self.chol_b_ = torch.zeros(0, 0, dtype=x.dtype, device=x.device)
 
     def _fit_sparse(self, x: torch.Tensor, t: torch.Tensor, gen: torch.Generator) -> None:
-        from trav_nets.baselines.kmeans import KMeans
 
         m = min(self.n_inducing, x.shape[0])
         z = (

@@ -24,6 +24,7 @@ from trav_nets.baselines._validation import (
     check_positive,
 )
 from trav_nets.baselines.io import BaselineModel
+from trav_nets.baselines.kmeans import KMeans
 
 
 def _component_log_prob(x: torch.Tensor, means: torch.Tensor, chol: torch.Tensor) -> torch.Tensor:
@@ -143,7 +144,6 @@ class GaussianMixture(BaselineModel):
         self, X: ArrayLike, y: ArrayLike | None = None, sample_weight: ArrayLike | None = None
     ) -> GaussianMixture:
         """Fit to (N, D) samples; ``y`` is ignored."""
-        from trav_nets.baselines.kmeans import KMeans
 
         x, _ = as_matrix(X, "X", dtype=torch.float64, min_samples=max(2, self.k))
         s = as_sample_weight(sample_weight, x.shape[0], device=x.device)

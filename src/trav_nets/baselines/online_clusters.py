@@ -25,6 +25,7 @@ from trav_nets.baselines._validation import (
     check_positive,
 )
 from trav_nets.baselines.io import BaselineModel
+from trav_nets.baselines.kmeans import KMeans
 
 
 def chi2_distance(
@@ -137,8 +138,6 @@ class OnlineClusters(BaselineModel):
         if self.cluster_centers_ is None:
             self.n_features_in_ = x.shape[1]
             if self.init_k > 0:
-                from trav_nets.baselines.kmeans import KMeans
-
                 km = KMeans(min(self.init_k, x.shape[0]), n_init=3).fit(x, sample_weight=w)
                 lab = km.labels_.cpu()
                 counts = torch.zeros(km.k, dtype=torch.float64).index_add_(0, lab, w)
