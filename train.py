@@ -4,12 +4,21 @@ Composes conf/train.yaml, fits, tests the best checkpoint on held-out recordings
 predictor and prints where everything went (last line: ``run directory: <path>``).
 """
 
+import sys
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
-from trav_nets.run import print_summary, train
+from trav_nets.run import print_summary, resumed_run_dir, train
+
+
+def _resume_in_place(argv: list[str]) -> list[str]:
+    """``ckpt_path=<run>/checkpoints/last.ckpt`` continues in ``<run>`` (not a new directory)."""
+    ckpts = [a.split("=", 1)[1] for a in argv if a.startswith("ckpt_path=")]
+    if not ckpts or not ckpts[-1] or ckpts[-1] == "null":
+        return argv
+    return [*argv, f"hydra.run.dir={resumed_run_dir(ckpts[-1])}"]
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
@@ -19,4 +28,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    sys.argv = _resume_in_place(sys.argv)
     main()

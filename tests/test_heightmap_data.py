@@ -1,13 +1,16 @@
 """Oriented patches, the heightmap data module: split by recording, cache, class balance."""
 
 import json
+import logging
 import shutil
 
 import numpy as np
 import pytest
 import torch
 
+from helpers import straight_segments_driver, tiny_world
 from trav_nets.data_modules import HeightmapTraversalDataModule
+from trav_nets.data_modules.cache import fingerprint_key
 from trav_nets.data_modules.heightmap import label_recording, split_recordings
 from trav_nets.maps import extract_patches
 from trav_nets.recordings import list_recordings
@@ -106,7 +109,45 @@ def test_datamodule_splits_by_recording_cache_and_balance(tiny_recordings, tmp_p
     dm2.setup("fit")
     assert torch.equal(dm2.data["patches"], data["patches"])
     dm3 = make_dm(tiny_recordings, tmp_path, labels={"window_s": 0.5})
-    assert dm3.cache_key(dm.recording_paths) != dm.data["cache_key"]
+    assert fingerprint_key(dm3.fingerprint(dm.recording_paths)) != dm.data["cache_key"]
+
+
+def _swap_xy_in_place(pose_csv):
+    """Swap the x and y columns of every row: same file size, other positions."""
+    lines = pose_csv.read_text().splitlines(keepends=True)
+    header = lines[0].strip().split(",")
+    ix, iy = header.index("x"), header.index("y")
+    out = [lines[0]]
+    for line in lines[1:]:
+        f = line.rstrip("\n").split(",")
+        f[ix], f[iy] = f[iy], f[ix]
+        out.append(",".join(f) + "\n")
+    before = pose_csv.stat().st_size
+    pose_csv.write_text("".join(out))
+    assert pose_csv.stat().st_size == before
+
+
+def test_cache_is_rebuilt_when_a_stream_is_edited_in_place(tiny_recordings, tmp_path, caplog):
+    recs = tmp_path / "recs"
+    shutil.copytree(tiny_recordings, recs)
+    dm = make_dm(recs, tmp_path)
+    dm.setup()
+    labels_before = dm.data["label"].clone()
+    # the recording with the most traversable steps: moving them elsewhere changes labels
+    idx, y = dm.data["recording_index"], dm.data["label"]
+    best = max(range(len(dm.data["recordings"])), key=lambda i: float(y[idx == i].sum()))
+    name = dm.data["recordings"][best]
+    _swap_xy_in_place(recs / name / "streams" / "pose.csv")
+    caplog.set_level(logging.INFO, logger="trav_nets.data_modules.cache")
+    dm2 = make_dm(recs, tmp_path)
+    dm2.setup()
+    assert f"recording '{name}': streams/pose.csv changed" in caplog.text
+    assert len(list((tmp_path / "cache").glob("heightmap_*.pt"))) == 2
+    # the labels were computed again from the edited stream: the new ones are the reference
+    fresh = make_dm(recs, tmp_path, cache_dir=None)
+    fresh.setup()
+    assert torch.equal(dm2.data["label"], fresh.data["label"])
+    assert not torch.equal(dm2.data["label"], labels_before)
 
 
 LABELS = {"window_s": 0.75, "progress_ratio": 0.8, "drivers": ["straight_segments"]}
@@ -154,9 +195,46 @@ def test_threshold_follows_configured_speed_when_segments_have_none(tiny_recordi
         label_recording(rec, LABELS, speed_m_s=None)
 
 
-def test_empty_folder_without_simulate_config_fails_clearly(tmp_path):
+def _kinematic_dm(folder, **kw):
+    simulate = {
+        "recordings": 1,
+        "seed": 0,
+        "world": tiny_world(),
+        "robot": "pioneer3at",
+        "driver": straight_segments_driver(segments_per_recording=2),
+        "progress": False,
+    }
+    return HeightmapTraversalDataModule(
+        recordings_dir=str(folder), source="kinematic", simulate=simulate, **kw
+    )
+
+
+@pytest.mark.parametrize("state", ["missing", "empty"])
+def test_a_folder_that_is_not_the_default_is_never_filled_with_simulated_data(tmp_path, state):
+    folder = tmp_path / "my_robot_data"
+    if state == "empty":
+        folder.mkdir()
+    dm = _kinematic_dm(folder, default_recordings_dir=str(tmp_path / "default"))
+    expected = "is an empty folder" if state == "empty" else "does not exist"
+    with pytest.raises(FileNotFoundError, match=rf"recordings_dir={folder} {expected}"):
+        dm.prepare_data()
+    assert not folder.exists() or not any(folder.iterdir())
+
+
+def test_recordings_are_simulated_into_the_default_folder_or_when_asked(tmp_path):
+    default = tmp_path / "default"
+    _kinematic_dm(default, default_recordings_dir=str(default)).prepare_data()
+    assert len(list_recordings(default)) == 1
+    asked = tmp_path / "asked"
+    _kinematic_dm(asked, generate=True).prepare_data()
+    assert len(list_recordings(asked)) == 1
+    with pytest.raises(ValueError, match="data.generate='yes'"):
+        _kinematic_dm(tmp_path / "x", generate="yes").prepare_data()
+
+
+def test_empty_default_folder_without_simulate_config_fails_clearly(tmp_path):
     dm = HeightmapTraversalDataModule(
-        recordings_dir=str(tmp_path / "none"), source="kinematic", simulate=None
+        recordings_dir=str(tmp_path / "none"), source="kinematic", simulate=None, generate=True
     )
     with pytest.raises(FileNotFoundError, match="holds no recordings"):
         dm.prepare_data()

@@ -4,7 +4,7 @@ defaults:
   - heightmap_sim
   - _self_
 
-recordings_dir: ${paths.data_dir}/heightmap_kinematic
+default_recordings_dir: ${paths.data_dir}/heightmap_kinematic
 source: kinematic
 simulate:
   recordings: 12

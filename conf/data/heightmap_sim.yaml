@@ -10,7 +10,11 @@ defaults:
 
 _target_: trav_nets.data_modules.HeightmapTraversalDataModule
 _convert_: all
-recordings_dir: ${paths.data_dir}/heightmap_sim
+# Recordings are read from recordings_dir; when it is empty they are simulated, but only
+# into default_recordings_dir (generate: auto) or when asked (generate: true).
+default_recordings_dir: ${paths.data_dir}/heightmap_sim
+recordings_dir: ${.default_recordings_dir}
+generate: auto
 source: sim
 simulate:
   recordings: 32

@@ -6,7 +6,7 @@ defaults:
 
 task_name: heightmap_baby
 data:
-  recordings_dir: ${paths.data_dir}/heightmap_baby
+  default_recordings_dir: ${paths.data_dir}/heightmap_baby
   simulate:
     recordings: 6
     world:

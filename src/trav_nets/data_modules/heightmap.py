@@ -15,9 +15,11 @@ Pipeline, from configured folder to batches:
    the recording's heightmap and centred on the height under the robot. Seed 004 assumes
    the terrain map is known beforehand (an aerial or prior elevation map); in simulation
    that map is ``truth/heights``, read here and nowhere in the labels.
-4. **Cache.** The built tensors are saved in ``cache_dir`` under a hash of everything that
-   produced them (recording names and sizes, label and patch settings), so a second run
-   with the same config loads them in a second.
+4. **Cache.** The built tensors are saved in ``cache_dir`` under a fingerprint of
+   everything that produced them (:mod:`trav_nets.data_modules.cache`: the content of
+   each recording's recording.json, pose stream and truth files, and the label and patch
+   settings), so a second run with the same config loads them in a second, and an edited
+   recording or setting rebuilds them (the log says which).
 5. **Split by recording.** Whole recordings go to train, val or test, never single
    patches, so no terrain seen in training is tested on (with one recording per world,
    as the default data sets have).
@@ -25,7 +27,6 @@ Pipeline, from configured folder to batches:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 from pathlib import Path
@@ -36,17 +37,19 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
 from trav_nets.features import centre_heights
 from trav_nets.geometry import quat_to_yaw, quat_up_z
 from trav_nets.labels import advancement_labels
 from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
 from trav_nets.maps.grid import extract_patches
 from trav_nets.recordings import list_recordings, open_recording
+from trav_nets.recordings.format import read_json
 from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 log = logging.getLogger(__name__)
 
-BUILD_VERSION = 1
+BUILD_VERSION = 2
 
 SOURCES = ("sim", "kinematic")
 
@@ -58,16 +61,35 @@ def _straight_segments_duration_s(driver: dict[str, Any]) -> float:
     return int(driver["segments_per_recording"]) * per_segment * 1.1 + 5.0
 
 
+def _may_generate(recordings_dir: Path, generate: bool | str, default_dir: str | None) -> bool:
+    if generate == "auto":
+        return default_dir is not None and recordings_dir.resolve() == Path(default_dir).resolve()
+    if isinstance(generate, bool):
+        return generate
+    raise ValueError(f"data.generate={generate!r}: expected true, false or 'auto'")
+
+
 def ensure_recordings(
-    recordings_dir: Path, source: str, simulate: dict[str, Any] | None
+    recordings_dir: Path,
+    source: str,
+    simulate: dict[str, Any] | None,
+    generate: bool | str = "auto",
+    default_dir: str | None = None,
 ) -> list[Path]:
     """Recordings in ``recordings_dir``, simulating them first when there are none.
+
+    Recordings are simulated only where asked: into ``default_dir`` (the data config's
+    ``default_recordings_dir``) with ``generate="auto"``, or anywhere with ``generate=True``.
+    A missing or empty folder elsewhere is an error naming it, so a mistyped path never
+    fills an unrelated folder with simulated data.
 
     Args:
         recordings_dir: the data folder.
         source: "sim" (MuJoCo) or "kinematic" (the fast stand-in).
         simulate: recordings, seed, workers, progress and the composed world, robot and
             driver configs.
+        generate: True, False or "auto" (see above).
+        default_dir: the folder "auto" generates into.
     """
     recordings_dir = Path(recordings_dir)
     if recordings_dir.is_dir():
@@ -75,6 +97,13 @@ def ensure_recordings(
         found = list_recordings(recordings_dir)
         if found:
             return found
+    state = "is an empty folder" if recordings_dir.is_dir() else "does not exist"
+    if not _may_generate(recordings_dir, generate, default_dir):
+        raise FileNotFoundError(
+            f"data.recordings_dir={recordings_dir} {state} (no recordings); recordings are "
+            f"simulated only into data.default_recordings_dir={default_dir} or with "
+            "data.generate=true"
+        )
     if not simulate:
         raise FileNotFoundError(
             f"data.recordings_dir={recordings_dir} holds no recordings and data.simulate is empty"
@@ -265,8 +294,12 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
     """Oriented heightmap patches labelled by simulated traversal, split by recording.
 
     Args:
-        recordings_dir: folder of recordings (simulated first when empty).
+        recordings_dir: folder of recordings.
         source: what produces missing recordings: "sim" or "kinematic".
+        generate: simulate missing recordings: "auto" (only into
+            ``default_recordings_dir``), True (into ``recordings_dir`` wherever it is) or
+            False (never).
+        default_recordings_dir: the folder of the data config's own data set.
         simulate: how to produce them: recordings, seed, workers, progress, and the
             composed ``world``, ``robot`` and ``driver`` configs (conf/data composes them
             from the conf/world, conf/robot and conf/driver groups).
@@ -289,6 +322,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         self,
         recordings_dir: str,
         source: str = "sim",
+        generate: bool | str = "auto",
+        default_recordings_dir: str | None = None,
         simulate: dict[str, Any] | None = None,
         cache_dir: str | None = None,
         patch_size: int = 60,
@@ -319,28 +354,22 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         speed = dict(self.simulate.get("driver") or {}).get("speed_m_s")
         return None if speed is None else float(speed)
 
-    def cache_key(self, paths: list[Path]) -> str:
-        """Hash of everything the built tensors depend on."""
-        recs = []
-        for p in paths:
-            # Sizes of every file, plus the content of the small metadata files (a re-simulated
-            # recording with the same file sizes still changes its recording.json).
-            files = sorted(
-                (f.relative_to(p).as_posix(), f.stat().st_size) for f in p.rglob("*") if f.is_file()
-            )
-            for meta in ("recording.json", "truth/world.json"):
-                if (p / meta).is_file():
-                    files.append([meta, hashlib.sha1((p / meta).read_bytes()).hexdigest()])
-            recs.append([p.name, files])
-        blob = {
-            "version": BUILD_VERSION,
-            "recordings": recs,
+    @staticmethod
+    def files_read(path: Path) -> list[str]:
+        """The files of recording ``path`` that its labels and patches are built from."""
+        streams = read_json(path / "recording.json", f"recording '{path.name}'").get("streams", {})
+        pose = streams.get("pose", {}).get("file", "streams/pose.csv")
+        return ["recording.json", pose, "truth/world.json", "truth/world.npz"]
+
+    def fingerprint(self, paths: list[Path]) -> dict[str, Any]:
+        """Everything the built tensors depend on (contents, not names or sizes)."""
+        config = {
             "labels": self.labels_cfg,
             "patch_size": int(self.hparams.patch_size),
             "patch_resolution_m": float(self.hparams.patch_resolution_m),
             "speed_m_s": self.speed_m_s,
         }
-        return hashlib.sha1(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        return fingerprint(paths, self.files_read, config, BUILD_VERSION)
 
     def prepare_data(self) -> None:
         self._load()
@@ -348,16 +377,22 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
     def _load(self) -> dict[str, Any]:
         if self.data is not None:
             return self.data
-        paths = ensure_recordings(self.recordings_dir, self.hparams.source, self.simulate)
-        self.recording_paths = paths
-        key = self.cache_key(paths)
-        cache = (
-            Path(self.hparams.cache_dir) / f"heightmap_{key}.pt" if self.hparams.cache_dir else None
+        paths = ensure_recordings(
+            self.recordings_dir,
+            self.hparams.source,
+            self.simulate,
+            self.hparams.generate,
+            self.hparams.default_recordings_dir,
         )
-        if cache is not None and cache.is_file():
-            log.info("loading cached heightmap dataset %s", cache)
-            data = torch.load(cache, weights_only=True)
-        else:
+        self.recording_paths = paths
+        fp = self.fingerprint(paths)
+        cache = (
+            DatasetCache(self.hparams.cache_dir, "heightmap", self.recordings_dir)
+            if self.hparams.cache_dir
+            else None
+        )
+        data = cache.load(fp) if cache is not None else None
+        if data is None:
             data = build_heightmap_dataset(
                 paths,
                 self.labels_cfg,
@@ -366,12 +401,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
                 self.speed_m_s,
             )
             if cache is not None:
-                cache.parent.mkdir(parents=True, exist_ok=True)
-                tmp = cache.with_suffix(".tmp")
-                torch.save(data, tmp)
-                tmp.replace(cache)
-                log.info("cached heightmap dataset in %s", cache)
-        data["cache_key"] = key
+                cache.save(fp, data)
+        data["cache_key"] = fingerprint_key(fp)
         self.data = data
         return data
 

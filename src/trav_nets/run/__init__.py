@@ -16,7 +16,7 @@ from trav_nets.run.export import export_checkpoint
 from trav_nets.run.families import IncompatibleConfigError, check_compatible, family_of
 from trav_nets.run.loading import LoadedRun, RunLoadError, load_run, upgrade_run_config
 from trav_nets.run.meta import build_meta
-from trav_nets.run.train import print_summary, train
+from trav_nets.run.train import print_summary, resumed_run_dir, train
 
 __all__ = [
     "IncompatibleConfigError",
@@ -29,6 +29,7 @@ __all__ = [
     "family_of",
     "load_run",
     "print_summary",
+    "resumed_run_dir",
     "train",
     "upgrade_run_config",
 ]

@@ -19,7 +19,7 @@ from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from trav_nets.atomic import write_json
 from trav_nets.export import export_predictor
@@ -133,13 +133,45 @@ def _log_hparams(cfg: DictConfig, trainer: L.Trainer, results: dict[str, Any]) -
             lg.finalize("success")
 
 
+def resumed_run_dir(ckpt_path: str | Path) -> Path:
+    """The run directory a checkpoint belongs to (``<run>/checkpoints/<name>.ckpt``)."""
+    ckpt = Path(ckpt_path)
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"ckpt_path={ckpt}: no such checkpoint")
+    run_dir = ckpt.parent.parent
+    if ckpt.parent.name != "checkpoints" or not (run_dir / "config.yaml").is_file():
+        raise FileNotFoundError(
+            f"ckpt_path={ckpt}: resuming continues a run directory, but this checkpoint is not "
+            "in <run directory>/checkpoints/ next to its config.yaml"
+        )
+    return run_dir
+
+
+def _prepare_run_dir(cfg: DictConfig) -> Path:
+    """The run directory: a new one, or the resumed checkpoint's own (so that the best
+    checkpoint so far, the loggers and the exports continue where they stopped)."""
+    if cfg.get("ckpt_path"):
+        run_dir = resumed_run_dir(cfg.ckpt_path)
+        with open_dict(cfg):
+            cfg.paths.output_dir = str(run_dir)
+        before = OmegaConf.load(run_dir / "config.yaml")
+        now = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+        changed = [k for k in ("data", "model", "trainer", "seed") if before.get(k) != now.get(k)]
+        if changed:
+            log.warning("resuming %s with a changed config: %s", run_dir, ", ".join(changed))
+        log.info("resuming the run directory %s", run_dir)
+        return run_dir
+    run_dir = Path(cfg.paths.output_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    return run_dir
+
+
 def train(cfg: DictConfig) -> dict[str, Any]:
     """Fit, test the best checkpoint, export; returns the content of metrics.json."""
     check_compatible(cfg)
     L.seed_everything(int(cfg.seed), workers=True)
-    run_dir = Path(cfg.paths.output_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    run_dir = _prepare_run_dir(cfg)
 
     log.info("data: %s", cfg.data._target_)
     datamodule: L.LightningDataModule = instantiate(cfg.data)

@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import lightning as L
 import torch
 import torch.nn.functional as F
+from lightning.pytorch.trainer.states import TrainerFn
 from torchmetrics import MetricCollection
 from torchmetrics.classification import BinaryAccuracy
 
@@ -52,6 +53,16 @@ class BinaryTraversabilityTask(L.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         # which code wrote it: trav_nets.run.load_run refuses newer formats by this
         checkpoint["trav_nets"] = {"version": __version__, "checkpoint_format": CHECKPOINT_FORMAT}
+        # torch's random state at the end of the epoch (it drives the shuffling, dropout and
+        # augmentation): a run resumed from this checkpoint goes on as the uninterrupted one
+        checkpoint["rng_states"] = {"torch": torch.get_rng_state()}
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        states = checkpoint.get("rng_states")
+        trainer = getattr(self, "_trainer", None)
+        # only when resuming a fit (testing a checkpoint must not reset the caller's RNG)
+        if states is not None and trainer is not None and trainer.state.fn == TrainerFn.FITTING:
+            torch.set_rng_state(states["torch"])
 
     def _eval_step(self, batch: Any, split: str) -> None:
         x, y = batch
