@@ -54,6 +54,24 @@ def bilinear_at_index(values: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.nd
     return top * (1 - fi) + bottom * fi
 
 
+def _normalise_fields(grid: Grid2D | Grid3D, origin_field: str, ndim: int) -> None:
+    """Check a grid's fields and store them as float / tuple of floats / tuple of ints."""
+    kind = type(grid).__name__
+    res = float(grid.resolution_m)
+    if not (math.isfinite(res) and res > 0):
+        raise ValueError(f"{kind}.resolution_m: expected a number > 0, got {grid.resolution_m!r}")
+    given = getattr(grid, origin_field)
+    origin = tuple(float(v) for v in np.asarray(given, np.float64).reshape(-1))
+    if len(origin) != ndim:
+        raise ValueError(f"{kind}.{origin_field}: expected {ndim} coordinates, got {given!r}")
+    shape = tuple(int(n) for n in grid.shape)
+    if len(shape) != ndim or min(shape) < 1:
+        raise ValueError(f"{kind}.shape: expected {ndim} sizes >= 1, got {grid.shape!r}")
+    object.__setattr__(grid, "resolution_m", res)
+    object.__setattr__(grid, origin_field, origin)
+    object.__setattr__(grid, "shape", shape)
+
+
 @dataclass(frozen=True)
 class Grid2D:
     """A regular 2-D grid of square cells in the world's x-y plane (see the module docstring).
@@ -69,20 +87,7 @@ class Grid2D:
     shape: tuple[int, int]
 
     def __post_init__(self) -> None:
-        res = float(self.resolution_m)
-        if not (math.isfinite(res) and res > 0):
-            raise ValueError(
-                f"Grid2D.resolution_m: expected a number > 0, got {self.resolution_m!r}"
-            )
-        origin = tuple(float(v) for v in np.asarray(self.origin_xy, np.float64).reshape(-1))
-        if len(origin) != 2:
-            raise ValueError(f"Grid2D.origin_xy: expected (x, y), got {self.origin_xy!r}")
-        shape = tuple(int(n) for n in self.shape)
-        if len(shape) != 2 or min(shape) < 1:
-            raise ValueError(f"Grid2D.shape: expected (H, W) with H, W >= 1, got {self.shape!r}")
-        object.__setattr__(self, "resolution_m", res)
-        object.__setattr__(self, "origin_xy", origin)
-        object.__setattr__(self, "shape", shape)
+        _normalise_fields(self, "origin_xy", 2)
 
     @classmethod
     def centred(cls, size_m: tuple[float, float], resolution_m: float) -> Grid2D:
@@ -235,20 +240,7 @@ class Grid3D:
     shape: tuple[int, int, int]
 
     def __post_init__(self) -> None:
-        res = float(self.resolution_m)
-        if not (math.isfinite(res) and res > 0):
-            raise ValueError(
-                f"Grid3D.resolution_m: expected a number > 0, got {self.resolution_m!r}"
-            )
-        origin = tuple(float(v) for v in np.asarray(self.origin_xyz, np.float64).reshape(-1))
-        if len(origin) != 3:
-            raise ValueError(f"Grid3D.origin_xyz: expected (x, y, z), got {self.origin_xyz!r}")
-        shape = tuple(int(n) for n in self.shape)
-        if len(shape) != 3 or min(shape) < 1:
-            raise ValueError(f"Grid3D.shape: expected (H, W, D) >= 1, got {self.shape!r}")
-        object.__setattr__(self, "resolution_m", res)
-        object.__setattr__(self, "origin_xyz", origin)
-        object.__setattr__(self, "shape", shape)
+        _normalise_fields(self, "origin_xyz", 3)
 
     @property
     def xy(self) -> Grid2D:

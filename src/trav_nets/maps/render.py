@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from trav_nets.geometry.grid import Grid2D  # noqa: E402
 from trav_nets.maps.oriented import OrientedMaps  # noqa: E402
 
 
@@ -50,13 +51,7 @@ def overlay_figure(
 ) -> plt.Figure:
     """One panel per heading plus the minimum, probability (red 0, green 1) over hillshade."""
     shade = hillshade(heights, resolution_m)
-    hh, ww = heights.shape
-    ext = (
-        origin_xy[0],
-        origin_xy[0] + (ww - 1) * resolution_m,
-        origin_xy[1],
-        origin_xy[1] + (hh - 1) * resolution_m,
-    )
+    ext = Grid2D.of(heights, resolution_m, origin_xy).centre_extent_m
     mh, mw = maps.probability.shape[1:]
     mext = (
         maps.origin_xy[0] - maps.resolution_m / 2,
@@ -117,13 +112,7 @@ def save_map_outputs(
     plt.close(fig)
     # the minimum panel alone, larger
     shade = hillshade(heights, resolution_m)
-    hh, ww = heights.shape
-    ext = (
-        origin_xy[0],
-        origin_xy[0] + (ww - 1) * resolution_m,
-        origin_xy[1],
-        origin_xy[1] + (hh - 1) * resolution_m,
-    )
+    ext = Grid2D.of(heights, resolution_m, origin_xy).centre_extent_m
     mh, mw = maps.minimum.shape
     mext = (
         maps.origin_xy[0] - maps.resolution_m / 2,

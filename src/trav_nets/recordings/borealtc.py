@@ -137,17 +137,9 @@ def import_borealtc(
                 w.add_stream("imu", imu[:, 0], imu[:, [4, 5, 6, 1, 2, 3]], rate_hz=100.0)
                 if pro is not None:
                     w.add_stream("motors", pro[:, 0], pro[:, 1:5], rate_hz=None)
-                try:
-                    path = w.close(repair=repair, max_removed_fraction=max_removed_fraction)
-                except RecordingError as e:
-                    hint = (
-                        ""
-                        if repair
-                        else " (import again with repair / --repair to remove bad samples, with a count)"
-                    )
-                    raise RecordingError(
-                        f"BorealTC run {terrain}/{run_id}: {e}{hint}", e.problems
-                    ) from e
+                path = w.close_import(
+                    f"BorealTC run {terrain}/{run_id}", repair, max_removed_fraction
+                )
             for sname, c in w.repair_report.items():
                 result.notes.append(
                     f"{name}: repair removed {c['nonfinite']} NaN/inf and {c['nonincreasing']} non-increasing "

@@ -53,21 +53,7 @@ def summarize_recording(path: str | Path, min_speed_m_s: float = 0.05) -> dict[s
     for seg in rec.segments:
         o = seg.get("outcome", "unknown")
         out["segments"][o] = out["segments"].get(o, 0) + 1
-    lo, hi = np.inf, -np.inf
-    for name in rec.streams():
-        try:
-            s = rec.stream(name)
-        except RecordingError:
-            continue  # already among the problems
-        t = s.t[np.isfinite(s.t)]
-        if t.size:
-            lo, hi = min(lo, t.min()), max(hi, t.max())
-        info = rec.meta["streams"][name]
-        out["streams"][name] = {
-            "count": len(s),
-            "rate_hz": _rate(s.t),
-            "nominal_rate_hz": info.get("rate_hz"),
-        }
+    lo, hi = _summarize_streams(rec, out)
     try:
         ft = rec.frame_times
         out["frames"] = int(ft.size)
@@ -86,6 +72,25 @@ def summarize_recording(path: str | Path, min_speed_m_s: float = 0.05) -> dict[s
             problems.append(f"recording {rec.name!r}: accel_z_by_class: {e}")
     out["valid"] = not problems
     return out
+
+
+def _summarize_streams(rec: Recording, out: dict[str, Any]) -> tuple[float, float]:
+    """Fill ``out["streams"]``; return the (first, last) finite timestamp over the streams."""
+    lo, hi = np.inf, -np.inf
+    for name in rec.streams():
+        try:
+            s = rec.stream(name)
+        except RecordingError:
+            continue  # already among the problems
+        t = s.t[np.isfinite(s.t)]
+        if t.size:
+            lo, hi = min(lo, t.min()), max(hi, t.max())
+        out["streams"][name] = {
+            "count": len(s),
+            "rate_hz": _rate(s.t),
+            "nominal_rate_hz": rec.meta["streams"][name].get("rate_hz"),
+        }
+    return lo, hi
 
 
 def inspect_path(

@@ -81,7 +81,7 @@ def _check_stream(
     sl = f"{label}: stream {name!r}"
     if not isinstance(info, dict) or not {"file", "columns"} <= set(info):
         problems.append(f"{sl}: recording.json entry must have 'file' and 'columns', got {info!r}")
-        return
+        return None
     columns = list(info["columns"])
     units = info.get("units")
     if units is None or len(units) != len(columns):
@@ -93,19 +93,37 @@ def _check_stream(
         problems.append(
             f"{sl}: columns {columns}, the standard stream {name!r} has {list(schema.columns)}"
         )
+    data = _read_stream_table(sl, info, columns, path, problems)
+    if data is None:
+        return None
+    _check_stream_values(sl, name, columns, data, problems)
+    return data if len(problems) == n_before else None
+
+
+def _read_stream_table(
+    sl: str, info: dict, columns: list[str], path: Path, problems: list[str]
+) -> np.ndarray | None:
+    """The stream's non-empty table with the declared header, else None (problem appended)."""
     try:
         header, data = read_stream_csv(path / info["file"], sl)
     except RecordingError as e:
         problems.append(str(e))
-        return
+        return None
     if header != ["t", *columns]:
         problems.append(
             f"{sl}: file {info['file']} header {header}, recording.json declares {['t', *columns]}"
         )
-        return
+        return None
     if data.shape[0] == 0:
         problems.append(f"{sl}: file {info['file']} has no samples")
-        return
+        return None
+    return data
+
+
+def _check_stream_values(
+    sl: str, name: str, columns: list[str], data: np.ndarray, problems: list[str]
+) -> None:
+    """Finite values, increasing timestamps, unit quaternions, 0/1 bumper contact."""
     t, values = data[:, 0], data[:, 1:]
     nonfinite, nonincreasing = bad_rows(t, values)
     if nonfinite.any():
@@ -122,7 +140,9 @@ def _check_stream(
             f"{sl}: timestamps not increasing at {rows.size} sample(s), first at index {rows[0]}"
         )
     ok = ~(nonfinite | nonincreasing)
-    if name in QUATERNION_STREAMS and schema is not None and ok.any():
+    if name not in STANDARD_STREAMS or not ok.any():
+        return
+    if name in QUATERNION_STREAMS:
         q = values[ok][:, 3:7]
         err = np.abs(np.linalg.norm(q, axis=1) - 1.0)
         if err.max() > QUAT_NORM_TOL:
@@ -130,11 +150,27 @@ def _check_stream(
             problems.append(
                 f"{sl}: quaternion (qw, qx, qy, qz) not unit length at index {i} (|q| - 1 = {err.max():.3g})"
             )
-    if name == "bumper" and schema is not None and ok.any():
+    if name == "bumper":
         contact = values[ok][:, 0]
         if not np.all((contact == 0) | (contact == 1)):
             problems.append(f"{sl}: column 'contact' must be 0 or 1")
-    return data if len(problems) == n_before else None
+
+
+def _check_matrix(
+    cl: str, section: dict, key: str, shape: tuple[int, int], where: str, problems: list[str]
+) -> None:
+    try:
+        m = np.asarray(section[key], dtype=np.float64)
+    except KeyError:
+        problems.append(f"{cl}: {where}.{key} missing")
+        return
+    except (TypeError, ValueError):
+        problems.append(f"{cl}: {where}.{key} is not a numeric matrix")
+        return
+    if m.shape != shape or not np.all(np.isfinite(m)):
+        problems.append(
+            f"{cl}: {where}.{key} must be a finite {shape[0]}x{shape[1]} matrix, got shape {m.shape}"
+        )
 
 
 def _check_calibration(
@@ -153,51 +189,85 @@ def _check_calibration(
     if not isinstance(cal, dict):
         problems.append(f"{cl}: expected an object")
         return None
-
-    def matrix(section: dict, key: str, shape: tuple[int, int], where: str) -> None:
-        try:
-            m = np.asarray(section[key], dtype=np.float64)
-        except KeyError:
-            problems.append(f"{cl}: {where}.{key} missing")
-            return
-        except (TypeError, ValueError):
-            problems.append(f"{cl}: {where}.{key} is not a numeric matrix")
-            return
-        if m.shape != shape or not np.all(np.isfinite(m)):
-            problems.append(
-                f"{cl}: {where}.{key} must be a finite {shape[0]}x{shape[1]} matrix, got shape {m.shape}"
-            )
-
     if "imu" in rec_json.get("streams", {}):
         imu = cal.get("imu")
         if not isinstance(imu, dict):
             problems.append(f"{cl}: section 'imu' missing (the recording has an imu stream)")
         else:
-            matrix(imu, "T_base_imu", (4, 4), "imu")
+            _check_matrix(cl, imu, "T_base_imu", (4, 4), "imu", problems)
     g = cal.get("gravity_m_s2", 9.81)
     if not isinstance(g, (int, float)) or not np.isfinite(g) or g <= 0:
         problems.append(f"{cl}: gravity_m_s2 must be a positive number, got {g!r}")
-    cam = cal.get("camera")
     count = int((rec_json.get("frames") or {}).get("count", 0) or 0)
+    _check_camera(cl, cal.get("camera"), count, problems)
+    return cal
+
+
+def _check_camera(cl: str, cam: Any, count: int, problems: list[str]) -> None:
     if cam is None:
         if count:
             problems.append(
                 f"{cl}: camera calibration missing but the recording has {count} frames"
             )
-    elif not isinstance(cam, dict):
+        return
+    if not isinstance(cam, dict):
         problems.append(f"{cl}: camera must be an object or null")
-    else:
-        for key in ("width", "height"):
-            if not isinstance(cam.get(key), int) or cam[key] <= 0:
-                problems.append(
-                    f"{cl}: camera.{key} must be a positive integer, got {cam.get(key)!r}"
-                )
-        matrix(cam, "K", (3, 3), "camera")
-        matrix(cam, "T_base_cam", (4, 4), "camera")
-        d = cam.get("D", [])
-        if not isinstance(d, list) or not all(isinstance(v, (int, float)) for v in d):
-            problems.append(f"{cl}: camera.D must be a list of numbers")
-    return cal
+        return
+    for key in ("width", "height"):
+        if not isinstance(cam.get(key), int) or cam[key] <= 0:
+            problems.append(f"{cl}: camera.{key} must be a positive integer, got {cam.get(key)!r}")
+    _check_matrix(cl, cam, "K", (3, 3), "camera", problems)
+    _check_matrix(cl, cam, "T_base_cam", (4, 4), "camera", problems)
+    d = cam.get("D", [])
+    if not isinstance(d, list) or not all(isinstance(v, (int, float)) for v in d):
+        problems.append(f"{cl}: camera.D must be a list of numbers")
+
+
+def _frame_formats(
+    label: str, info: dict[str, Any], problems: list[str]
+) -> tuple[int, str, str | None] | None:
+    """(count, rgb format, depth format or None) of frames to check, else None."""
+    count = info.get("count", 0)
+    if not isinstance(count, int) or count < 0:
+        problems.append(
+            f"{label}: recording.json frames.count must be a non-negative integer, got {count!r}"
+        )
+        return None
+    if count == 0:
+        return None
+    rgb_fmt = (info.get("rgb") or {}).get("format")
+    if rgb_fmt not in RGB_FORMATS:
+        problems.append(
+            f"{label}: recording.json frames.rgb.format {rgb_fmt!r}, expected one of {RGB_FORMATS}"
+        )
+        return None
+    depth_fmt = (info.get("depth") or {}).get("format") if info.get("depth") else None
+    if info.get("depth") and depth_fmt not in DEPTH_FORMATS:
+        problems.append(
+            f"{label}: recording.json frames.depth.format {depth_fmt!r}, expected one of {DEPTH_FORMATS}"
+        )
+        return None
+    return count, rgb_fmt, depth_fmt
+
+
+def _frame_rows(label: str, path: Path, count: int, problems: list[str]) -> list[str] | None:
+    """The rows of frames/frames.csv after its header, else None (problem appended)."""
+    csv = path / "frames" / "frames.csv"
+    if not csv.is_file():
+        problems.append(
+            f"{label}: frames file frames/frames.csv is missing ({count} frames declared)"
+        )
+        return None
+    lines = csv.read_text(encoding="utf-8").splitlines()
+    if not lines or lines[0].strip() != "index,t,rgb,depth":
+        problems.append(f"{label}: frames/frames.csv header must be 'index,t,rgb,depth'")
+        return None
+    rows = lines[1:]
+    if len(rows) != count:
+        problems.append(
+            f"{label}: frames/frames.csv has {len(rows)} rows, recording.json frames.count is {count}"
+        )
+    return rows
 
 
 def _check_frames(
@@ -208,104 +278,107 @@ def _check_frames(
     decode: bool,
     problems: list[str],
 ) -> None:
-    info = rec_json.get("frames") or {}
-    count = info.get("count", 0)
-    if not isinstance(count, int) or count < 0:
-        problems.append(
-            f"{label}: recording.json frames.count must be a non-negative integer, got {count!r}"
-        )
+    formats = _frame_formats(label, rec_json.get("frames") or {}, problems)
+    if formats is None:
         return
-    if count == 0:
+    count, rgb_fmt, depth_fmt = formats
+    rows = _frame_rows(label, path, count, problems)
+    if rows is None:
         return
-    rgb_fmt = (info.get("rgb") or {}).get("format")
-    if rgb_fmt not in RGB_FORMATS:
-        problems.append(
-            f"{label}: recording.json frames.rgb.format {rgb_fmt!r}, expected one of {RGB_FORMATS}"
-        )
-        return
-    depth_fmt = (info.get("depth") or {}).get("format") if info.get("depth") else None
-    if info.get("depth") and depth_fmt not in DEPTH_FORMATS:
-        problems.append(
-            f"{label}: recording.json frames.depth.format {depth_fmt!r}, expected one of {DEPTH_FORMATS}"
-        )
-        return
-    csv = path / "frames" / "frames.csv"
-    if not csv.is_file():
-        problems.append(
-            f"{label}: frames file frames/frames.csv is missing ({count} frames declared)"
-        )
-        return
-    lines = csv.read_text(encoding="utf-8").splitlines()
-    if not lines or lines[0].strip() != "index,t,rgb,depth":
-        problems.append(f"{label}: frames/frames.csv header must be 'index,t,rgb,depth'")
-        return
-    rows = lines[1:]
-    if len(rows) != count:
-        problems.append(
-            f"{label}: frames/frames.csv has {len(rows)} rows, recording.json frames.count is {count}"
-        )
     cam = (cal or {}).get("camera") or {}
     expect_hw = (cam.get("height"), cam.get("width"))
     last_t = -np.inf
     bad_files: list[str] = []
     for n, row in enumerate(rows):
         fl = f"{label}: frames/frames.csv row {n}"
-        parts = row.split(",")
-        if len(parts) != 4:
-            problems.append(f"{fl}: expected 4 fields index,t,rgb,depth, got {len(parts)}")
+        parsed = _parse_frame_row(fl, n, row, problems)
+        if parsed is None:
             continue
-        try:
-            index, t = int(parts[0]), float(parts[1])
-        except ValueError:
-            problems.append(f"{fl}: index/t not numbers: {row!r}")
-            continue
-        if index != n:
-            problems.append(f"{fl}: index {index}, expected {n}")
+        t, parts = parsed
         if not np.isfinite(t):
             problems.append(f"{fl}: timestamp {parts[1]} not finite")
         elif t <= last_t:
             problems.append(f"{label}: frame timestamps not increasing at frame {n}")
         else:
             last_t = t
-        files = [("rgb", parts[2], rgb_fmt)]
-        if depth_fmt is not None:
-            files.append(("depth", parts[3], depth_fmt))
-        elif parts[3]:
-            problems.append(
-                f"{fl}: depth file {parts[3]!r} listed but recording.json declares no depth"
-            )
-        for kind, rel, fmt in files:
-            f = path / "frames" / rel
-            if not rel:
-                bad_files.append(f"frame {n}: {kind} file name empty")
-                continue
-            if not f.is_file():
-                bad_files.append(f"frame {n}: {kind} file frames/{rel} missing")
-                continue
-            sig = _SIGNATURES["npy" if fmt == "npy_f16" else "png" if fmt == "png16_mm" else fmt]
-            with open(f, "rb") as fh:
-                head = fh.read(len(sig))
-            if head != sig:
-                bad_files.append(
-                    f"frame {n}: {kind} file frames/{rel} unreadable (not a {fmt} file)"
-                )
-                continue
-            if decode or n == 0:  # the first frame is always decoded: sizes vs calibration
-                try:
-                    img = read_rgb(f, label) if kind == "rgb" else read_depth(f, fmt, label)
-                except RecordingError as e:
-                    bad_files.append(f"frame {n}: {e}")
-                    continue
-                if expect_hw[0] is not None and img.shape[:2] != expect_hw:
-                    bad_files.append(
-                        f"frame {n}: {kind} file frames/{rel} is {img.shape[1]}x{img.shape[0]}, "
-                        f"calibration camera is {expect_hw[1]}x{expect_hw[0]}"
-                    )
+        for kind, rel, fmt in _frame_files(fl, parts, rgb_fmt, depth_fmt, problems):
+            # the first frame is always decoded: sizes vs calibration
+            problem = _check_frame_file(label, path, n, kind, rel, fmt, decode or n == 0, expect_hw)
+            if problem:
+                bad_files.append(problem)
     if bad_files:
         shown = "; ".join(bad_files[:5]) + (
             f"; ... ({len(bad_files) - 5} more)" if len(bad_files) > 5 else ""
         )
         problems.append(f"{label}: {len(bad_files)} missing or unreadable frame file(s): {shown}")
+
+
+def _parse_frame_row(
+    fl: str, n: int, row: str, problems: list[str]
+) -> tuple[float, list[str]] | None:
+    """(t, the 4 fields) of frames.csv row ``n``; None when it cannot be read."""
+    parts = row.split(",")
+    if len(parts) != 4:
+        problems.append(f"{fl}: expected 4 fields index,t,rgb,depth, got {len(parts)}")
+        return None
+    try:
+        index, t = int(parts[0]), float(parts[1])
+    except ValueError:
+        problems.append(f"{fl}: index/t not numbers: {row!r}")
+        return None
+    if index != n:
+        problems.append(f"{fl}: index {index}, expected {n}")
+    return t, parts
+
+
+def _frame_files(
+    fl: str, parts: list[str], rgb_fmt: str, depth_fmt: str | None, problems: list[str]
+) -> list[tuple[str, str, str]]:
+    """(kind, file name, format) of the files a frames.csv row names."""
+    files = [("rgb", parts[2], rgb_fmt)]
+    if depth_fmt is not None:
+        files.append(("depth", parts[3], depth_fmt))
+    elif parts[3]:
+        problems.append(
+            f"{fl}: depth file {parts[3]!r} listed but recording.json declares no depth"
+        )
+    return files
+
+
+def _check_frame_file(
+    label: str, path: Path, n: int, kind: str, rel: str, fmt: str, decode: bool, expect_hw
+) -> str | None:
+    """The problem with frame ``n``'s ``kind`` file (named ``rel`` in frames.csv), or None."""
+    f = path / "frames" / rel
+    if not rel:
+        return f"frame {n}: {kind} file name empty"
+    if not f.is_file():
+        return f"frame {n}: {kind} file frames/{rel} missing"
+    sig = _SIGNATURES["npy" if fmt == "npy_f16" else "png" if fmt == "png16_mm" else fmt]
+    with open(f, "rb") as fh:
+        head = fh.read(len(sig))
+    if head != sig:
+        return f"frame {n}: {kind} file frames/{rel} unreadable (not a {fmt} file)"
+    if not decode:
+        return None
+    try:
+        img = read_rgb(f, label) if kind == "rgb" else read_depth(f, fmt, label)
+    except RecordingError as e:
+        return f"frame {n}: {e}"
+    if expect_hw[0] is not None and img.shape[:2] != expect_hw:
+        return (
+            f"frame {n}: {kind} file frames/{rel} is {img.shape[1]}x{img.shape[0]}, "
+            f"calibration camera is {expect_hw[1]}x{expect_hw[0]}"
+        )
+    return None
+
+
+_TRUTH_ARRAYS = {
+    "heights": np.float32,
+    "heights_macro": np.float32,
+    "class_map": np.uint8,
+    "obstacle_map": np.uint8,
+}
 
 
 def _check_truth(label: str, path: Path, problems: list[str]) -> None:
@@ -333,14 +406,14 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
     except (OSError, ValueError, EOFError) as e:
         problems.append(f"{tl}: truth/world.npz missing or unreadable: {e}")
         return
-    expected = {
-        "heights": np.float32,
-        "heights_macro": np.float32,
-        "class_map": np.uint8,
-        "obstacle_map": np.uint8,
-    }
+    _check_truth_arrays(tl, arrays, classes, problems)
+
+
+def _check_truth_arrays(
+    tl: str, arrays: dict[str, np.ndarray], classes: set[int], problems: list[str]
+) -> None:
     shape = arrays.get("heights", np.zeros(0)).shape
-    for key, dtype in expected.items():
+    for key, dtype in _TRUTH_ARRAYS.items():
         a = arrays.get(key)
         if a is None:
             problems.append(f"{tl}: truth/world.npz has no array {key!r}")
@@ -359,6 +432,63 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
             problems.append(
                 f"{tl}: class_map holds ids {sorted(unknown)} not in world.json classes"
             )
+
+
+def _read_recording_json(label: str, path: Path, problems: list[str]) -> dict | None:
+    """recording.json with its format, version and fields checked; None when unusable."""
+    try:
+        rec_json = read_json(path / RECORDING_JSON, label)
+    except RecordingError as e:
+        problems.append(str(e))
+        return None
+    if not isinstance(rec_json, dict):
+        problems.append(f"{label}: {RECORDING_JSON} must hold an object")
+        return None
+    if rec_json.get("format") != FORMAT_NAME:
+        problems.append(
+            f"{label}: {RECORDING_JSON} format {rec_json.get('format')!r}, expected {FORMAT_NAME!r}"
+        )
+    if rec_json.get("version") != FORMAT_VERSION:
+        problems.append(
+            f"{label}: {RECORDING_JSON} version {rec_json.get('version')!r}, this reader reads {FORMAT_VERSION}"
+        )
+    missing = [k for k in _RECORDING_KEYS if k not in rec_json]
+    if missing:
+        problems.append(f"{label}: {RECORDING_JSON} fields missing: {missing}")
+    return rec_json
+
+
+def _check_streams(
+    label: str, rec_json: dict, path: Path, cache: StreamCache | None, problems: list[str]
+) -> None:
+    streams = rec_json.get("streams", {})
+    if not isinstance(streams, dict):
+        problems.append(f"{label}: {RECORDING_JSON} streams must be an object")
+        streams = {}
+    if not streams:
+        problems.append(f"{label}: no streams declared")
+    for sname, info in streams.items():
+        data = _check_stream(label, sname, info, path, problems)
+        if data is not None and cache is not None:
+            cache._cache_stream(sname, data)  # open_recording(validate=True) parses once
+
+
+def _check_segments(label: str, rec_json: dict, problems: list[str]) -> None:
+    if rec_json.get("outcome", "unknown") not in OUTCOMES:
+        problems.append(f"{label}: outcome {rec_json.get('outcome')!r}, expected one of {OUTCOMES}")
+    for i, seg in enumerate(rec_json.get("segments") or []):
+        if not isinstance(seg, dict):
+            problems.append(f"{label}: segment {i} must be an object")
+            continue
+        if seg.get("outcome", "unknown") not in OUTCOMES:
+            problems.append(
+                f"{label}: segment {i} outcome {seg.get('outcome')!r}, expected one of {OUTCOMES}"
+            )
+        try:
+            if not float(seg["t_start"]) <= float(seg["t_end"]):
+                problems.append(f"{label}: segment {i} t_start after t_end")
+        except (KeyError, TypeError, ValueError):
+            problems.append(f"{label}: segment {i} needs numeric t_start and t_end")
 
 
 def validate_recording(
@@ -391,57 +521,12 @@ def validate_recording(
     path = Path(rec) if cache is None else Path(cache.path)
     label = f"recording {name or path.name!r}"
     problems: list[str] = []
-    try:
-        rec_json = read_json(path / RECORDING_JSON, label)
-    except RecordingError as e:
-        problems.append(str(e))
-        rec_json = None
+    rec_json = _read_recording_json(label, path, problems)
     if rec_json is not None:
-        if not isinstance(rec_json, dict):
-            problems.append(f"{label}: {RECORDING_JSON} must hold an object")
-            rec_json = None
-        else:
-            if rec_json.get("format") != FORMAT_NAME:
-                problems.append(
-                    f"{label}: {RECORDING_JSON} format {rec_json.get('format')!r}, expected {FORMAT_NAME!r}"
-                )
-            if rec_json.get("version") != FORMAT_VERSION:
-                problems.append(
-                    f"{label}: {RECORDING_JSON} version {rec_json.get('version')!r}, this reader reads {FORMAT_VERSION}"
-                )
-            missing = [k for k in _RECORDING_KEYS if k not in rec_json]
-            if missing:
-                problems.append(f"{label}: {RECORDING_JSON} fields missing: {missing}")
-    if rec_json is not None:
-        streams = rec_json.get("streams", {})
-        if not isinstance(streams, dict):
-            problems.append(f"{label}: {RECORDING_JSON} streams must be an object")
-            streams = {}
-        if not streams:
-            problems.append(f"{label}: no streams declared")
-        for sname, info in streams.items():
-            data = _check_stream(label, sname, info, path, problems)
-            if data is not None and cache is not None:
-                cache._cache_stream(sname, data)  # open_recording(validate=True) parses once
+        _check_streams(label, rec_json, path, cache, problems)
         cal = _check_calibration(label, rec_json, path, problems)
         _check_frames(label, rec_json, cal, path, decode_frames, problems)
-        if rec_json.get("outcome", "unknown") not in OUTCOMES:
-            problems.append(
-                f"{label}: outcome {rec_json.get('outcome')!r}, expected one of {OUTCOMES}"
-            )
-        for i, seg in enumerate(rec_json.get("segments") or []):
-            if not isinstance(seg, dict):
-                problems.append(f"{label}: segment {i} must be an object")
-                continue
-            if seg.get("outcome", "unknown") not in OUTCOMES:
-                problems.append(
-                    f"{label}: segment {i} outcome {seg.get('outcome')!r}, expected one of {OUTCOMES}"
-                )
-            try:
-                if not float(seg["t_start"]) <= float(seg["t_end"]):
-                    problems.append(f"{label}: segment {i} t_start after t_end")
-            except (KeyError, TypeError, ValueError):
-                problems.append(f"{label}: segment {i} needs numeric t_start and t_end")
+        _check_segments(label, rec_json, problems)
         _check_truth(label, path, problems)
     if problems and raise_on_error:
         raise RecordingError(

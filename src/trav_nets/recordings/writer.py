@@ -545,6 +545,19 @@ class RecordingWriter:
         self._closed = True
         return self.final_path
 
+    def close_import(self, what: str, repair: bool, max_removed_fraction: float) -> Path:
+        """``close`` for importers: a validation failure names the import (``what``) and, without
+        ``repair``, says how to remove the bad samples."""
+        try:
+            return self.close(repair=repair, max_removed_fraction=max_removed_fraction)
+        except RecordingError as e:
+            hint = (
+                ""
+                if repair
+                else "\nImport again with repair (--repair) to remove bad samples, with a count."
+            )
+            raise RecordingError(f"{what}: imported data is invalid: {e}{hint}", e.problems) from e
+
     def abort(self) -> None:
         """Remove the temporary folder; nothing is left behind."""
         self._closed = True

@@ -513,17 +513,7 @@ class _BagImport:
                 "format": "ros1" if self.ros1 else "ros2",
                 "notes": list(self.notes),
             }
-            try:
-                path = writer.close(repair=repair, max_removed_fraction=max_removed_fraction)
-            except RecordingError as e:
-                hint = (
-                    ""
-                    if repair
-                    else "\nImport again with repair (--repair) to remove bad samples, with a count."
-                )
-                raise RecordingError(
-                    f"{self.label}: imported data is invalid: {e}{hint}", e.problems
-                ) from e
+            path = writer.close_import(self.label, repair, max_removed_fraction)
         except BaseException:
             writer.abort()
             raise
