@@ -155,7 +155,7 @@ def simulate_recording(
     sensors = Sensors(rover, sensors_cfg, options.timestep_s, rng_sensors)
     drv = make_driver(driver_cfg, rng_drive)
     cam_cfg = sensors_cfg["camera"]
-    use_camera = bool(camera) and bool(cam_cfg.get("enabled", True))
+    use_camera = bool(camera) and bool(cam_cfg["enabled"])
     meta = {
         "world": {"name": world_name, "seed": world_seed},
         "dataset": {"seed": seed, "index": index, "recordings_per_world": recordings_per_world},
@@ -171,8 +171,8 @@ def simulate_recording(
         source="sim",
         meta=meta,
         overwrite=overwrite,
-        rgb_format=str(cam_cfg.get("rgb_format", "png")),
-        depth_format=str(cam_cfg.get("depth_format", "png16_mm")),
+        rgb_format=str(cam_cfg["rgb_format"]),
+        depth_format=str(cam_cfg["depth_format"]),
     )
     with writer:
         cam = _camera(built, rover, cam_cfg, rng_light) if use_camera else None
@@ -222,7 +222,7 @@ def _camera(built: Any, rover: Rover, cam_cfg: Mapping[str, Any], rng: np.random
         rover.data,
         int(cam_cfg["width"]),
         int(cam_cfg["height"]),
-        bool(cam_cfg.get("depth", True)),
+        bool(cam_cfg["depth"]),
         rng,
     )
 
