@@ -34,9 +34,10 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
-    from trav_nets.data_modules.kinematic import procedural_heightmap
     from trav_nets.export import export_predictor, load_predictor, predictor_meta
     from trav_nets.maps import oriented_traversability_maps, rotated_grid
+    from trav_nets.sim.terrain import generate_world
+    from trav_nets.sim.world_config import load_world_config
     from trav_nets.tasks import HeightmapTraversabilityTask
 
     if args.predictor is None:
@@ -50,8 +51,9 @@ def main() -> None:
         args.predictor = tmp / "predictor.ts"
     predictor, meta = load_predictor(args.predictor)
     res = float(meta["resolution_m"])
-    n = int(round(args.size_m / res))
-    heights = procedural_heightmap(np.random.default_rng(0), n, res)
+    world = load_world_config("heightmap_mix")
+    world.update(size_m=[args.size_m, args.size_m], resolution_m=res, texture_resolution_m=res)
+    heights = generate_world(world, seed=0).heights_macro
 
     def run_maps() -> None:
         oriented_traversability_maps(predictor, heights, res, headings=args.headings, meta=meta)
@@ -83,7 +85,7 @@ def main() -> None:
     tm, tc = statistics.median(t_maps), statistics.median(t_conv)
     print(f"predictor: {args.predictor} ({meta.get('model')}), torch threads: {args.threads}")
     print(
-        f"map: {n} x {n} cells at {res} m ({args.size_m:g} m x {args.size_m:g} m), headings: {args.headings}"
+        f"map: {heights.shape[1]} x {heights.shape[0]} cells at {res} m ({args.size_m:g} m x {args.size_m:g} m), headings: {args.headings}"
     )
     print("| figure | value |")
     print("|---|---|")

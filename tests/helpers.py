@@ -48,8 +48,9 @@ TINY_RECORDINGS = 4
 
 
 def tiny_world(size_m: float = 4.0, resolution_m: float = 0.04) -> dict[str, Any]:
-    """The default heightmap world (conf/world/heightmap_mix.yaml), smaller and coarser."""
-    world = load_group("world", "heightmap_mix")
+    """conf/world/heightmap_steps.yaml, smaller and coarser (heightmap_mix packs so much
+    relief into 4 m that some worlds give no traversable label at all)."""
+    world = load_group("world", "heightmap_steps")
     world["size_m"] = [size_m, size_m]
     world["resolution_m"] = resolution_m
     world["texture_resolution_m"] = resolution_m

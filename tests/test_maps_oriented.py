@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from trav_nets.export import predictor_meta
-from trav_nets.export.predictor import HeightmapPatchPredictor
+from trav_nets.export import HeightmapPatchPredictor, predictor_meta
 from trav_nets.maps import oriented_traversability_maps
 from trav_nets.maps.heightmap_io import load_heightmap_image
 from trav_nets.maps.render import hillshade, save_map_outputs
@@ -42,7 +41,7 @@ class FrontRise(torch.nn.Module):
 def cnn_predictor():
     torch.manual_seed(1)
     task = HeightmapTraversabilityTask(patch_size=S, resolution_m=RES).eval()
-    return task.build_predictor(json.dumps(predictor_meta(S, RES, 4)))
+    return task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
 
 
 def terrain(n=90, seed=0):
