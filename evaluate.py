@@ -11,6 +11,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trav_nets.run import evaluate
+from trav_nets.run.cli import report_errors
 
 
 def _shorthand(argv: list[str]) -> list[str]:
@@ -21,11 +22,12 @@ def _shorthand(argv: list[str]) -> list[str]:
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
-    results = evaluate(cfg)
-    tests = {k: v for k, v in results.items() if k.startswith("test/")}
-    for k, v in sorted(tests.items()):
-        print(f"  {k:12s} {v:.4f}")
-    print(f"run directory: {cfg.paths.output_dir}")
+    with report_errors("evaluate.py"):
+        results = evaluate(cfg)
+        tests = {k: v for k, v in results.items() if k.startswith("test/")}
+        for k, v in sorted(tests.items()):
+            print(f"  {k:12s} {v:.4f}")
+        print(f"run directory: {cfg.paths.output_dir}")
 
 
 if __name__ == "__main__":

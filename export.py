@@ -8,16 +8,18 @@ import hydra
 from omegaconf import DictConfig
 
 from trav_nets.run import export_checkpoint
+from trav_nets.run.cli import report_errors
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="export")
 def main(cfg: DictConfig) -> None:
-    report = export_checkpoint(cfg)
-    for fmt, path in report["paths"].items():
-        d = report["max_abs_diff"].get(fmt)
-        print(f"{fmt}: {path}" + (f" (max abs diff to eager {d:.2g})" if d is not None else ""))
-    for fmt, why in report["skipped"].items():
-        print(f"{fmt}: not written ({why})")
+    with report_errors("export.py"):
+        report = export_checkpoint(cfg)
+        for fmt, path in report["paths"].items():
+            d = report["max_abs_diff"].get(fmt)
+            print(f"{fmt}: {path}" + (f" (max abs diff to eager {d:.2g})" if d is not None else ""))
+        for fmt, why in report["skipped"].items():
+            print(f"{fmt}: not written ({why})")
 
 
 if __name__ == "__main__":

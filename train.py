@@ -11,6 +11,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trav_nets.run import print_summary, resumed_run_dir, train
+from trav_nets.run.cli import report_errors
 
 
 def _resume_in_place(argv: list[str]) -> list[str]:
@@ -23,10 +24,12 @@ def _resume_in_place(argv: list[str]) -> list[str]:
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> None:
-    results = train(cfg)
-    print_summary(results, Path(cfg.paths.output_dir))
+    with report_errors("train.py"):
+        results = train(cfg)
+        print_summary(results, Path(cfg.paths.output_dir))
 
 
 if __name__ == "__main__":
-    sys.argv = _resume_in_place(sys.argv)
+    with report_errors("train.py"):
+        sys.argv = _resume_in_place(sys.argv)
     main()

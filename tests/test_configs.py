@@ -7,6 +7,7 @@ from hydra.utils import get_class, instantiate
 
 from helpers import DATA_CONFIGS, EXPERIMENTS, MODEL_CONFIGS, compose_config
 from trav_nets.run import IncompatibleConfigError, check_compatible, family_of
+from trav_nets.tasks import AtomicCheckpointIO
 
 
 def _family(group: str, name: str, tmp_path: Path) -> str:
@@ -71,7 +72,8 @@ def test_trainer_configs(compose_cfg, trainer):
     if trainer == "ddp":
         assert cfg.trainer.strategy == "ddp" and "num_nodes" in cfg.trainer
     if trainer == "cpu":
-        instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+        t = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+        assert isinstance(t.strategy.checkpoint_io, AtomicCheckpointIO)
 
 
 @pytest.mark.parametrize("debug", ["fdr", "overfit", "limit"])

@@ -141,17 +141,17 @@ BAD = {
     "dtype": (torch.zeros(2, 1, S, S, dtype=torch.float64), "float32"),
     "size": (torch.zeros(2, 1, S + 2, S + 2), f"{S}x{S}"),
     "nan": (torch.full((2, 1, S, S), float("nan")), "NaN"),
+    "absurd": (torch.full((2, 1, S, S), 1e38), r"implausible heights \(beyond \+-20000 m\)"),
 }
 # torch.export specialises shapes and dtype: the .pt2 program's own guards fire, naming the
-# dimension of ``heights`` they check; a float64 input reaches the first kernel
-# (tracked in docs/reliability.md until the .pt2 checks dtypes itself)
+# dimension of ``heights`` they check, or the dtype it expects
 BAD_PT2 = {
     "rank": (AssertionError, r"Guard failed: heights\.size\(\)"),
     "channels": (AssertionError, r"Guard failed: heights\.size\(\)\[1\] == 1"),
-    # the CNN's first convolution / the linear baseline's matrix-vector product
-    "dtype": (RuntimeError, r"Input type \(double\)|addmv input tensors must have the same dtype"),
+    "dtype": (RuntimeError, "Tensor dtype mismatch! Expected: Float, Got: double"),
     "size": (AssertionError, rf"Guard failed: heights\.size\(\)\[2\] == {S}"),
-    "nan": (RuntimeError, "heights: contains NaN or infinite heights"),
+    "nan": (RuntimeError, "heights: contains NaN, infinite or implausible heights"),
+    "absurd": (RuntimeError, "heights: contains NaN, infinite or implausible heights"),
 }
 
 

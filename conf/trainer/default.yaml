@@ -14,3 +14,6 @@ limit_val_batches: null
 limit_test_batches: null
 gradient_clip_val: null
 max_steps: -1
+# checkpoints are written beside their name and renamed: never a truncated file under it
+plugins:
+  - _target_: trav_nets.tasks.checkpoint_io.AtomicCheckpointIO

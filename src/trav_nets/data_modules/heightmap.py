@@ -424,6 +424,28 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             mask = torch.isin(data["recording_index"], torch.as_tensor(members, dtype=torch.int64))
             self.datasets[name] = PatchDataset(data["patches"][mask], data["label"][mask])
         log.info("heightmap data: %s", json.dumps(self.summary()))
+        self._check_not_empty()
+
+    def _check_not_empty(self) -> None:
+        """A split without samples is an error naming the folder and what it holds."""
+        needed = ["test"] if self.hparams.test_all_recordings else ["train", "val", "test"]
+        empty = [s for s in needed if len(self.datasets[s]) == 0]
+        if not empty:
+            return
+        drivers = sorted(
+            {
+                str(seg.get("driver"))
+                for p in self.recording_paths
+                for seg in open_recording(p).segments
+            }
+        )
+        raise ValueError(
+            f"data.recordings_dir={self.recordings_dir}: no labelled samples in the "
+            f"{'/'.join(empty)} split ({len(self.recording_paths)} recordings; their segments "
+            f"are driven by {drivers or 'no driver'}, labels are made from "
+            f"data.labels.drivers={list(self.labels_cfg.get('drivers', []))} segments longer "
+            "than the skipped start and end)"
+        )
 
     def summary(self) -> dict[str, Any]:
         """Samples, recordings and positive fraction per split (the class balance report)."""

@@ -28,6 +28,10 @@ from trav_nets.features.heightmap import centre_heights, heightmap_stats, height
 
 KIND = "heightmap_patch_traversability"
 
+#: heights beyond this (metres, either sign) are not terrain: the predictor rejects them
+#: (the deepest and highest points on Earth are within 11 km of sea level)
+MAX_ABS_HEIGHT_M = 20000.0
+
 
 class CNNScorer(nn.Module):
     """Probabilities from a fully convolutional net with ``dense_logits``."""
@@ -112,6 +116,7 @@ class HeightmapPatchPredictor(nn.Module):
         self.resolution_m = float(resolution_m)
         self.stride = int(stride)
         self.meta_json = str(meta_json)
+        self.max_abs_height_m = float(MAX_ABS_HEIGHT_M)
         # a deployed predictor is inference only: outputs carry no autograd graph
         self.requires_grad_(False)
 
@@ -166,18 +171,29 @@ class HeightmapPatchPredictor(nn.Module):
             )
 
     def _check_finite(self, heights: torch.Tensor, name: str) -> None:
+        # NaN/inf fail the range test too: |NaN| <= limit is False
+        plausible = (heights.abs() <= self.max_abs_height_m).all()
+        message = (
+            name
+            + ": contains NaN, infinite or implausible heights (beyond +-"
+            + str(int(self.max_abs_height_m))
+            + " m); pass terrain heights in metres"
+        )
         if torch.jit.is_scripting():
-            if not bool(torch.isfinite(heights).all()):
-                raise ValueError(name + ": contains NaN or infinite heights")
+            if not bool(plausible):
+                raise ValueError(message)
         elif torch.compiler.is_compiling():  # torch.export: a check inside the program
-            torch._assert_async(
-                torch.isfinite(heights).all(), name + ": contains NaN or infinite heights"
-            )
-        elif not bool(torch.isfinite(heights).all()):
-            raise ValueError(name + ": contains NaN or infinite heights")
+            torch._assert_async(plausible, message)
+        elif not bool(plausible):
+            raise ValueError(message)
 
     def forward(self, heights: torch.Tensor) -> torch.Tensor:
         self._check(heights, "heights", True)
+        if not torch.jit.is_scripting() and torch.compiler.is_compiling():
+            # torch.export drops the dtype test above (it is decided while tracing); an
+            # explicit cast makes the program check the dtype at run time instead
+            # ("Tensor dtype mismatch! Expected: Float, Got: double")
+            heights = heights.to(torch.float32, copy=True)
         return self.scorer(heights - centre_heights(heights))
 
     @torch.jit.export
@@ -204,6 +220,7 @@ class HeightmapPatchPredictor(nn.Module):
                 "shape": ["N", 1, s, s],
                 "dtype": "float32",
                 "units": "m",
+                "range_m": [-MAX_ABS_HEIGHT_M, MAX_ABS_HEIGHT_M],
                 "layout": "absolute heights (centred inside), robot at the patch centre, heading "
                 "along increasing column index, robot's left toward row 0",
             },

@@ -112,7 +112,9 @@ def _find_checkpoint(run_dir: Path) -> Path:
             local = run_dir / "checkpoints" / Path(best).name
             if local.is_file():
                 return local
-    ckpts = sorted((run_dir / "checkpoints").glob("*.ckpt"))
+    ckpts = sorted(
+        c for c in (run_dir / "checkpoints").glob("*.ckpt") if not c.name.startswith(".tmp-")
+    )
     ordered = [c for c in ckpts if c.name.startswith("best")] + [
         c for c in ckpts if not c.name.startswith("best")
     ]

@@ -167,9 +167,24 @@ def _prepare_run_dir(cfg: DictConfig) -> Path:
     return run_dir
 
 
+def check_trainer_config(trainer: DictConfig) -> None:
+    """Epoch and step limits that give the learning-rate schedule a length."""
+    epochs, steps = trainer.get("max_epochs"), trainer.get("max_steps", -1)
+    steps = -1 if steps is None else int(steps)
+    if epochs is None or int(epochs) == -1:
+        if steps < 1:
+            raise ValueError(
+                f"trainer.max_epochs={epochs}: training without an epoch limit needs "
+                "trainer.max_steps >= 1 (the learning-rate schedule spans the run)"
+            )
+    elif int(epochs) < 1:
+        raise ValueError(f"trainer.max_epochs={epochs}: expected a number of epochs >= 1")
+
+
 def train(cfg: DictConfig) -> dict[str, Any]:
     """Fit, test the best checkpoint, export; returns the content of metrics.json."""
     check_compatible(cfg)
+    check_trainer_config(cfg.trainer)
     L.seed_everything(int(cfg.seed), workers=True)
     run_dir = _prepare_run_dir(cfg)
 

@@ -8,6 +8,7 @@ the per-net tests iterate over).
 
 from trav_nets.tasks.baseline import BaselineTask
 from trav_nets.tasks.binary import CHECKPOINT_FORMAT, BinaryTraversabilityTask
+from trav_nets.tasks.checkpoint_io import AtomicCheckpointIO
 from trav_nets.tasks.heightmap import HeightmapTraversabilityTask
 
 #: family -> the task that trains that family's nets (trav_nets.nets.NETS)
@@ -19,6 +20,7 @@ __all__ = [
     "BASELINE_TASKS",
     "CHECKPOINT_FORMAT",
     "NET_TASKS",
+    "AtomicCheckpointIO",
     "BaselineTask",
     "BinaryTraversabilityTask",
     "HeightmapTraversabilityTask",

@@ -1,0 +1,94 @@
+"""User errors of train.py / evaluate.py / export.py: one line naming the input, exit 2."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+from omegaconf import OmegaConf
+
+from helpers import DATA, ROOT, compose_config
+from trav_nets.recordings import list_recordings
+from trav_nets.run import train
+from trav_nets.run.train import check_trainer_config
+
+
+def _error_line(stderr: str, prog: str) -> str:
+    """The one line the entry point printed about the error (other lines are logging)."""
+    lines = [line for line in stderr.splitlines() if line.startswith(f"{prog}: ")]
+    assert lines, stderr[-2000:]
+    return lines[0]
+
+
+def _run(script: str, *args: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(ROOT / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize(
+    "limits,message",
+    [
+        ({"max_epochs": -1, "max_steps": -1}, "trainer.max_epochs=-1: training without an epoch"),
+        ({"max_epochs": 0, "max_steps": -1}, "trainer.max_epochs=0: expected a number of epochs"),
+    ],
+)
+def test_epoch_limits_without_a_length_are_refused(limits, message):
+    with pytest.raises(ValueError, match=message):
+        check_trainer_config(OmegaConf.create(limits))
+    check_trainer_config(OmegaConf.create({"max_epochs": -1, "max_steps": 100}))
+
+
+def test_recordings_without_straight_segments_name_the_folder_and_drivers(
+    tiny_recordings, tiny_data_overrides, tmp_path
+):
+    recs = tmp_path / "goal_seeking_only"
+    shutil.copytree(tiny_recordings, recs)
+    for rec in list_recordings(recs):
+        meta = json.loads((rec / "recording.json").read_text())
+        for seg in meta["segments"]:
+            seg["driver"] = "goal_seeking"
+        (rec / "recording.json").write_text(json.dumps(meta))
+    cfg = compose_config(
+        "train", [*tiny_data_overrides, f"data.recordings_dir={recs}", "debug=fdr"], tmp_path
+    )
+    with pytest.raises(ValueError, match=rf"recordings_dir={recs}: no labelled samples") as e:
+        train(cfg)
+    assert "['goal_seeking']" in str(e.value) and "['straight_segments']" in str(e.value)
+
+
+def test_train_py_reports_a_bad_epoch_limit_in_one_line(tmp_path):
+    res = _run("train.py", "trainer.max_epochs=-1", f"paths.root_dir={tmp_path}", cwd=tmp_path)
+    assert res.returncode == 2
+    assert _error_line(res.stderr, "train.py").startswith("train.py: trainer.max_epochs=-1:")
+    assert "Traceback" not in res.stderr
+
+
+def test_evaluate_py_names_a_file_that_is_not_a_predictor(tmp_path):
+    notes = tmp_path / "thesis.ts"
+    notes.write_text("chapter 1")
+    res = _run("evaluate.py", f"predictor_path={notes}", f"paths.root_dir={tmp_path}", cwd=tmp_path)
+    assert res.returncode == 2
+    assert _error_line(res.stderr, "evaluate.py").startswith(
+        f"evaluate.py: {notes}: not a trav_nets predictor"
+    )
+    assert "Traceback" not in res.stderr
+
+
+def test_export_py_names_a_truncated_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(DATA / "runs_v0.1.0" / "heightmap_cnn", run)
+    ckpt = run / "checkpoints" / "best_epoch000.ckpt"
+    ckpt.write_bytes(ckpt.read_bytes()[:2000])
+    res = _run("export.py", f"ckpt_path={ckpt}", f"paths.root_dir={tmp_path}", cwd=tmp_path)
+    assert res.returncode == 2
+    assert _error_line(res.stderr, "export.py").startswith(
+        f"export.py: ckpt_path={ckpt}: not a readable checkpoint"
+    )
+    assert "Traceback" not in res.stderr
