@@ -27,6 +27,8 @@ Pipeline, from configured folder to batches:
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import logging
 from pathlib import Path
@@ -37,6 +39,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from trav_nets.configs import load_group
 from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
 from trav_nets.features import centre_heights
 from trav_nets.geometry import quat_to_yaw, quat_up_z
@@ -52,6 +55,16 @@ log = logging.getLogger(__name__)
 BUILD_VERSION = 2
 
 SOURCES = ("sim", "kinematic")
+
+
+@functools.cache
+def _default_data_config() -> dict[str, Any]:
+    return load_group("data", "heightmap_sim")
+
+
+def default_data_config() -> dict[str, Any]:
+    """``conf/data/heightmap_sim.yaml`` (a copy): the defaults of this data module."""
+    return copy.deepcopy(_default_data_config())
 
 
 def _straight_segments_duration_s(driver: dict[str, Any]) -> float:
@@ -307,8 +320,11 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         patch_size: S, cells per patch side.
         patch_resolution_m: patch cell size, metres.
         labels: window_s, progress_ratio, threshold_m (None: derived), skip_start_s,
-            skip_end_s, stride_s, max_tilt_deg, drivers.
+            skip_end_s, stride_s, max_tilt_deg, drivers (keys not given: the defaults).
         val_recordings, test_recordings: fractions (< 1) or counts of recordings held out.
+
+    Patch, label and split settings left at None take their values from
+    ``conf/data/heightmap_sim.yaml``, their one home.
         split_seed: seed of the recording shuffle.
         test_all_recordings: put every recording in the test split (evaluating on a new
             folder).
@@ -326,11 +342,11 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         default_recordings_dir: str | None = None,
         simulate: dict[str, Any] | None = None,
         cache_dir: str | None = None,
-        patch_size: int = 60,
-        patch_resolution_m: float = 0.02,
+        patch_size: int | None = None,
+        patch_resolution_m: float | None = None,
         labels: dict[str, Any] | None = None,
-        val_recordings: float = 0.15,
-        test_recordings: float = 0.15,
+        val_recordings: float | None = None,
+        test_recordings: float | None = None,
         split_seed: int = 0,
         test_all_recordings: bool = False,
         batch_size: int = 128,
@@ -338,11 +354,21 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         pin_memory: bool = False,
     ) -> None:
         super().__init__()
+        # one home for the defaults of the data set: conf/data/heightmap_sim.yaml
+        given = {
+            "patch_size": patch_size,
+            "patch_resolution_m": patch_resolution_m,
+            "labels": labels,
+            "val_recordings": val_recordings,
+            "test_recordings": test_recordings,
+        }
+        defaults = {k: v for k, v in default_data_config().items() if k in given}
+        resolved = {k: defaults[k] if v is None else v for k, v in given.items()}
         self.save_hyperparameters(logger=False)
+        self.hparams.update(resolved)
         self.recordings_dir = Path(recordings_dir)
         self.simulate = dict(simulate or {})
-        self.labels_cfg = dict(labels or {"window_s": 0.75})
-        self.labels_cfg.setdefault("window_s", 0.75)
+        self.labels_cfg = {**defaults["labels"], **dict(resolved["labels"])}
         self.data: dict[str, Any] | None = None
         self.splits: dict[str, list[int]] = {}
         self.datasets: dict[str, PatchDataset] = {}
