@@ -6,6 +6,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from helpers import ROOT, compose_config
 from trav_nets.eval.compare import compare_on_statistics, table_markdown
@@ -100,3 +101,21 @@ def test_binary_metrics_against_sklearn():
     assert m["acc"] == pytest.approx(accuracy_score(y, p >= 0.5), abs=1e-6)
     assert m["bacc"] == pytest.approx(balanced_accuracy_score(y, p >= 0.5), abs=1e-6)
     assert m["f1"] == pytest.approx(f1_score(y, p >= 0.5), abs=1e-6)
+
+
+def test_one_decision_rule_p_at_least_half_in_every_metric():
+    """Probabilities exactly at 0.5 count as traversable in acc, bacc and F1 alike."""
+    from trav_nets.eval import binary_metric_collection, binary_metrics
+
+    p = np.array([0.5, 0.5, 0.5, 0.2, 0.9, 0.49])
+    y = np.array([1, 0, 0, 0, 1, 1])
+    # by hand, decisions p >= 0.5: [1, 1, 1, 0, 1, 0]
+    # acc 3/6; TPR 2/3, TNR 1/3 -> bacc 1/2; precision 2/4, recall 2/3 -> F1 4/7
+    expected = {"acc": 3 / 6, "bacc": 0.5, "f1": 4 / 7}
+    functional = binary_metrics(p, y)
+    collection = binary_metric_collection()
+    collection.update(torch.as_tensor(p, dtype=torch.float32), torch.as_tensor(y))
+    logged = {k: float(v) for k, v in collection.compute().items()}
+    for key, value in expected.items():
+        assert functional[key] == pytest.approx(value, abs=1e-6), key
+        assert logged[key] == pytest.approx(value, abs=1e-6), key

@@ -5,15 +5,23 @@
 """
 
 from trav_nets.eval.heightmap import evaluate_heightmap
-from trav_nets.eval.metrics import BinaryBalancedAccuracy, binary_metric_collection, binary_metrics
+from trav_nets.eval.metrics import (
+    THRESHOLD,
+    BinaryBalancedAccuracy,
+    binary_metric_collection,
+    binary_metrics,
+    decide,
+)
 
 #: family -> evaluation(predict, datamodule | None, options, out, name, results, meta) -> results
 EVALUATIONS = {"heightmap": evaluate_heightmap}
 
 __all__ = [
     "EVALUATIONS",
+    "THRESHOLD",
     "BinaryBalancedAccuracy",
     "binary_metric_collection",
     "binary_metrics",
+    "decide",
     "evaluate_heightmap",
 ]

@@ -10,6 +10,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from torchmetrics.functional.classification import binary_confusion_matrix, binary_roc  # noqa: E402
 
+from trav_nets.eval.metrics import THRESHOLD, decide
+
 
 def roc_figure(curves: dict[str, tuple[torch.Tensor, torch.Tensor]]) -> plt.Figure:
     """ROC curves, one per method: ``{name: (probabilities (N,), labels (N,))}``."""
@@ -27,10 +29,10 @@ def roc_figure(curves: dict[str, tuple[torch.Tensor, torch.Tensor]]) -> plt.Figu
     return fig
 
 
-def confusion_figure(p: torch.Tensor, y: torch.Tensor, threshold: float = 0.5) -> plt.Figure:
-    """Confusion matrix (counts and row-normalised rates) at ``threshold``."""
+def confusion_figure(p: torch.Tensor, y: torch.Tensor, threshold: float = THRESHOLD) -> plt.Figure:
+    """Confusion matrix (counts and row-normalised rates) of the decisions p >= ``threshold``."""
     cm = binary_confusion_matrix(
-        torch.as_tensor(p).float(), torch.as_tensor(y).long(), threshold=threshold
+        decide(torch.as_tensor(p).float(), threshold), torch.as_tensor(y).long()
     ).numpy()
     rates = cm / np.maximum(cm.sum(1, keepdims=True), 1)
     fig, ax = plt.subplots(figsize=(4, 3.6))
@@ -77,7 +79,7 @@ def patch_grid_figure(
         ax.annotate(
             "", xy=(s * 0.3, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "k"}
         )
-        ok = (float(probs[k]) >= 0.5) == bool(labels[k] > 0.5)
+        ok = (float(probs[k]) >= THRESHOLD) == bool(labels[k] > 0.5)
         ax.set_title(
             f"y={int(labels[k] > 0.5)} p={float(probs[k]):.2f}",
             fontsize=8,

@@ -1,4 +1,10 @@
-"""The metric table of binary traversability (the same numbers the tasks log)."""
+"""The metric table of binary traversability (the same numbers the tasks log).
+
+One decision rule everywhere: a sample is predicted traversable when its probability is
+at least :data:`THRESHOLD` (p >= 0.5). torchmetrics' binary metrics threshold with
+``p > 0.5``; the metrics here binarise first, so accuracy, balanced accuracy and F1 all
+follow the rule (tested with probabilities exactly at 0.5).
+"""
 
 from __future__ import annotations
 
@@ -19,16 +25,46 @@ from torchmetrics.functional.classification import (
     multiclass_accuracy,
 )
 
+#: predicted traversable when p >= THRESHOLD
+THRESHOLD = 0.5
+
+
+def decide(p: torch.Tensor, threshold: float = THRESHOLD) -> torch.Tensor:
+    """(N,) int64 decisions: 1 (traversable) where ``p >= threshold``."""
+    return (p >= threshold).long()
+
+
+class TraversableAccuracy(BinaryAccuracy):
+    """Accuracy of the decisions p >= ``threshold``."""
+
+    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.decision_threshold = threshold
+
+    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
+        super().update(decide(preds, self.decision_threshold), target.long())
+
+
+class TraversableF1(BinaryF1Score):
+    """F1 score (traversable = positive) of the decisions p >= ``threshold``."""
+
+    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.decision_threshold = threshold
+
+    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
+        super().update(decide(preds, self.decision_threshold), target.long())
+
 
 class BinaryBalancedAccuracy(MulticlassAccuracy):
-    """Mean of the true-positive and true-negative rates at p >= ``threshold``."""
+    """Mean of the true-positive and true-negative rates of the decisions p >= ``threshold``."""
 
-    def __init__(self, threshold: float = 0.5, **kwargs) -> None:
+    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
         super().__init__(num_classes=2, average="macro", **kwargs)
         self.threshold = threshold
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        super().update((preds >= self.threshold).long(), target.long())
+        super().update(decide(preds, self.threshold), target.long())
 
 
 def binary_metric_collection() -> MetricCollection:
@@ -36,25 +72,24 @@ def binary_metric_collection() -> MetricCollection:
     return MetricCollection(
         {
             "auc": BinaryAUROC(),
-            "acc": BinaryAccuracy(),
+            "acc": TraversableAccuracy(),
             "bacc": BinaryBalancedAccuracy(),
-            "f1": BinaryF1Score(),
+            "f1": TraversableF1(),
             "ap": BinaryAveragePrecision(),
         }
     )
 
 
 def binary_metrics(p: torch.Tensor, y: torch.Tensor, prefix: str = "") -> dict[str, float]:
-    """AUC, accuracy and balanced accuracy (p >= 0.5), F1 and average precision of
+    """AUC, accuracy, balanced accuracy and F1 (decisions p >= 0.5), average precision of
     probabilities ``p`` (N,) for labels ``y`` (N,)."""
     p = torch.as_tensor(p).float()
     y = torch.as_tensor(y).long()
+    d = decide(p)
     return {
         f"{prefix}auc": float(binary_auroc(p, y)),
-        f"{prefix}acc": float(binary_accuracy(p, y)),
-        f"{prefix}bacc": float(
-            multiclass_accuracy((p >= 0.5).long(), y, num_classes=2, average="macro")
-        ),
-        f"{prefix}f1": float(binary_f1_score(p, y)),
+        f"{prefix}acc": float(binary_accuracy(d, y)),
+        f"{prefix}bacc": float(multiclass_accuracy(d, y, num_classes=2, average="macro")),
+        f"{prefix}f1": float(binary_f1_score(d, y)),
         f"{prefix}ap": float(binary_average_precision(p, y)),
     }

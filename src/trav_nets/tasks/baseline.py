@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 import torch
 
 from trav_nets import baselines
+from trav_nets.eval.metrics import decide
 from trav_nets.export.heightmap import HeightmapPatchPredictor, LinearProbability, StatsScorer
 from trav_nets.features import FEATURES
 from trav_nets.tasks.binary import BinaryTraversabilityTask
@@ -77,7 +78,7 @@ class BaselineTask(BinaryTraversabilityTask):
         self.fitted = True
         p = torch.as_tensor(self.baseline.predict_proba(X))[:, 1].float()
         return {
-            "train/acc": float(((p >= 0.5).long() == y).float().mean()),
+            "train/acc": float((decide(p) == y).float().mean()),
             "train/samples": len(y),
         }
 

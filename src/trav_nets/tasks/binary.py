@@ -13,10 +13,9 @@ import torch
 import torch.nn.functional as F
 from lightning.pytorch.trainer.states import TrainerFn
 from torchmetrics import MetricCollection
-from torchmetrics.classification import BinaryAccuracy
 
 from trav_nets import __version__
-from trav_nets.eval.metrics import binary_metric_collection
+from trav_nets.eval.metrics import TraversableAccuracy, binary_metric_collection
 
 SPLITS = ("train", "val", "test")
 
@@ -40,7 +39,7 @@ class BinaryTraversabilityTask(L.LightningModule):
     def __init__(self) -> None:
         super().__init__()
         base = binary_metric_collection()
-        self.train_metrics = MetricCollection({"acc": BinaryAccuracy()}, prefix="train/")
+        self.train_metrics = MetricCollection({"acc": TraversableAccuracy()}, prefix="train/")
         self.val_metrics = base.clone(prefix="val/")
         self.test_metrics = base.clone(prefix="test/")
         # predictions of the last val/test epoch, read by callbacks and evaluate.py
