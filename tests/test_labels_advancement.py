@@ -84,3 +84,63 @@ def test_bad_input_names_problem():
             window_s=0.5,
             threshold_m=0.1,
         )
+
+
+def _tipping_run(outcome):
+    """0.15 m/s along x; rolls over between 4 s and 5 s (up_z = cos(pi (t - 4)))."""
+    t, xy, yaw, _ = straight(yaw=0.0)
+    up = np.where(t < 4, 1.0, np.where(t > 5, -1.0, np.cos(np.pi * (t - 4))))
+    lab = advancement_labels(
+        t,
+        xy,
+        yaw,
+        up,
+        t_start=0.0,
+        t_end=5.2,
+        window_s=0.75,
+        threshold_m=0.10,
+        stride_s=0.25,
+        outcome=outcome,
+        failure_horizon_s=1.0,
+    )
+    return lab
+
+
+def test_windows_leading_into_a_capsize_are_not_traversable():
+    lab = _tipping_run("capsized")
+    # failure: first pose tilted past 70 degrees, cos(pi (t - 4)) < cos(70 deg)
+    t_fail = 4 + np.arccos(np.cos(np.deg2rad(70.0))) / np.pi
+    starts = 1.0 + 0.25 * np.arange(20)
+    starts = starts[starts <= t_fail]  # no window starts once the robot is on its side
+    np.testing.assert_allclose(lab.t, starts)
+    # negative when the window ends within 1 s of the failure or after it
+    np.testing.assert_array_equal(lab.label, starts + 0.75 < t_fail - 1.0)
+    assert lab.label.sum() == 7 and (~lab.label).sum() == 7
+    # the motion itself was a free run: only the failure makes them negative
+    np.testing.assert_allclose(lab.advancement_m[lab.t + 0.75 <= 4.0], 0.15 * 0.75)
+
+
+def test_the_same_run_without_a_failure_outcome_is_all_traversable():
+    lab = _tipping_run("reached")
+    assert lab.label.all() and lab.t[-1] + 0.75 <= 5.2 - 1.0 + 1e-9
+
+
+def test_stuck_segment_windows_before_its_end_are_negative():
+    t, xy, yaw, up = straight(stop_at=6.0)
+    lab = advancement_labels(
+        t,
+        xy,
+        yaw,
+        up,
+        t_start=0.0,
+        t_end=9.0,
+        window_s=0.75,
+        threshold_m=0.05,
+        stride_s=0.25,
+        outcome="stuck",
+        failure_horizon_s=1.0,
+    )
+    # the end is not skipped: windows start up to t_end - window
+    assert lab.t[-1] == pytest.approx(9.0 - 0.75)
+    expected = (lab.t + 0.75 < 9.0 - 1.0) & (lab.advancement_m >= 0.05)
+    np.testing.assert_array_equal(lab.label, expected)

@@ -33,6 +33,8 @@ labels:
   skip_end_s: 1.0
   stride_s: 0.25
   max_tilt_deg: 70.0
+  # windows ending less than this before a capsize or getting stuck are not traversable
+  failure_horizon_s: 1.0
   drivers: [straight_segments]
 val_recordings: 0.15
 test_recordings: 0.2

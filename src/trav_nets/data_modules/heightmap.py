@@ -11,6 +11,8 @@ Pipeline, from configured folder to batches:
 2. **Labels.** Every ``straight_segments`` segment of the ``pose`` stream is labelled by
    advancement (:func:`trav_nets.labels.advancement_labels`); the threshold is derived
    from the segment's ``speed_m_s`` (falling back to the configured driver's speed).
+   Windows leading into a capsize or getting stuck (the segment's ``outcome``) are
+   negatives, as seed 004 counts those runs as failures.
 3. **Patches.** For every labelled step, the oriented patch around the robot is cut from
    the recording's heightmap and centred on the height under the robot. Seed 004 assumes
    the terrain map is known beforehand (an aerial or prior elevation map); in simulation
@@ -52,7 +54,7 @@ from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 log = logging.getLogger(__name__)
 
-BUILD_VERSION = 2
+BUILD_VERSION = 3  # 3: windows leading into a capsize or getting stuck are negatives
 
 SOURCES = ("sim", "kinematic")
 
@@ -191,6 +193,8 @@ def label_recording(
             skip_end_s=float(labels.get("skip_end_s", 1.0)),
             stride_s=float(labels.get("stride_s", 0.25)),
             max_tilt_deg=float(labels.get("max_tilt_deg", 70.0)),
+            outcome=seg.get("outcome"),
+            failure_horizon_s=float(labels.get("failure_horizon_s", 1.0)),
         )
         if len(lab):
             parts.append(lab)

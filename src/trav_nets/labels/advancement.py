@@ -11,6 +11,17 @@ Pioneer 3-AT at 0.15 m/s over 0.75 s, i.e. 89 % of the commanded progress
 for any configured speed and window. The first and last seconds of a run (acceleration,
 end of command) and the steps where the robot has flipped are dropped.
 
+**Failures are negatives.** Seed 004 counts a robot that capsizes or gets stuck as not
+getting across. A segment whose outcome is ``capsized`` fails at the first pose tilted
+past ``max_tilt_deg`` (or at the segment's end, if no pose is); one whose outcome is
+``stuck`` fails at its end (when the driver declared it stuck). Every window that ends
+less than ``failure_horizon_s`` before the failure, or after it, is labelled not
+traversable whatever its advancement, and the end of such a segment is not skipped; after
+a capsize, windows start up to the tip (not after it: the robot is on its side, with no
+heading to cut a patch along), after getting stuck up to ``t_end - window_s``. So the patches that led into a capsize, up to
+``failure_horizon_s + window_s`` before it, teach the model that the terrain there flips
+the robot.
+
 Only the pose stream is used: the labeller runs the same on simulated and real drives.
 """
 
@@ -21,6 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 PAPER_PROGRESS_RATIO = 0.10 / (0.15 * 0.75)
+
+#: segment outcomes whose last windows are labelled not traversable
+FAILURE_OUTCOMES = ("capsized", "stuck")
 
 
 def progress_threshold_m(speed_m_s: float, window_s: float, ratio: float) -> float:
@@ -62,8 +76,10 @@ def advancement_labels(
     skip_end_s: float = 1.0,
     stride_s: float = 0.25,
     max_tilt_deg: float = 70.0,
+    outcome: str | None = None,
+    failure_horizon_s: float = 1.0,
 ) -> AdvancementLabels:
-    """Label the time steps of one straight run by advancement.
+    """Label the time steps of one straight run by advancement (and its failure, if any).
 
     Args:
         t: (N,) float64 seconds, increasing: pose timestamps (may extend beyond the run).
@@ -76,7 +92,11 @@ def advancement_labels(
         skip_start_s, skip_end_s: dropped at the start and end of the run.
         stride_s: time between labelled steps.
         max_tilt_deg: steps where the robot is tilted more than this (at t or t + window)
-            count as flipped and are dropped.
+            count as flipped and are dropped (unless they lead into a capsize).
+        outcome: the segment's outcome; "capsized" and "stuck" make the windows leading
+            into the failure negatives (module docstring).
+        failure_horizon_s: how long before a failure a window may end and still count as
+            leading into it, seconds.
 
     Returns:
         The labelled steps; empty when the run is too short.
@@ -93,25 +113,37 @@ def advancement_labels(
         raise ValueError("advancement_labels: pose timestamps are not strictly increasing")
     if window_s <= 0 or stride_s <= 0:
         raise ValueError("advancement_labels: window_s and stride_s must be positive")
+    up_z = np.asarray(up_z, dtype=np.float64)
+    cos_max = np.cos(np.deg2rad(max_tilt_deg))
+    t_fail = _failure_time(t, up_z, t_start, t_end, outcome, cos_max)
     first = max(t_start + skip_start_s, t[0])
-    last = min(t_end - skip_end_s, t[-1]) - window_s
+    if t_fail is None:
+        last = min(t_end - skip_end_s, t[-1]) - window_s
+    elif outcome == "capsized":  # windows up to the tip, also those that run into it
+        last = min(t_fail, t[-1] - window_s)
+    else:  # stuck: up to the end, which is not skipped
+        last = min(t_end, t[-1]) - window_s
     if last < first:
         return _empty()
     ts = first + stride_s * np.arange(int(np.floor((last - first) / stride_s + 1e-9)) + 1)
     yaw_u = np.unwrap(np.asarray(yaw, dtype=np.float64))
-    up_z = np.asarray(up_z, dtype=np.float64)
     x0 = np.interp(ts, t, xy[:, 0])
     y0 = np.interp(ts, t, xy[:, 1])
     x1 = np.interp(ts + window_s, t, xy[:, 0])
     y1 = np.interp(ts + window_s, t, xy[:, 1])
     h = np.interp(ts, t, yaw_u)
     adv = (x1 - x0) * np.cos(h) + (y1 - y0) * np.sin(h)
-    cos_max = np.cos(np.deg2rad(max_tilt_deg))
+    label = adv >= threshold_m
     upright = (np.interp(ts, t, up_z) >= cos_max) & (np.interp(ts + window_s, t, up_z) >= cos_max)
     # a flip anywhere inside the window also disqualifies the step
     inside = np.searchsorted(t, ts), np.searchsorted(t, ts + window_s, side="right")
     upright &= np.array([up_z[a:b].min() if b > a else 1.0 for a, b in zip(*inside)]) >= cos_max
     keep = upright
+    if t_fail is not None:
+        leads_in = ts + window_s >= t_fail - failure_horizon_s
+        label &= ~leads_in
+        # the windows running into the failure are kept, tilted or not
+        keep = (upright | leads_in) & (ts <= t_fail)
     wrapped = np.arctan2(np.sin(h), np.cos(h))
     return AdvancementLabels(
         t=ts[keep],
@@ -119,5 +151,23 @@ def advancement_labels(
         y=y0[keep],
         yaw=wrapped[keep],
         advancement_m=adv[keep],
-        label=adv[keep] >= threshold_m,
+        label=label[keep],
     )
+
+
+def _failure_time(
+    t: np.ndarray,
+    up_z: np.ndarray,
+    t_start: float,
+    t_end: float,
+    outcome: str | None,
+    cos_max: float,
+) -> float | None:
+    """When a failed segment failed (None: it did not fail)."""
+    if outcome not in FAILURE_OUTCOMES:
+        return None
+    if outcome == "capsized":
+        during = (t >= t_start) & (t <= t_end) & (up_z < cos_max)
+        if during.any():
+            return float(t[np.argmax(during)])
+    return float(t_end)
