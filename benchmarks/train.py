@@ -69,8 +69,8 @@ def main() -> None:
         source="kinematic",
         simulate=simulate,
         cache_dir=str(tmp / "cache"),
-        val_recordings=1,
-        test_recordings=1,
+        val_worlds=1,
+        test_worlds=1,
         batch_size=args.batch_size,
         num_workers=args.num_workers,
     )

@@ -45,7 +45,7 @@ def test_epoch_limits_without_a_length_are_refused(limits, message):
     check_trainer_config(OmegaConf.create({"max_epochs": -1, "max_steps": 100}))
 
 
-def test_recordings_without_straight_segments_name_the_folder_and_drivers(
+def test_worlds_without_straight_segments_name_the_folder_and_drivers(
     tiny_recordings, tiny_data_overrides, tmp_path
 ):
     recs = tmp_path / "goal_seeking_only"

@@ -11,7 +11,7 @@ import torch
 from helpers import straight_segments_driver, tiny_world
 from trav_nets.data_modules import HeightmapTraversalDataModule
 from trav_nets.data_modules.cache import fingerprint_key
-from trav_nets.data_modules.heightmap import label_recording, split_recordings
+from trav_nets.data_modules.heightmap import label_recording, split_worlds
 from trav_nets.maps import extract_patches
 from trav_nets.recordings import list_recordings
 
@@ -56,12 +56,38 @@ def test_patch_bilinear_on_plane_and_outside_flag():
     np.testing.assert_allclose(p[0, 0].numpy(), 0.2 * wx + 0.1 * wy, atol=1e-5)
 
 
-def test_split_by_recording_is_disjoint_and_complete():
-    s = split_recordings(20, 0.15, 0.2, seed=1)
-    assert sorted(s["train"] + s["val"] + s["test"]) == list(range(20))
-    assert len(s["test"]) == 4 and len(s["val"]) == 3
-    with pytest.raises(ValueError, match="keep one for training"):
-        split_recordings(2, 1, 1, seed=0)
+def test_split_worlds_counts_worlds_and_keeps_them_whole():
+    worlds = [f"w{i // 2}" for i in range(40)]  # 20 worlds, 2 recordings each
+    s = split_worlds(worlds, 0.15, 0.2, seed=1)
+    assert sorted(s["train"] + s["val"] + s["test"]) == list(range(40))
+    assert len({worlds[i] for i in s["test"]}) == 4 and len({worlds[i] for i in s["val"]}) == 3
+    with pytest.raises(ValueError, match="2 worlds cannot give 1 val and 1 test worlds"):
+        split_worlds(["a", "a", "b"], 1, 1, seed=0)
+
+
+def test_recordings_of_one_world_never_straddle_splits(tiny_recordings, tmp_path):
+    """Two recordings per world (as with recordings_per_world=2); the check reads the
+    worlds from the recordings itself, not from the code under test."""
+    recs = tmp_path / "recs"
+    shutil.copytree(tiny_recordings, recs)
+    for src in list_recordings(tiny_recordings):
+        twin = recs / f"{src.name}_twin"
+        shutil.copytree(src, twin)
+        meta = json.loads((twin / "recording.json").read_text())
+        meta["name"] = twin.name
+        (twin / "recording.json").write_text(json.dumps(meta))
+    world = {
+        p.name: json.dumps(json.loads((p / "recording.json").read_text())["meta"]["world"])
+        for p in list_recordings(recs)
+    }
+    assert len(set(world.values())) == len(world) // 2  # every world has two recordings
+    dm = make_dm(recs, tmp_path, cache_dir=None)
+    dm.setup()
+    per_split = {s: {world[n] for n in dm.recording_names(s)} for s in ("train", "val", "test")}
+    assert per_split["train"].isdisjoint(per_split["val"] | per_split["test"])
+    assert per_split["val"].isdisjoint(per_split["test"])
+    assert sum(len(dm.recording_names(s)) for s in per_split) == len(world)
+    assert dm.summary()["test"]["worlds"] == 1 and dm.summary()["test"]["recordings"] == 2
 
 
 def make_dm(tiny_recordings, tmp_path, **kw):
@@ -71,8 +97,8 @@ def make_dm(tiny_recordings, tmp_path, **kw):
         cache_dir=str(tmp_path / "cache"),
         patch_size=24,
         patch_resolution_m=0.04,
-        val_recordings=1,
-        test_recordings=1,
+        val_worlds=1,
+        test_worlds=1,
         batch_size=32,
     )
     args.update(kw)
@@ -221,7 +247,7 @@ def test_a_folder_that_is_not_the_default_is_never_filled_with_simulated_data(tm
     assert not folder.exists() or not any(folder.iterdir())
 
 
-def test_recordings_are_simulated_into_the_default_folder_or_when_asked(tmp_path):
+def test_worlds_are_simulated_into_the_default_folder_or_when_asked(tmp_path):
     default = tmp_path / "default"
     _kinematic_dm(default, default_recordings_dir=str(default)).prepare_data()
     assert len(list_recordings(default)) == 1

@@ -58,7 +58,7 @@ def test_v010_config_is_upgraded_to_todays_names():
     )
     assert cfg.model._target_ == "trav_nets.tasks.BaselineTask"
     assert cfg.model.baseline == "LogisticRegression" and "learner" not in cfg.model
-    assert "val_recordings" in cfg.data and "val_maps" not in cfg.data
+    assert "val_worlds" in cfg.data and "val_maps" not in cfg.data
     assert cfg.data.labels.drivers == ["straight_segments"]
     assert cfg.data.simulate.driver.type == "straight_segments"
     assert "segments_per_recording" in cfg.data.simulate.driver

@@ -36,8 +36,8 @@ labels:
   # windows ending less than this before a capsize or getting stuck are not traversable
   failure_horizon_s: 1.0
   drivers: [straight_segments]
-val_recordings: 0.15
-test_recordings: 0.2
+val_worlds: 0.15
+test_worlds: 0.2
 split_seed: 0
 test_all_recordings: false
 batch_size: 128

@@ -13,7 +13,7 @@ data:
       size_m: [6.0, 6.0]
     driver:
       segments_per_recording: 30
-  val_recordings: 1
-  test_recordings: 1
+  val_worlds: 1
+  test_worlds: 1
 trainer:
   max_epochs: 4

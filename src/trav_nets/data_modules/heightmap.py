@@ -22,9 +22,9 @@ Pipeline, from configured folder to batches:
    each recording's recording.json, pose stream and truth files, and the label and patch
    settings), so a second run with the same config loads them in a second, and an edited
    recording or setting rebuilds them (the log says which).
-5. **Split by recording.** Whole recordings go to train, val or test, never single
-   patches, so no terrain seen in training is tested on (with one recording per world,
-   as the default data sets have).
+5. **Split by world.** Whole worlds (all recordings driven in one simulated world; an
+   imported recording is a world of its own) go to train, val or test, never single
+   patches or recordings, so no terrain seen in training is tested on.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 log = logging.getLogger(__name__)
 
-BUILD_VERSION = 3  # 3: windows leading into a capsize or getting stuck are negatives
+BUILD_VERSION = 4  # 4: worlds per recording; 3: 3: windows leading into a capsize or getting stuck are negatives
 
 SOURCES = ("sim", "kinematic")
 
@@ -258,31 +258,54 @@ def build_heightmap_dataset(
         names.append(path.name)
     data = {k: torch.cat(v) if v else torch.zeros(0) for k, v in out.items()}
     data["recordings"] = names
+    data["worlds"] = [world_of(p) for p in paths]
     return data
 
 
-def split_recordings(
-    n: int, val_recordings: float, test_recordings: float, seed: int
+def world_of(path: Path) -> str:
+    """The world a recording was driven in (``meta.world`` name and seed), else its own name.
+
+    Recordings of one simulated world share terrain; imported recordings carry no world,
+    so each counts as a world of its own.
+    """
+    world = read_json(path / "recording.json", f"recording '{path.name}'").get("meta", {})
+    world = world.get("world") if isinstance(world, dict) else None
+    if isinstance(world, dict) and "seed" in world:
+        return f"{world.get('name', 'world')}/{world['seed']}"
+    return f"recording/{path.name}"
+
+
+def split_worlds(
+    worlds: list[str], val_worlds: float, test_worlds: float, seed: int
 ) -> dict[str, list[int]]:
-    """Assign whole recordings to train/val/test; fractions or (if >= 1) counts of them."""
+    """Recording indices per split, whole worlds to each split (no terrain in two splits).
+
+    Args:
+        worlds: (R,) the world of each recording.
+        val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out.
+        seed: seed of the world shuffle.
+    """
+    unique = list(dict.fromkeys(worlds))
+    n = len(unique)
 
     def count(f: float) -> int:
         return int(f) if f >= 1 else int(round(f * n))
 
-    n_test, n_val = count(test_recordings), count(val_recordings)
+    n_test, n_val = count(test_worlds), count(val_worlds)
     if n >= 3:
         n_test, n_val = max(n_test, 1), max(n_val, 1)
     if n_test + n_val >= n:
         raise ValueError(
-            f"split: {n} recordings cannot give {n_val} val and {n_test} test recordings and "
-            "keep one for training"
+            f"split: {n} worlds cannot give {n_val} val and {n_test} test worlds and keep one "
+            "for training"
         )
-    order = np.random.default_rng(seed).permutation(n).tolist()
-    return {
-        "test": sorted(order[:n_test]),
-        "val": sorted(order[n_test : n_test + n_val]),
-        "train": sorted(order[n_test + n_val :]),
+    order = [unique[i] for i in np.random.default_rng(seed).permutation(n)]
+    chosen = {
+        "test": set(order[:n_test]),
+        "val": set(order[n_test : n_test + n_val]),
+        "train": set(order[n_test + n_val :]),
     }
+    return {k: [i for i, w in enumerate(worlds) if w in v] for k, v in chosen.items()}
 
 
 class PatchDataset(Dataset):
@@ -308,7 +331,7 @@ def _batch_collate(batch: Any) -> Any:
 
 
 class HeightmapTraversalDataModule(L.LightningDataModule):
-    """Oriented heightmap patches labelled by simulated traversal, split by recording.
+    """Oriented heightmap patches labelled by simulated traversal, split by world.
 
     Args:
         recordings_dir: folder of recordings.
@@ -325,11 +348,12 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         patch_resolution_m: patch cell size, metres.
         labels: window_s, progress_ratio, threshold_m (None: derived), skip_start_s,
             skip_end_s, stride_s, max_tilt_deg, drivers (keys not given: the defaults).
-        val_recordings, test_recordings: fractions (< 1) or counts of recordings held out.
+        val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out;
+            all recordings of a world go to one split (:func:`split_worlds`).
 
     Patch, label and split settings left at None take their values from
     ``conf/data/heightmap_sim.yaml``, their one home.
-        split_seed: seed of the recording shuffle.
+        split_seed: seed of the world shuffle.
         test_all_recordings: put every recording in the test split (evaluating on a new
             folder).
         batch_size, num_workers, pin_memory: DataLoader settings.
@@ -349,8 +373,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         patch_size: int | None = None,
         patch_resolution_m: float | None = None,
         labels: dict[str, Any] | None = None,
-        val_recordings: float | None = None,
-        test_recordings: float | None = None,
+        val_worlds: float | None = None,
+        test_worlds: float | None = None,
         split_seed: int = 0,
         test_all_recordings: bool = False,
         batch_size: int = 128,
@@ -363,8 +387,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             "patch_size": patch_size,
             "patch_resolution_m": patch_resolution_m,
             "labels": labels,
-            "val_recordings": val_recordings,
-            "test_recordings": test_recordings,
+            "val_worlds": val_worlds,
+            "test_worlds": test_worlds,
         }
         defaults = {k: v for k, v in default_data_config().items() if k in given}
         resolved = {k: defaults[k] if v is None else v for k, v in given.items()}
@@ -444,10 +468,10 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         if self.hparams.test_all_recordings:
             self.splits = {"train": [], "val": [], "test": list(range(n))}
         else:
-            self.splits = split_recordings(
-                n,
-                self.hparams.val_recordings,
-                self.hparams.test_recordings,
+            self.splits = split_worlds(
+                data["worlds"],
+                self.hparams.val_worlds,
+                self.hparams.test_worlds,
                 self.hparams.split_seed,
             )
         for name, members in self.splits.items():
@@ -478,11 +502,12 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         )
 
     def summary(self) -> dict[str, Any]:
-        """Samples, recordings and positive fraction per split (the class balance report)."""
+        """Samples, worlds, recordings and positive fraction per split (the class balance)."""
         out = {}
         for name, ds in self.datasets.items():
             n = len(ds)
             out[name] = {
+                "worlds": len({self.data["worlds"][i] for i in self.splits[name]}),
                 "recordings": len(self.splits[name]),
                 "samples": n,
                 "positive_fraction": float(ds.labels.mean()) if n else float("nan"),

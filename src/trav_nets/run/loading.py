@@ -32,8 +32,8 @@ log = logging.getLogger(__name__)
 _LEGACY_TASKS = {"trav_nets.tasks.ClassicalTask": "trav_nets.tasks.BaselineTask"}
 _LEGACY_MODEL_KEYS = {"learner": "baseline", "learner_kwargs": "baseline_kwargs"}
 _LEGACY_DATA_KEYS = {
-    "val_maps": "val_recordings",
-    "test_maps": "test_recordings",
+    "val_maps": "val_worlds",
+    "test_maps": "test_worlds",
     "test_all_maps": "test_all_recordings",
 }
 _LEGACY_SIMULATE_KEYS = {"maps": "recordings"}
