@@ -1,15 +1,20 @@
 """Atomic writer of recordings.
 
-Everything is written into ``<out_dir>/.tmp-<name>-<pid>/`` and renamed to
+Everything is written into ``<out_dir>/.tmp-<name>-<pid>@<host>/`` and renamed to
 ``<out_dir>/<name>`` by ``close()``, after the result has been validated. A process that dies
-half-way leaves only a ``.tmp-*`` folder, which readers and ``list_recordings`` never accept.
+half-way leaves only a ``.tmp-*`` folder, which readers and ``list_recordings`` never accept;
+the writer's pid and host in its name let ``stale_writer_folders`` tell such leftovers from
+the folders of writers still running (on this machine or, on a shared disk, on another).
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import os
 import shutil
+import socket
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +51,83 @@ TRUTH_ARRAYS = {
     "class_map": np.uint8,
     "obstacle_map": np.uint8,
 }
+
+
+def writer_tag() -> str:
+    """``<pid>@<host>`` of this process: the suffix of its writers' temporary folders (a host
+    name holds no ``@``, so the tag is read back from the right whatever the recording name)."""
+    return f"{os.getpid()}@{socket.gethostname()}"
+
+
+@dataclass(frozen=True)
+class WriterFolder:
+    """A temporary (``.tmp-``) or replaced (``.old-``) folder a writer left in ``out_dir``.
+
+    Attributes:
+        path: the folder.
+        name: the recording it belongs to.
+        pid: the writer's process id (None for a name without one).
+        host: the writer's host name (None in the names older writers gave, ``.tmp-<name>-<pid>``).
+        stale: the writer is known to be dead: on this host and its pid is not running.
+        size_bytes: bytes of the files inside.
+    """
+
+    path: Path
+    name: str
+    pid: int | None
+    host: str | None
+    stale: bool
+    size_bytes: int
+
+
+def writer_folders(out_dir: str | Path) -> list[WriterFolder]:
+    """The ``.tmp-*`` / ``.old-*`` writer folders in ``out_dir``, sorted by name.
+
+    A folder is stale when its writer ran on this host and that process is gone (a zombie
+    counts as gone); the folder of a live writer, of another host or without a readable
+    pid is never stale, since its writer may still be using it.
+    """
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        return []
+    here = socket.gethostname()
+    found = []
+    for sub in sorted(out_dir.iterdir()):
+        prefix = next((p for p in (TMP_PREFIX, OLD_PREFIX) if sub.name.startswith(p)), None)
+        if prefix is None or not sub.is_dir() or sub.is_symlink():
+            continue
+        rest, host = sub.name[len(prefix) :], None
+        if "@" in rest:
+            rest, host = rest.rsplit("@", 1)
+        name, _, pid_text = rest.rpartition("-")
+        pid = int(pid_text) if pid_text.isdigit() and name else None
+        stale = host == here and pid is not None and not _process_running(pid)
+        found.append(WriterFolder(sub, name or rest, pid, host, stale, _folder_bytes(sub)))
+    return found
+
+
+def _process_running(pid: int) -> bool:
+    """Whether process ``pid`` exists on this host and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:  # no /proc (not Linux): kill(0) is all we know
+        return True
+    return stat.rpartition(")")[2].split()[0] != "Z"
+
+
+def _folder_bytes(folder: Path) -> int:
+    total = 0
+    for root, _, files in os.walk(folder):
+        for f in files:
+            with contextlib.suppress(OSError):  # removed meanwhile
+                total += os.lstat(os.path.join(root, f)).st_size
+    return total
 
 
 def encode_depth(depth_m: np.ndarray, fmt: str) -> np.ndarray:
@@ -131,7 +213,7 @@ class RecordingWriter:
         )
         self.validate = validate
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.tmp_path = self.out_dir / f"{TMP_PREFIX}{self.name}-{os.getpid()}"
+        self.tmp_path = self.out_dir / f"{TMP_PREFIX}{self.name}-{writer_tag()}"
         if self.tmp_path.exists():
             shutil.rmtree(self.tmp_path)  # left by an earlier writer of this process that died
         (self.tmp_path / "streams").mkdir(parents=True)
@@ -527,7 +609,7 @@ class RecordingWriter:
                 validate_recording(self.tmp_path, decode_frames=False, name=self.name)
             self._check_target()
             if self.final_path.exists():
-                old = self.out_dir / f"{OLD_PREFIX}{self.name}-{os.getpid()}"
+                old = self.out_dir / f"{OLD_PREFIX}{self.name}-{writer_tag()}"
                 os.replace(self.final_path, old)
                 os.replace(self.tmp_path, self.final_path)
                 shutil.rmtree(old)
