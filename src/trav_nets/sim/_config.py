@@ -1,4 +1,5 @@
-"""Validation helpers for world configs: every error names the key it is about."""
+"""Validation helpers for world configs and simulation arguments: every error names the key
+it is about."""
 
 from __future__ import annotations
 
@@ -9,6 +10,11 @@ from typing import Any
 
 class WorldConfigError(ValueError):
     """A world config value is missing, of the wrong type or out of range."""
+
+
+class SimulateArgumentError(ValueError):
+    """An argument of the simulation (count, seed, duration, physics option, output folder)
+    is unusable; the message names it."""
 
 
 def to_plain(value: Any) -> Any:

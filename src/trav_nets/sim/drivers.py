@@ -26,6 +26,7 @@ import numpy as np
 from trav_nets.configs import conf_dir, load_group
 from trav_nets.geometry import quat_to_yaw
 from trav_nets.recordings.format import LEGACY_DRIVER_NAMES
+from trav_nets.sim._config import SimulateArgumentError
 
 
 def _wrap(angle: float) -> float:
@@ -351,7 +352,9 @@ def make_driver(config: Mapping[str, Any], rng: np.random.Generator) -> Driver:
     kind = config.get("type")
     if kind not in DRIVERS:
         hint = f" (renamed to '{LEGACY_DRIVER_NAMES[kind]}')" if kind in LEGACY_DRIVER_NAMES else ""
-        raise ValueError(f"driver.type '{kind}' unknown{hint}; expected one of {sorted(DRIVERS)}")
+        raise SimulateArgumentError(
+            f"driver.type '{kind}' unknown{hint}; expected one of {sorted(DRIVERS)}"
+        )
     driver = DRIVERS[kind](config, rng)
     driver.name = kind
     return driver

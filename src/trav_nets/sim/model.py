@@ -19,6 +19,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from trav_nets.geometry import make_transform, matrix_to_quat, rotation_z, rpy_to_matrix
+from trav_nets.sim._config import SimulateArgumentError
 
 # Geom groups: which ones the camera renders is chosen in the renderer.
 GROUP_VISUAL = 0  # textured terrain, robot body
@@ -106,12 +107,17 @@ class ModelOptions:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | None) -> ModelOptions:
         cfg = dict(cfg or {})
-        unknown = set(cfg) - {"timestep_s", "visual_resolution_m", "shadow_size", "texture_max_px"}
+        known = {"timestep_s", "visual_resolution_m", "shadow_size", "texture_max_px"}
+        unknown = set(cfg) - known
         if unknown:
-            raise KeyError(f"physics/render options: unknown keys {sorted(unknown)}")
+            raise SimulateArgumentError(
+                f"physics: unknown keys {sorted(unknown)}; expected some of {sorted(known)}"
+            )
         opts = cls(**cfg)
         if not 0 < opts.timestep_s <= 0.02:
-            raise ValueError(f"timestep_s must be in (0, 0.02] s, got {opts.timestep_s}")
+            raise SimulateArgumentError(
+                f"physics.timestep_s must be in (0, 0.02] s, got {opts.timestep_s}"
+            )
         return opts
 
 

@@ -4,18 +4,25 @@
 recording. ``simulate_recordings`` runs many in worker processes. Recording ``i`` of a data
 set with seed ``S`` is named ``<world>-s<S>-<i:05d>`` and everything random in it derives
 from ``(S, i)`` only, so that separate machines can generate disjoint index ranges
-(``start=``) of one data set independently, and a rerun skips the recordings already
-complete in the output folder.
+(``start=``) of one data set independently. A rerun skips the recordings already complete in
+the output folder: those whose stored generating config (``sim.resume``) is this run's and
+that validate; any other folder of those names stops the run unless ``overwrite``. Worker
+processes die with the parent, and the temporary folders of killed writers are removed by
+the next run.
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import json
+import logging
 import multiprocessing as mp
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -27,11 +34,26 @@ import numpy as np
 from trav_nets.configs import load_robot_config, to_plain
 from trav_nets.geometry import PinholeCamera
 from trav_nets.recordings import RecordingWriter
-from trav_nets.sim.drivers import make_driver
+from trav_nets.sim._config import SimulateArgumentError
+from trav_nets.sim.drivers import DRIVERS, make_driver
 from trav_nets.sim.model import LIGHTING_MODES, Lighting, ModelOptions, build_model
+from trav_nets.sim.resume import (
+    COMPLETE,
+    MISSING,
+    OutputConflictError,
+    config_sha1,
+    conflict_message,
+    data_set_config,
+    existing_state,
+    generator_meta,
+    recording_config,
+    remove_stale_writer_folders,
+)
 from trav_nets.sim.rover import Rover
 from trav_nets.sim.sensors import STREAM_COLUMNS, Sensors, stride_for
 from trav_nets.sim.terrain import World, generate_world, load_world_config
+
+log = logging.getLogger(__name__)
 
 _SEVERITY = ("capsized", "stuck", "timeout", "reached")
 
@@ -85,7 +107,7 @@ def lighting_mode_for(policy: str, index: int, rng: np.random.Generator) -> str:
         return LIGHTING_MODES[index % 2]
     if policy == "random":
         return LIGHTING_MODES[int(rng.integers(2))]
-    raise ValueError(
+    raise SimulateArgumentError(
         f"lighting '{policy}' unknown; expected one of {(*LIGHTING_MODES, 'alternate', 'random')}"
     )
 
@@ -131,16 +153,36 @@ def simulate_recording(
         overwrite: replace an existing recording of that name.
 
     Returns:
-        The recording's folder.
+        The recording's folder; its recording.json ``meta.generator`` holds the generating
+        config, its SHA-1 and the trav_nets version (``sim.resume``).
     """
     robot_cfg = load_robot_config(robot)
     driver_cfg = to_plain(driver)
     world_name = world_name_of(world)
     if duration_s <= 0:
-        raise ValueError(f"duration_s must be positive, got {duration_s}")
+        raise SimulateArgumentError(f"duration_s must be positive, got {duration_s}")
     if recordings_per_world < 1:
-        raise ValueError(f"recordings_per_world must be >= 1, got {recordings_per_world}")
+        raise SimulateArgumentError(
+            f"recordings_per_world must be >= 1, got {recordings_per_world}"
+        )
     world_seed, drive_seq = recording_seeds(seed, index, recordings_per_world)
+    generator = generator_meta(
+        recording_config(
+            data_set_config(
+                seed=seed,
+                world=world,
+                robot=robot_cfg,
+                driver=driver_cfg,
+                duration_s=duration_s,
+                camera=camera,
+                lighting=lighting,
+                recordings_per_world=recordings_per_world,
+                physics=physics,
+            ),
+            index,
+            world_seed,
+        )
+    )
     rng_drive, rng_sensors, rng_light = (np.random.default_rng(s) for s in drive_seq.spawn(3))
     if isinstance(world, World):
         w, world_seed = world, world.seed
@@ -163,6 +205,7 @@ def simulate_recording(
         "driver": driver_cfg,
         "physics": dataclasses.asdict(options),
         "duration_budget_s": duration_s,
+        "generator": generator,
     }
     writer = RecordingWriter(
         out_dir,
@@ -332,30 +375,48 @@ def simulate_recordings(
     workers: int = 1,
     progress: bool = True,
     summary: bool = True,
+    overwrite: bool = False,
 ) -> list[Path]:
     """Simulate recordings ``start .. start + recordings - 1`` of the data set ``seed``.
 
-    Recordings already complete in ``out_dir`` are skipped. Failures of single recordings
-    are collected and raised together at the end (the others are kept). The arguments are
-    those of ``simulate_recording``, plus:
+    A recording already in ``out_dir`` is skipped when it was made by this run's config (the
+    SHA-1 in its ``meta.generator``) and validates. If any of the requested names holds a
+    recording of another config, a damaged one or a folder that is not a recording, nothing is
+    simulated and ``OutputConflictError`` names each with what differs (the config keys) or
+    what is wrong, unless ``overwrite``. Temporary folders of writers that died on this host
+    are removed first, with a log line. Failures of single recordings are collected and raised
+    together at the end (the others are kept). The arguments are those of
+    ``simulate_recording``, plus:
 
     Args:
         out_dir: folder of the data set (created).
         recordings: how many recordings, from index ``start``.
         start: first index (shards of one data set on several machines).
-        workers: worker processes (spawned; 1 runs in this process).
+        workers: worker processes (spawned, killed with this process; 1 runs in this process).
         progress: show a progress bar.
         summary: print one line with counts and segment outcomes.
+        overwrite: re-simulate the requested recordings that are of another config, damaged
+            or not recordings (complete ones of this config are kept: they would come out the
+            same); never touches other folders.
 
     Returns:
         Paths of all requested recordings (existing and new), in index order.
+
+    Raises:
+        SimulateArgumentError: an argument is not usable (named in the message).
+        OutputConflictError: see above.
     """
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if recordings < 0 or start < 0:
-        raise ValueError(
-            f"recordings and start must be >= 0, got recordings={recordings}, start={start}"
-        )
+    out_dir = _output_folder(out_dir)
+    recordings = _integer("recordings", recordings, 0)
+    start = _integer("start", start, 0)
+    seed = _integer("seed", seed, 0)
+    workers = _integer("workers", workers, 1)
+    recordings_per_world = _integer("recordings_per_world", recordings_per_world, 1)
+    if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or duration_s <= 0:
+        raise SimulateArgumentError(f"duration_s={duration_s!r}: expected a number > 0 (seconds)")
+    lighting_mode_for(lighting, 0, np.random.default_rng(0))  # an unknown policy fails here
+    if to_plain(driver).get("type") not in DRIVERS:
+        make_driver(to_plain(driver), np.random.default_rng(0))  # the error lists the types
     world_name = world_name_of(world)
     kwargs = {
         "seed": seed,
@@ -368,15 +429,28 @@ def simulate_recordings(
         "recordings_per_world": recordings_per_world,
         "physics": to_plain(physics) if physics else None,
     }
+    base = data_set_config(**kwargs)
     indices = list(range(start, start + recordings))
     paths = {i: out_dir / recording_name(world_name, seed, i) for i in indices}
-    todo = [i for i in indices if not (paths[i] / "recording.json").is_file()]
+    states = {}
+    for i in indices:
+        cfg = recording_config(base, i, recording_seeds(seed, i, recordings_per_world)[0])
+        states[i] = existing_state(paths[i], cfg, config_sha1(cfg))
+    conflicts = [i for i in indices if states[i][0] not in (MISSING, COMPLETE)]
+    if conflicts and not overwrite:
+        raise OutputConflictError(
+            conflict_message(out_dir, [(paths[i].name, *states[i]) for i in conflicts])
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    remove_stale_writer_folders(out_dir)
+    for i in conflicts:
+        log.warning("%s: %s (%s): re-simulating it (overwrite)", paths[i].name, *states[i])
+    todo = [i for i in indices if states[i][0] != COMPLETE]
     if camera and todo:
         choose_gl_backend()
     t0 = time.perf_counter()
-    results = _run_jobs(
-        [(str(out_dir), i, kwargs) for i in todo], workers, progress, f"simulating {world_name}"
-    )
+    jobs = [(str(out_dir), i, {**kwargs, "overwrite": i in conflicts}) for i in todo]
+    results = _run_jobs(jobs, workers, progress, f"simulating {world_name}")
     if summary:
         _print_summary(
             out_dir,
@@ -394,17 +468,42 @@ def simulate_recordings(
     return [paths[i] for i in indices]
 
 
+def _integer(name: str, value: Any, minimum: int) -> int:
+    """``value`` as an int >= ``minimum``, else SimulateArgumentError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise SimulateArgumentError(f"{name}={value!r}: expected an integer >= {minimum}")
+    return int(value)
+
+
+def _output_folder(out_dir: str | Path) -> Path:
+    """``out_dir`` as a Path, refusing an existing file or a path below one."""
+    out_dir = Path(out_dir)
+    for p in (out_dir, *out_dir.parents):
+        if p.exists():
+            if not p.is_dir():
+                below = "" if p == out_dir else f" (the output folder {out_dir} would be inside it)"
+                raise SimulateArgumentError(
+                    f"output folder {out_dir}: {p} is a file, not a folder{below}; "
+                    "name a folder (it is created when missing)"
+                )
+            break
+    return out_dir
+
+
 def _run_jobs(
     jobs: list[tuple[str, int, dict[str, Any]]], workers: int, progress: bool, desc: str
 ) -> list[tuple[int, str, float, str]]:
-    """Run ``_run_one`` on every job, in this process or in ``workers`` spawned processes."""
+    """Run ``_run_one`` on every job, in this process or in ``workers`` spawned processes
+    (which die with this one, even when it is killed with SIGKILL)."""
     results: list[tuple[int, str, float, str]] = []
     workers = max(1, min(int(workers), len(jobs) or 1))
     bar = _progress_bar(len(jobs), desc) if progress and jobs else None
     if workers == 1:
         done = map(_run_one, jobs)
     else:
-        pool = mp.get_context("spawn").Pool(workers)
+        pool = mp.get_context("spawn").Pool(
+            workers, initializer=die_with_parent, initargs=(os.getpid(),)
+        )
         done = pool.imap_unordered(_run_one, jobs)
     try:
         for res in done:
@@ -418,6 +517,39 @@ def _run_jobs(
         if bar is not None:
             bar.close()
     return results
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: make this process die when ``parent_pid`` does.
+
+    On Linux the kernel sends SIGKILL on the parent's death (``prctl(PR_SET_PDEATHSIG)``);
+    elsewhere a daemon thread polls ``os.getppid()`` once a second. Either way a parent that
+    is killed leaves no worker writing into the output folder.
+    """
+    if _set_parent_death_signal(signal.SIGKILL):
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+        return
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
+
+
+def _set_parent_death_signal(sig: int) -> bool:
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _exit_when_orphaned(parent_pid: int, period_s: float = 1.0) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(period_s)
+    os._exit(1)
 
 
 def _progress_bar(total: int, desc: str) -> Any:
