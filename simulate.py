@@ -1,33 +1,55 @@
 """Generate simulated recordings:
-python simulate.py world=park robot=pioneer3at recordings=8 out=data/sim/park"""
+python simulate.py world=park robot=pioneer3at recordings=8 out=data/sim/park
+
+A user error (a bad argument, an unknown key, an output folder holding recordings of another
+config) is one line ``simulate.py: <message>`` on stderr and exit status 2."""
+
+import sys
+from pathlib import Path
 
 import hydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from trav_nets.configs import to_plain
-from trav_nets.sim import simulate_recordings
+from trav_nets.configs import UnknownKeyError, reject_added_keys, to_plain
+from trav_nets.sim import (
+    OutputConflictError,
+    SimulateArgumentError,
+    WorldConfigError,
+    simulate_recordings,
+)
+
+USER_ERRORS = (UnknownKeyError, SimulateArgumentError, WorldConfigError, OutputConflictError)
 
 
 @hydra.main(config_path="conf", config_name="simulate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    world = to_plain(cfg.world)
-    world.setdefault("name", cfg.world.get("name", "world"))
-    simulate_recordings(
-        cfg.out,
-        recordings=cfg.recordings,
-        seed=cfg.seed,
-        start=cfg.start,
-        world=world,
-        robot=to_plain(cfg.robot),
-        driver=to_plain(cfg.driver),
-        duration_s=cfg.duration_s,
-        camera=cfg.camera,
-        lighting=cfg.lighting,
-        recordings_per_world=cfg.recordings_per_world,
-        physics=to_plain(cfg.physics),
-        workers=cfg.workers,
-        progress=cfg.progress,
-    )
+    try:
+        reject_added_keys(
+            HydraConfig.get().overrides.task, Path(__file__).parent / "conf", "simulate"
+        )
+        world = to_plain(cfg.world)
+        world.setdefault("name", cfg.world.get("name", "world"))
+        simulate_recordings(
+            cfg.out,
+            recordings=cfg.recordings,
+            seed=cfg.seed,
+            start=cfg.start,
+            world=world,
+            robot=to_plain(cfg.robot),
+            driver=to_plain(cfg.driver),
+            duration_s=cfg.duration_s,
+            camera=cfg.camera,
+            lighting=cfg.lighting,
+            recordings_per_world=cfg.recordings_per_world,
+            physics=to_plain(cfg.physics),
+            workers=cfg.workers,
+            progress=cfg.progress,
+            overwrite=cfg.overwrite,
+        )
+    except USER_ERRORS as err:
+        print(f"simulate.py: {err}", file=sys.stderr)
+        sys.exit(2)
     print(f"recordings: {cfg.out}")
 
 

@@ -18,6 +18,7 @@ lighting: alternate     # uniform | nonuniform | alternate | random
 camera: true            # render RGB + depth frames (rate and size from robot.sensors.camera)
 workers: 2              # parallel worker processes
 progress: true
+overwrite: false        # re-simulate requested recordings of another config or damaged ones (else: error)
 out: ${paths.data_dir}/sim/${world.name}
 physics:
   timestep_s: 0.005

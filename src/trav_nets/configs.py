@@ -76,6 +76,64 @@ def to_plain(cfg: Any) -> Any:
     return cfg
 
 
+class UnknownKeyError(ValueError):
+    """A command-line override adds a key that the config does not declare."""
+
+
+def added_keys(overrides: list[str]) -> list[tuple[str, str]]:
+    """(override, key) of each ``+key=value`` / ``++key=value`` (or ``+group@pkg=name``).
+
+    The overrides are those Hydra has already accepted, so the key is what lies between the
+    plus signs and the first ``=`` or ``@`` (neither can occur in a key). Parsed here rather
+    than with Hydra's grammar because library packages do not import Hydra (``lint-imports``).
+    """
+    found = []
+    for line in overrides:
+        text = line.strip()
+        if not text.startswith("+"):
+            continue
+        key = text.lstrip("+").split("=", 1)[0].split("@", 1)[0].strip()
+        found.append((line, key))
+    return found
+
+
+def reject_added_keys(overrides: list[str], conf: str | Path, config_name: str) -> None:
+    """Refuse ``+key=value`` / ``++key=value`` overrides that add a key the config lacks.
+
+    Hydra accepts such additions and the entry point would silently ignore them (a typo
+    such as ``+duratoin_s=5``). Allowed are: adding a config group (``+world=park``, any
+    folder of ``conf``), and keys under a top-level key the primary config declares or takes
+    from its defaults list (``++world.zero_mean=false``: the world's own validation checks
+    the nested key).
+
+    Args:
+        overrides: the task overrides, e.g. ``HydraConfig.get().overrides.task``.
+        conf: the config folder the entry point composes from.
+        config_name: the primary config (``simulate`` for ``conf/simulate.yaml``).
+
+    Raises:
+        UnknownKeyError: naming the override and key, and listing the valid top-level keys.
+    """
+    conf = Path(conf)
+    primary_path = conf / f"{config_name}.yaml"
+    primary = load_yaml(primary_path)
+    declared = set(primary) - {"defaults"}
+    for item in primary.get("defaults", []) or []:
+        names = list(item) if isinstance(item, Mapping) else [item]
+        for name in names:
+            if isinstance(name, str) and name != "_self_":
+                declared.add(name.split("@")[0].lstrip("/").split("/")[0])
+    for line, key in added_keys(overrides):
+        if "." not in key and (conf / key).is_dir():  # a config group
+            continue
+        if key.split(".")[0] in declared:
+            continue
+        raise UnknownKeyError(
+            f"override '{line}': '{key}' is not a key of {config_name}.yaml ({primary_path}); "
+            f"valid top-level keys: {sorted(declared)}"
+        )
+
+
 def require(cfg: Mapping[str, Any], key: str, where: str) -> Any:
     """``cfg[key]`` or a KeyError that names the config and the missing key."""
     if key not in cfg:
