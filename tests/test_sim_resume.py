@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+import trav_nets
 from trav_nets.recordings import validate_recording
 from trav_nets.sim import (
     OutputConflictError,
@@ -115,7 +116,7 @@ def test_the_same_config_resumes_and_integral_floats_hash_alike(data_set, capsys
     assert generator["config"]["duration_s"] == 1.0 and generator["config"]["camera"] is True
     assert generator["config"]["index"] == 0 and generator["config"]["seed"] == 4
     assert generator["config"]["robot"]["name"] == "pioneer3at"
-    assert generator["trav_nets_version"] == "0.2.0"
+    assert generator["trav_nets_version"] == trav_nets.__version__
     assert len(generator["config_sha1"]) == 40
 
 
