@@ -7,19 +7,27 @@ fitted with 3 starts, predicting 258 points with their standard deviation; k-mea
 
 Usage::
 
-    .venv/bin/python benchmarks/baselines.py [--threads 1] [--repeats 3] [--only gp,kmeans]
+    .venv/bin/python benchmarks/baselines.py [--threads 0] [--repeats 3] [--only gp,kmeans]
+        [--load both|quiet|loaded]
 
-Each time is the best of ``--repeats`` runs; torch and scikit-learn get the same thread
-count (torch.set_num_threads and threadpoolctl). Prints one table: our time, sklearn's
-time, their ratio, and the quality figures of both.
+Each time is the best of ``--repeats`` runs. ``--threads 0`` (default) leaves both
+libraries at their defaults (torch: one intra-op thread per core, then whatever
+trav_nets.baselines picks for the work size; scikit-learn: its OpenMP/BLAS defaults);
+``--threads N`` caps both (torch.set_num_threads and threadpoolctl). ``--load loaded``
+runs every case while a competing busy process (started and stopped here, one pure-Python
+spin loop, at most ``--load-max-s`` seconds) holds one core; ``both`` (default) runs every
+case quiet and then loaded. Prints a timing table (our time, sklearn's, ratio, quiet and
+loaded side by side, with the threads each fit kept busy) and a quality table.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -28,13 +36,69 @@ from threadpoolctl import threadpool_limits
 from trav_nets.baselines import AdaBoost, GaussianProcess, KMeans
 
 
-def best_time(fn: Callable[[], object], repeats: int) -> tuple[float, object]:
+class Timing(float):
+    """A best-of time in seconds that also carries how many threads the calls kept busy."""
+
+    threads: str = "?"
+
+
+def _thread_cpu_s() -> dict[int, float]:
+    """CPU seconds (user + system) of every thread of this process, by thread id (Linux)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended meanwhile
+            continue
+        out[int(task.name)] = (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def best_time(fn: Callable[[], object], repeats: int) -> tuple[Timing, object]:
+    """Best of ``repeats`` calls, and the threads that were busy at least 20% of the time."""
     best, out = float("inf"), None
+    have_proc = Path("/proc/self/task").is_dir()
+    cpu0, wall0 = (_thread_cpu_s() if have_proc else {}), time.perf_counter()
     for _ in range(repeats):
         t = time.perf_counter()
         out = fn()
         best = min(best, time.perf_counter() - t)
-    return best, out
+    timing = Timing(best)
+    if have_proc:
+        wall = time.perf_counter() - wall0
+        busy = [c - cpu0.get(tid, 0.0) for tid, c in _thread_cpu_s().items()]
+        timing.threads = str(max(1, sum(b >= 0.2 * wall for b in busy)))
+    return timing, out
+
+
+def _spin(stop: mp.synchronize.Event, deadline: float) -> None:
+    """A competing busy process: one core's worth of pure-Python work until told to stop."""
+    x = 0
+    while not stop.is_set() and time.monotonic() < deadline:
+        for _ in range(10_000):
+            x += 1
+
+
+class BusyProcess:
+    """Context manager: a spinning process (one core) for the duration, at most ``max_s``."""
+
+    def __init__(self, max_s: float) -> None:
+        self.max_s = max_s
+
+    def __enter__(self) -> BusyProcess:
+        self.stop = mp.Event()
+        self.proc = mp.Process(target=_spin, args=(self.stop, time.monotonic() + self.max_s))
+        self.proc.start()
+        time.sleep(0.5)  # let the scheduler see it before the first timing
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self.proc.join(5)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join()
 
 
 def bench_adaboost(repeats: int) -> list[tuple]:
@@ -193,39 +257,95 @@ def bench_kmeans(repeats: int) -> list[tuple]:
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=1, help="k-means uses at least 5")
-    parser.add_argument("--only", default="adaboost,gp,kmeans")
-    parser.add_argument(
-        "--gp-all-starts", action="store_true", help="also time GP without screening"
-    )
-    args = parser.parse_args()
-    torch.set_num_threads(args.threads)
+def run_benches(names: list[str], args: argparse.Namespace) -> list[tuple]:
     benches = {
         "adaboost": bench_adaboost,
         "gp": lambda r: bench_gp(r, args.gp_all_starts),
         "kmeans": bench_kmeans,
     }
     rows = []
-    with threadpool_limits(args.threads):
-        for name in args.only.split(","):
-            rows += benches[name](args.repeats)
+    for name in names:
+        rows += benches[name](args.repeats)
+    return rows
+
+
+def _secs(t: float) -> str:
+    return f"{t:8.3f}" if np.isfinite(t) else f"{'-':>8s}"
+
+
+def _ratio(a: float, b: float) -> str:
+    return f"{a / b:6.2f}" if np.isfinite(a) and np.isfinite(b) else f"{'-':>6s}"
+
+
+def _threads(t: float) -> str:
+    return getattr(t, "threads", "-") if np.isfinite(t) else "-"
+
+
+def print_tables(modes: dict[str, list[tuple]]) -> None:
+    """Times side by side for every mode (quiet, loaded), then the quality figures."""
+    names = list(modes)
+    head = f"| {'case':48s} |"
+    for m in names:
+        head += f" {m} ours s (thr) | sklearn s (thr) | {'ratio':>6s} |"
+    if len(names) == 2:
+        head += " ours loaded/quiet | sklearn loaded/quiet |"
+    print(head)
+    print("|" + "|".join("-" * len(c) for c in head.split("|")[1:-1]) + "|")
+    for i, (case, *_) in enumerate(modes[names[0]]):
+        line = f"| {case:48s} |"
+        for m in names:
+            _, t_us, t_sk, _, _ = modes[m][i]
+            us = f"{_secs(t_us)} ({_threads(t_us)})"
+            sk = f"{_secs(t_sk)} ({_threads(t_sk)})"
+            line += f" {us:>{len(m) + 13}s} | {sk:>15s} | {_ratio(t_us, t_sk)} |"
+        if len(names) == 2:
+            (_, q_us, q_sk, _, _), (_, l_us, l_sk, _, _) = modes[names[0]][i], modes[names[1]][i]
+            line += f" {_ratio(l_us, q_us):>17s} | {_ratio(l_sk, q_sk):>20s} |"
+        print(line)
+    print()
+    head = f"| {'case':48s} | {'mode':6s} | {'ours quality':60s} | {'sklearn quality':36s} |"
+    print(head)
+    print("|" + "|".join("-" * len(c) for c in head.split("|")[1:-1]) + "|")
+    for m in names:
+        for case, _, _, q_us, q_sk in modes[m]:
+            print(f"| {case:48s} | {m:6s} | {q_us:60s} | {q_sk:36s} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--threads", type=int, default=0, help="cap for torch and scikit-learn; 0: defaults"
+    )
+    parser.add_argument("--repeats", type=int, default=1, help="k-means uses at least 5")
+    parser.add_argument("--only", default="adaboost,gp,kmeans")
+    parser.add_argument("--load", choices=("both", "quiet", "loaded"), default="both")
+    parser.add_argument(
+        "--load-max-s", type=float, default=1800.0, help="the busy process stops by then"
+    )
+    parser.add_argument(
+        "--gp-all-starts", action="store_true", help="also time GP without screening"
+    )
+    args = parser.parse_args()
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
+    names = args.only.split(",")
+    modes = {}
+    with threadpool_limits(args.threads if args.threads > 0 else None):
+        if args.load in ("both", "quiet"):
+            modes["quiet"] = run_benches(names, args)
+        if args.load in ("both", "loaded"):
+            with BusyProcess(args.load_max_s):
+                modes["loaded"] = run_benches(names, args)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
-        f"\nthreads={args.threads} repeats={args.repeats} (best of) load_avg_1min={load:.2f} torch={torch.__version__}"
+        f"\nthreads={args.threads or 'default'} (torch.get_num_threads()={torch.get_num_threads()}, "
+        f"{os.cpu_count()} cores) repeats={args.repeats} (best of) "
+        f"load_avg_1min={load:.2f} torch={torch.__version__}; "
+        "(thr) = threads of this process busy >= 20% of the timed calls"
     )
-    head = f"| {'case':48s} | {'ours s':>8s} | {'sklearn s':>9s} | {'ratio':>6s} | {'ours quality':48s} | {'sklearn quality':28s} |"
-    print(head)
-    print("|" + "|".join("-" * (len(c)) for c in head.split("|")[1:-1]) + "|")
-    for case, t_us, t_sk, q_us, q_sk in rows:
-        ratio = t_us / t_sk if np.isfinite(t_sk) else float("nan")
-        sk = f"{t_sk:9.3f}" if np.isfinite(t_sk) else f"{'-':>9s}"
-        rt = f"{ratio:6.2f}" if np.isfinite(ratio) else f"{'-':>6s}"
-        print(f"| {case:48s} | {t_us:8.3f} | {sk} | {rt} | {q_us:48s} | {q_sk:28s} |")
+    print_tables(modes)
 
 
 if __name__ == "__main__":
