@@ -24,6 +24,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import (
+    input_work,
+    intra_op_threads,
+    n_elements,
+    threads_by_work,
+)
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -121,7 +127,14 @@ class AdaBoost(BaselineModel):
         self.right_: torch.Tensor | None = None
         self.norm_: torch.Tensor | None = None
 
+    def _predict_work(self, X: ArrayLike) -> int:
+        """(N, n_stumps): the stump table applied to every sample."""
+        if self.feature_ is None or not self.n_features_in_:
+            return 0
+        return n_elements(X) // self.n_features_in_ * self.feature_.numel()
+
     # ------------------------------------------------------------------ fitting
+    @threads_by_work(input_work)
     def fit(self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None) -> AdaBoost:
         """Fit on (N, D) features and (N,) labels (two classes or more).
 
@@ -146,7 +159,9 @@ class AdaBoost(BaselineModel):
         mid[:, -1] = math.inf
         k = classes.shape[0]
         ctx = (x, codes, w, flat, valid.to(torch.float32), mid, k)
-        table = self._fit_one_vs_all(*ctx) if self.scheme == "one_vs_all" else self._fit_samme(*ctx)
+        with intra_op_threads(k * d * n):  # every round: a few passes over (K, D, N)
+            fit_rounds = self._fit_one_vs_all if self.scheme == "one_vs_all" else self._fit_samme
+            table = fit_rounds(*ctx)
         self.feature_, self.threshold_, self.left_, self.right_, self.norm_ = table
         self.classes_ = classes
         self.n_features_in_ = d
@@ -305,12 +320,14 @@ class AdaBoost(BaselineModel):
         with torch.no_grad():
             return self._ensemble(torch.float64, x.device)(x), kind
 
+    @threads_by_work(_predict_work)
     def decision_function(self, X: ArrayLike) -> ArrayLike:
         """(N, K) scores: the confidences ``l_i(x)`` in [-1, 1] (one-vs-all) or
         scikit-learn's SAMME decision values (always one column per class)."""
         z, kind = self._decision(X)
         return kind.wrap(z)
 
+    @threads_by_work(_predict_work)
     def predict_proba(self, X: ArrayLike) -> ArrayLike:
         """(N, K) class probabilities: eq. 8 (one-vs-all) or scikit-learn's SAMME rule."""
         z, kind = self._decision(X)
@@ -318,6 +335,7 @@ class AdaBoost(BaselineModel):
         logits = z * self.softmax_k if self.scheme == "one_vs_all" else z / max(k - 1, 1)
         return kind.wrap(torch.softmax(logits, dim=1))
 
+    @threads_by_work(_predict_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) labels by eq. 7 (argmax of the decision values)."""
         z, kind = self._decision(X)

@@ -30,6 +30,12 @@ import scipy.optimize
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import (
+    input_work,
+    intra_op_threads,
+    n_elements,
+    threads_by_work,
+)
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -338,6 +344,7 @@ class GaussianProcess(BaselineModel):
             raise ValueError("GaussianProcess: no start gave a positive-definite kernel matrix")
         return best_theta
 
+    @threads_by_work(input_work)  # the checks; the kernel work picks its own below
     def fit(
         self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None
     ) -> GaussianProcess:
@@ -367,6 +374,21 @@ class GaussianProcess(BaselineModel):
             x_hp, t_hp = x[subset], t[subset]
         else:
             x_hp, t_hp = x, t
+        with intra_op_threads(x_hp.shape[0] ** 2):  # (N, N) kernel, Cholesky, inverse
+            self._fit_kernel(x, t, x_hp, t_hp, sparse, gen)
+        return self
+
+    def _fit_kernel(
+        self,
+        x: torch.Tensor,
+        t: torch.Tensor,
+        x_hp: torch.Tensor,
+        t_hp: torch.Tensor,
+        sparse: bool,
+        gen: torch.Generator,
+    ) -> None:
+        """Hyperparameters on (x_hp, t_hp), then the exact or sparse predictor on (x, t)."""
+        d = x.shape[1]
         theta = self._optimize(x_hp, t_hp) if self.optimize else self._initial_theta(x_hp)
         theta_t = torch.from_numpy(theta).to(x)
         ls, sf, sn = self._unpack(theta_t, d)
@@ -378,7 +400,6 @@ class GaussianProcess(BaselineModel):
             self._fit_sparse(x, t, gen)
         else:
             self._fit_exact(x, t)
-        return self
 
     def _fit_exact(self, x: torch.Tensor, t: torch.Tensor) -> None:
         k = se_kernel(x, x, self.lengthscale_, torch.tensor(self.signal_var_, dtype=x.dtype))
@@ -419,6 +440,13 @@ class GaussianProcess(BaselineModel):
         del gen
 
     # --------------------------------------------------------------- prediction
+    def _predict_work(self, X: ArrayLike) -> int:
+        """(batch, basis) cross-kernel and triangular solves."""
+        if self.basis_ is None or not self.n_features_in_:
+            return 0
+        return min(n_elements(X) // self.n_features_in_, self.batch_size) * self.basis_.shape[0]
+
+    @threads_by_work(lambda self, X: (n_elements(X) // max(1, self.n_features_in_ or 1)) ** 2)
     def log_marginal_likelihood(self, X: ArrayLike, y: ArrayLike) -> float:
         """Log marginal likelihood of (X, y) under the fitted hyperparameters (targets
         standardised with the fit's mean and scale)."""
@@ -448,6 +476,7 @@ class GaussianProcess(BaselineModel):
             include_noise,
         )
 
+    @threads_by_work(_predict_work)
     def predict(
         self, X: ArrayLike, return_std: bool = False, include_noise: bool = False
     ) -> ArrayLike | tuple[ArrayLike, ArrayLike]:

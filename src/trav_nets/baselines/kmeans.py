@@ -11,6 +11,7 @@ import math
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import input_work, n_elements, threads_by_work
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -219,6 +220,16 @@ class KMeans(BaselineModel):
         self.labels_: torch.Tensor | None = None
         self.inertia_path_: torch.Tensor | None = None
 
+    def _fit_work(self, X: ArrayLike) -> int:
+        """runs x clusters x samples of the seeding and the E-step (in blocks of
+        ``_CHUNK_ELEMENTS``), or the samples' elements if more."""
+        e_step = min(n_elements(X) * self.n_init * self.k, _CHUNK_ELEMENTS)
+        return max(e_step, n_elements(X))
+
+    def _predict_work(self, X: ArrayLike) -> int:
+        return n_elements(X) * self.k  # (N, k) distances over D features
+
+    @threads_by_work(_fit_work)
     def fit(
         self, X: ArrayLike, y: ArrayLike | None = None, sample_weight: ArrayLike | None = None
     ) -> KMeans:
@@ -356,16 +367,19 @@ class KMeans(BaselineModel):
         c = self.cluster_centers_.to(device=x.device, dtype=x.dtype)
         return torch.cdist(x, c) ** 2, kind
 
+    @threads_by_work(_predict_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) index of the nearest centre."""
         d, kind = self._distances(X)
         return kind.wrap(d.argmin(1))
 
+    @threads_by_work(_predict_work)
     def transform(self, X: ArrayLike) -> ArrayLike:
         """(N, k) Euclidean distances to the centres."""
         d, kind = self._distances(X)
         return kind.wrap(d.sqrt())
 
+    @threads_by_work(_predict_work)
     def score(self, X: ArrayLike, sample_weight: ArrayLike | None = None) -> float:
         """Negative (weighted) inertia of ``X`` under the fitted centres."""
         d, _ = self._distances(X)
@@ -430,6 +444,7 @@ class KMeansRegressor(BaselineModel):
         self.cluster_values_: torch.Tensor | None = None
         self.n_features_in_: int | None = None
 
+    @threads_by_work(input_work)  # the k-means inside picks its own
     def fit(
         self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None
     ) -> KMeansRegressor:
@@ -449,6 +464,7 @@ class KMeansRegressor(BaselineModel):
         self.n_features_in_ = x.shape[1]
         return self
 
+    @threads_by_work(lambda self, X: n_elements(X) * self.k)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) regressed target."""
         check_fitted(self, "cluster_centers_")

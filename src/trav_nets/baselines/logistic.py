@@ -19,6 +19,7 @@ import scipy.optimize
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import input_work, threads_by_work
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -91,6 +92,7 @@ class LogisticRegression(BaselineModel):
         self.n_features_in_: int | None = None
         self.n_iter_: int | None = None
 
+    @threads_by_work(input_work)  # (N, D) products per L-BFGS evaluation
     def fit(
         self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None
     ) -> LogisticRegression:
@@ -155,11 +157,13 @@ class LogisticRegression(BaselineModel):
         coef = self.coef_.to(x.device)
         return x @ coef.T + self.intercept_.to(x.device), kind
 
+    @threads_by_work(input_work)
     def decision_function(self, X: ArrayLike) -> ArrayLike:
         """(N,) logit of the second class (binary) or (N, K) class scores."""
         z, kind = self._decision(X)
         return kind.wrap(z[:, 0] if z.shape[1] == 1 else z)
 
+    @threads_by_work(input_work)
     def predict_proba(self, X: ArrayLike) -> ArrayLike:
         """(N, K) class probabilities, columns in ``classes_`` order."""
         z, kind = self._decision(X)
@@ -168,6 +172,7 @@ class LogisticRegression(BaselineModel):
             return kind.wrap(torch.stack([1 - p1, p1], dim=1))
         return kind.wrap(torch.softmax(z, dim=1))
 
+    @threads_by_work(input_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) predicted labels."""
         z, kind = self._decision(X)

@@ -15,6 +15,7 @@ import math
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import n_elements, threads_by_work
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -25,6 +26,11 @@ from trav_nets.baselines._validation import (
 )
 from trav_nets.baselines.io import BaselineModel
 from trav_nets.baselines.kmeans import KMeans
+
+
+def _mixture_work(model: GaussianMixture | MixtureDiscriminant, X: ArrayLike) -> int:
+    """(K, N, D): the E-step's triangular solves and the M-step's centred samples."""
+    return n_elements(X) * model.k
 
 
 def _component_log_prob(x: torch.Tensor, means: torch.Tensor, chol: torch.Tensor) -> torch.Tensor:
@@ -140,6 +146,7 @@ class GaussianMixture(BaselineModel):
         norm = torch.logsumexp(logp, dim=1)
         return float((s * norm).sum() / s.sum()), torch.exp(logp - norm[:, None])
 
+    @threads_by_work(_mixture_work)
     def fit(
         self, X: ArrayLike, y: ArrayLike | None = None, sample_weight: ArrayLike | None = None
     ) -> GaussianMixture:
@@ -181,21 +188,25 @@ class GaussianMixture(BaselineModel):
             self.weights_.to(dev)
         ), kind
 
+    @threads_by_work(_mixture_work)
     def score_samples(self, X: ArrayLike) -> ArrayLike:
         """(N,) log density of each sample."""
         logp, kind = self._log_prob(X)
         return kind.wrap(torch.logsumexp(logp, dim=1))
 
+    @threads_by_work(_mixture_work)
     def score(self, X: ArrayLike, y: ArrayLike | None = None) -> float:
         """Mean log-likelihood per sample."""
         logp, _ = self._log_prob(X)
         return float(torch.logsumexp(logp, dim=1).mean())
 
+    @threads_by_work(_mixture_work)
     def predict_proba(self, X: ArrayLike) -> ArrayLike:
         """(N, k) component responsibilities."""
         logp, kind = self._log_prob(X)
         return kind.wrap(torch.softmax(logp, dim=1))
 
+    @threads_by_work(_mixture_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) most responsible component."""
         logp, kind = self._log_prob(X)
@@ -280,6 +291,7 @@ class MixtureDiscriminant(BaselineModel):
             self.k, self.max_iter, self.tol, self.reg_covar, self.n_init, self.seed
         )
 
+    @threads_by_work(_mixture_work)
     def fit(
         self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None
     ) -> MixtureDiscriminant:
@@ -323,12 +335,14 @@ class MixtureDiscriminant(BaselineModel):
         lp0 = torch.as_tensor(self.mixture0_.score_samples(x))
         return lp1 - lp0
 
+    @threads_by_work(_mixture_work)
     def decision_function(self, X: ArrayLike) -> ArrayLike:
         """(N,) ``log p1(v) - log p0(v) - threshold_``: positive means class 1."""
         check_fitted(self, "mixture0_")
         x, kind = as_matrix(X, "X", dtype=torch.float64, n_features=self.n_features_in_)
         return kind.wrap(self._ratio(x) - self.threshold_)
 
+    @threads_by_work(_mixture_work)
     def predict_proba(self, X: ArrayLike) -> ArrayLike:
         """(N, 2) ``[1 - p, p]`` with ``p = sigmoid(decision_function)``: the ratio rule as a
         probability (the Bayes posterior when ``threshold_`` is the log prior ratio)."""
@@ -337,6 +351,7 @@ class MixtureDiscriminant(BaselineModel):
         p = torch.sigmoid(self._ratio(x) - self.threshold_)
         return kind.wrap(torch.stack([1 - p, p], dim=1))
 
+    @threads_by_work(_mixture_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) 1 where the sample looks like T1 (non-traversable), else 0."""
         check_fitted(self, "mixture0_")

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from trav_nets.baselines._threads import input_work, n_elements, threads_by_work
 from trav_nets.baselines._validation import (
     ArrayLike,
     as_matrix,
@@ -105,6 +106,11 @@ class OnlineClusters(BaselineModel):
         self.labels_: torch.Tensor | None = None
         self.n_features_in_: int | None = None
 
+    def _predict_work(self, X: ArrayLike) -> int:
+        """(N, M, D): distances of every sample to every cluster."""
+        m = 0 if self.cluster_centers_ is None else self.cluster_centers_.shape[0]
+        return n_elements(X) * m
+
     def _dist(self, x: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
         if self.distance == "chi2":
             return chi2_distance(x, centres, self.w_v, self.n_visual)
@@ -125,6 +131,7 @@ class OnlineClusters(BaselineModel):
         self.n_features_in_ = None
         return self.partial_fit(X, sample_weight=sample_weight)
 
+    @threads_by_work(input_work)  # the loop over samples is numpy
     def partial_fit(
         self, X: ArrayLike, y: ArrayLike | None = None, sample_weight: ArrayLike | None = None
     ) -> OnlineClusters:
@@ -213,12 +220,14 @@ class OnlineClusters(BaselineModel):
                 n_c += 1
         return buf[:n_c].copy(), cnt[:n_c].copy()
 
+    @threads_by_work(_predict_work)
     def predict(self, X: ArrayLike) -> ArrayLike:
         """(N,) nearest existing cluster (no cluster is created or moved)."""
         check_fitted(self, "cluster_centers_")
         x, kind = self._check(X)
         return kind.wrap(self._dist(x, self.cluster_centers_.to(x.device)).argmin(1))
 
+    @threads_by_work(_predict_work)
     def transform(self, X: ArrayLike) -> ArrayLike:
         """(N, M) distances to the cluster means."""
         check_fitted(self, "cluster_centers_")
