@@ -14,15 +14,17 @@ Each time is the best of ``--repeats`` runs. ``--threads 0`` (default) leaves bo
 libraries at their defaults (torch: one intra-op thread per core, then whatever
 trav_nets.baselines picks for the work size; scikit-learn: its OpenMP/BLAS defaults);
 ``--threads N`` caps both (torch.set_num_threads and threadpoolctl). ``--load loaded``
-runs every case while a competing busy process (started and stopped here, one pure-Python
-spin loop, at most ``--load-max-s`` seconds) holds one core; ``both`` (default) runs every
-case quiet and then loaded. Prints a timing table (our time, sklearn's, ratio, quiet and
+runs every timed call while a competing busy process (started and stopped here around
+the call, one pure-Python spin loop, at most ``--load-max-s`` seconds) holds one core;
+``both`` (default) alternates quiet and loaded calls, so that both see the same
+background. Prints a timing table (our time, sklearn's, ratio, quiet and
 loaded side by side, with the threads each fit kept busy) and a quality table.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing as mp
 import os
 import time
@@ -42,6 +44,10 @@ class Timing(float):
     threads: str = "?"
 
 
+MODES = ["quiet"]  # set by main(): the conditions every timed call is repeated under
+LOAD_MAX_S = 1800.0
+
+
 def _thread_cpu_s() -> dict[int, float]:
     """CPU seconds (user + system) of every thread of this process, by thread id (Linux)."""
     tick = os.sysconf("SC_CLK_TCK")
@@ -55,21 +61,34 @@ def _thread_cpu_s() -> dict[int, float]:
     return out
 
 
-def best_time(fn: Callable[[], object], repeats: int) -> tuple[Timing, object]:
-    """Best of ``repeats`` calls, and the threads that were busy at least 20% of the time."""
-    best, out = float("inf"), None
+def best_time(fn: Callable[[], object], repeats: int) -> tuple[dict[str, Timing], object]:
+    """Best of ``repeats`` calls in every mode of ``MODES``, the modes interleaved (quiet
+    call, loaded call, quiet call, ...) so that both see the same background load; with
+    each, the threads of this process busy at least 20% of that mode's timed calls."""
     have_proc = Path("/proc/self/task").is_dir()
-    cpu0, wall0 = (_thread_cpu_s() if have_proc else {}), time.perf_counter()
+    best = dict.fromkeys(MODES, float("inf"))
+    wall = dict.fromkeys(MODES, 0.0)
+    busy: dict[str, dict[int, float]] = {m: {} for m in MODES}
+    out = None
     for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    timing = Timing(best)
-    if have_proc:
-        wall = time.perf_counter() - wall0
-        busy = [c - cpu0.get(tid, 0.0) for tid, c in _thread_cpu_s().items()]
-        timing.threads = str(max(1, sum(b >= 0.2 * wall for b in busy)))
-    return timing, out
+        for mode in MODES:
+            with BusyProcess(LOAD_MAX_S) if mode == "loaded" else contextlib.nullcontext():
+                cpu0 = _thread_cpu_s() if have_proc else {}
+                t = time.perf_counter()
+                out = fn()
+                dt = time.perf_counter() - t
+                cpu1 = _thread_cpu_s() if have_proc else {}
+            best[mode] = min(best[mode], dt)
+            wall[mode] += dt
+            for tid, c in cpu1.items():
+                busy[mode][tid] = busy[mode].get(tid, 0.0) + c - cpu0.get(tid, 0.0)
+    times = {}
+    for mode in MODES:
+        times[mode] = Timing(best[mode])
+        if have_proc:
+            n = sum(b >= 0.2 * wall[mode] for b in busy[mode].values())
+            times[mode].threads = str(max(1, n))
+    return times, out
 
 
 def _spin(stop: mp.synchronize.Event, deadline: float) -> None:
@@ -90,7 +109,7 @@ class BusyProcess:
         self.stop = mp.Event()
         self.proc = mp.Process(target=_spin, args=(self.stop, time.monotonic() + self.max_s))
         self.proc.start()
-        time.sleep(0.5)  # let the scheduler see it before the first timing
+        time.sleep(0.2)  # let it start spinning before the timed call
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -213,7 +232,7 @@ def bench_gp(repeats: int, all_starts: bool = False) -> list[tuple]:
             (
                 f"GP sparse (SGPR, M={m}) vs exact, same data",
                 t_sp,
-                float("nan"),
+                {},
                 f"RMSE {rmse_sp:.4f}; |mean-exact| rms {diff:.4f}, max|std diff| {np.abs(s_sp - s_ex).max():.4f}",
                 "-",
             )
@@ -269,6 +288,10 @@ def run_benches(names: list[str], args: argparse.Namespace) -> list[tuple]:
     return rows
 
 
+def _in(times: dict[str, Timing], mode: str) -> float:
+    return times.get(mode, float("nan"))
+
+
 def _secs(t: float) -> str:
     return f"{t:8.3f}" if np.isfinite(t) else f"{'-':>8s}"
 
@@ -281,34 +304,32 @@ def _threads(t: float) -> str:
     return getattr(t, "threads", "-") if np.isfinite(t) else "-"
 
 
-def print_tables(modes: dict[str, list[tuple]]) -> None:
+def print_tables(rows: list[tuple], names: list[str]) -> None:
     """Times side by side for every mode (quiet, loaded), then the quality figures."""
-    names = list(modes)
     head = f"| {'case':48s} |"
     for m in names:
         head += f" {m} ours s (thr) | sklearn s (thr) | {'ratio':>6s} |"
     if len(names) == 2:
-        head += " ours loaded/quiet | sklearn loaded/quiet |"
+        head += f" ours {names[1]}/{names[0]} | sklearn {names[1]}/{names[0]} |"
     print(head)
     print("|" + "|".join("-" * len(c) for c in head.split("|")[1:-1]) + "|")
-    for i, (case, *_) in enumerate(modes[names[0]]):
+    for case, t_us, t_sk, _, _ in rows:
         line = f"| {case:48s} |"
         for m in names:
-            _, t_us, t_sk, _, _ = modes[m][i]
-            us = f"{_secs(t_us)} ({_threads(t_us)})"
-            sk = f"{_secs(t_sk)} ({_threads(t_sk)})"
-            line += f" {us:>{len(m) + 13}s} | {sk:>15s} | {_ratio(t_us, t_sk)} |"
+            us = f"{_secs(_in(t_us, m))} ({_threads(_in(t_us, m))})"
+            sk = f"{_secs(_in(t_sk, m))} ({_threads(_in(t_sk, m))})"
+            line += f" {us:>{len(m) + 13}s} | {sk:>15s} | {_ratio(_in(t_us, m), _in(t_sk, m))} |"
         if len(names) == 2:
-            (_, q_us, q_sk, _, _), (_, l_us, l_sk, _, _) = modes[names[0]][i], modes[names[1]][i]
-            line += f" {_ratio(l_us, q_us):>17s} | {_ratio(l_sk, q_sk):>20s} |"
+            slow_us = _ratio(_in(t_us, names[1]), _in(t_us, names[0]))
+            slow_sk = _ratio(_in(t_sk, names[1]), _in(t_sk, names[0]))
+            line += f" {slow_us:>17s} | {slow_sk:>20s} |"
         print(line)
     print()
-    head = f"| {'case':48s} | {'mode':6s} | {'ours quality':60s} | {'sklearn quality':36s} |"
+    head = f"| {'case':48s} | {'ours quality':60s} | {'sklearn quality':36s} |"
     print(head)
     print("|" + "|".join("-" * len(c) for c in head.split("|")[1:-1]) + "|")
-    for m in names:
-        for case, _, _, q_us, q_sk in modes[m]:
-            print(f"| {case:48s} | {m:6s} | {q_us:60s} | {q_sk:36s} |")
+    for case, _, _, q_us, q_sk in rows:
+        print(f"| {case:48s} | {q_us:60s} | {q_sk:36s} |")
 
 
 def main() -> None:
@@ -330,14 +351,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.threads > 0:
         torch.set_num_threads(args.threads)
-    names = args.only.split(",")
-    modes = {}
+    global LOAD_MAX_S
+    LOAD_MAX_S = args.load_max_s
+    MODES[:] = ["quiet", "loaded"] if args.load == "both" else [args.load]
     with threadpool_limits(args.threads if args.threads > 0 else None):
-        if args.load in ("both", "quiet"):
-            modes["quiet"] = run_benches(names, args)
-        if args.load in ("both", "loaded"):
-            with BusyProcess(args.load_max_s):
-                modes["loaded"] = run_benches(names, args)
+        rows = run_benches(args.only.split(","), args)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"\nthreads={args.threads or 'default'} (torch.get_num_threads()={torch.get_num_threads()}, "
@@ -345,7 +363,7 @@ def main() -> None:
         f"load_avg_1min={load:.2f} torch={torch.__version__}; "
         "(thr) = threads of this process busy >= 20% of the timed calls"
     )
-    print_tables(modes)
+    print_tables(rows, MODES)
 
 
 if __name__ == "__main__":
