@@ -6,10 +6,13 @@ oriented traversability maps into its run directory. ``heightmap=<png>`` is shor
 """
 
 import sys
+from pathlib import Path
 
 import hydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from trav_nets.configs import reject_added_keys
 from trav_nets.run import evaluate
 from trav_nets.run.cli import report_errors
 
@@ -20,9 +23,13 @@ def _shorthand(argv: list[str]) -> list[str]:
     ]
 
 
+CONF_DIR = Path(__file__).resolve().parent / "conf"
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     with report_errors("evaluate.py"):
+        reject_added_keys(HydraConfig.get().overrides.task, CONF_DIR, "evaluate")
         results = evaluate(cfg)
         tests = {k: v for k, v in results.items() if k.startswith("test/")}
         for k, v in sorted(tests.items()):

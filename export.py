@@ -4,16 +4,23 @@ Writes <name>.ts (TorchScript) and <name>.pt2 (torch.export), each with meta.jso
 after checking that they reproduce the eager model (max abs difference <= tolerance).
 """
 
+from pathlib import Path
+
 import hydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from trav_nets.configs import reject_added_keys
 from trav_nets.run import export_checkpoint
 from trav_nets.run.cli import report_errors
+
+CONF_DIR = Path(__file__).resolve().parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="export")
 def main(cfg: DictConfig) -> None:
     with report_errors("export.py"):
+        reject_added_keys(HydraConfig.get().overrides.task, CONF_DIR, "export")
         report = export_checkpoint(cfg)
         for fmt, path in report["paths"].items():
             d = report["max_abs_diff"].get(fmt)

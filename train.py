@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 
 import hydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from trav_nets.configs import reject_added_keys
 from trav_nets.run import print_summary, resumed_run_dir, train
 from trav_nets.run.cli import report_errors
 
@@ -22,9 +24,13 @@ def _resume_in_place(argv: list[str]) -> list[str]:
     return [*argv, f"hydra.run.dir={resumed_run_dir(ckpts[-1])}"]
 
 
+CONF_DIR = Path(__file__).resolve().parent / "conf"
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> None:
     with report_errors("train.py"):
+        reject_added_keys(HydraConfig.get().overrides.task, CONF_DIR, "train")
         results = train(cfg)
         print_summary(results, Path(cfg.paths.output_dir))
 

@@ -92,3 +92,14 @@ def test_export_py_names_a_truncated_checkpoint(tmp_path):
         f"export.py: ckpt_path={ckpt}: not a readable checkpoint"
     )
     assert "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize(
+    "script,args", [("train.py", []), ("evaluate.py", []), ("export.py", ["ckpt_path=x.ckpt"])]
+)
+def test_an_added_unknown_key_is_an_error_in_every_entry_point(script, args, tmp_path):
+    res = _run(script, "+epochz=3", *args, f"paths.root_dir={tmp_path}", cwd=tmp_path)
+    assert res.returncode == 2
+    line = _error_line(res.stderr, script)
+    assert "'epochz' is not a key of" in line and "valid top-level keys" in line
+    assert "Traceback" not in res.stderr
