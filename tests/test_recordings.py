@@ -389,12 +389,13 @@ def test_missing_frame(rec_path: Path):
 def test_unreadable_frame(rec_path: Path):
     (rec_path / "frames" / "depth" / "000001.png").write_bytes(b"not an image")
     _expect_invalid(rec_path, r"frame 1: depth file frames/depth/000001.png unreadable")
-    # a file with a valid signature but truncated data is caught by the full check and on access
+    # a file with a valid signature but nothing after it is caught by the header check too
     (rec_path / "frames" / "depth" / "000001.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\0" * 20)
-    assert validate_recording(rec_path, decode_frames=False, raise_on_error=False) == []
-    problems = validate_recording(rec_path, decode_frames=True, raise_on_error=False)
-    assert len(problems) == 1 and "depth file" in problems[0] and "unreadable" in problems[0]
-    rec = open_recording(rec_path)
+    for decode in (False, True):
+        problems = validate_recording(rec_path, decode_frames=decode, raise_on_error=False)
+        assert len(problems) == 1 and "frame 1: depth file" in problems[0], problems
+        assert "unreadable (not a complete png16_mm file: no IHDR chunk" in problems[0]
+    rec = open_recording(rec_path, validate=False)  # read anyway: the frame names its file
     with pytest.raises(
         RecordingError, match=r"recording 'r0000': frame 1: depth file .*000001.png is unreadable"
     ):
@@ -413,8 +414,8 @@ def test_frame_dtype_and_shape_mismatch(rec_path: Path):
     problems = validate_recording(rec_path, raise_on_error=False)
     assert len(problems) == 1
     assert (
-        "frame 0: recording 'r0000': depth file" in problems[0]
-        and "expected (H, W) uint16" in problems[0]
+        "frame 0: depth file frames/depth/000000.png holds 8-bit grey pixels, recording.json "
+        "frames.depth.format 'png16_mm' needs 16-bit grey" in problems[0]
     )
     assert (
         "frame 3: rgb file frames/rgb/000003.png is 32x25, calibration camera is 32x24"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -34,6 +35,7 @@ from trav_nets.recordings.format import (
     write_stream_csv,
     write_text,
 )
+from trav_nets.recordings.headers import EXPECTED_PIXELS, FrameHeaderError, read_frame_header
 
 
 class StreamCache(Protocol):
@@ -45,11 +47,6 @@ class StreamCache(Protocol):
     def _cache_stream(self, name: str, data: np.ndarray) -> Any: ...
 
 
-_SIGNATURES = {
-    "png": b"\x89PNG\r\n\x1a\n",
-    "jpg": b"\xff\xd8\xff",
-    "npy": b"\x93NUMPY",
-}
 _RECORDING_KEYS = ("name", "source", "robot", "streams", "frames", "segments", "outcome")
 
 
@@ -74,7 +71,7 @@ def bad_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def _check_stream(
-    label: str, name: str, info: Any, path: Path, problems: list[str]
+    label: str, name: str, info: Any, path: Path, problems: list[str], repaired: bool = False
 ) -> np.ndarray | None:
     """Append the stream's problems; return its (N, 1 + C) table when it has none."""
     n_before = len(problems)
@@ -96,7 +93,7 @@ def _check_stream(
     data = _read_stream_table(sl, info, columns, path, problems)
     if data is None:
         return None
-    _check_stream_values(sl, name, columns, data, problems)
+    _check_stream_values(sl, name, columns, data, problems, repaired)
     return data if len(problems) == n_before else None
 
 
@@ -121,12 +118,15 @@ def _read_stream_table(
 
 
 def _check_stream_values(
-    sl: str, name: str, columns: list[str], data: np.ndarray, problems: list[str]
+    sl: str, name: str, columns: list[str], data: np.ndarray, problems: list[str], repaired: bool
 ) -> None:
-    """Finite values, increasing timestamps, unit quaternions, 0/1 bumper contact."""
+    """Finite values, increasing timestamps, unit quaternions, 0/1 bumper contact.
+
+    ``repaired``: the samples a repair removes (``bad_rows``) are left out without a problem.
+    """
     t, values = data[:, 0], data[:, 1:]
     nonfinite, nonincreasing = bad_rows(t, values)
-    if nonfinite.any():
+    if nonfinite.any() and not repaired:
         rows = np.flatnonzero(nonfinite)
         cols = [
             c for c, bad in zip(["t", *columns], ~np.all(np.isfinite(data[rows]), axis=0)) if bad
@@ -134,7 +134,7 @@ def _check_stream_values(
         problems.append(
             f"{sl}: {rows.size} sample(s) with NaN/inf values (columns {cols}), first at index {rows[0]}"
         )
-    if nonincreasing.any():
+    if nonincreasing.any() and not repaired:
         rows = np.flatnonzero(nonincreasing)
         problems.append(
             f"{sl}: timestamps not increasing at {rows.size} sample(s), first at index {rows[0]}"
@@ -348,17 +348,31 @@ def _frame_files(
 def _check_frame_file(
     label: str, path: Path, n: int, kind: str, rel: str, fmt: str, decode: bool, expect_hw
 ) -> str | None:
-    """The problem with frame ``n``'s ``kind`` file (named ``rel`` in frames.csv), or None."""
+    """The problem with frame ``n``'s ``kind`` file (named ``rel`` in frames.csv), or None.
+
+    Always: the file's header and structure (``headers.read_frame_header``: complete file,
+    declared pixel format, size = calibration). With ``decode``: the full decode as well.
+    """
     f = path / "frames" / rel
     if not rel:
         return f"frame {n}: {kind} file name empty"
     if not f.is_file():
         return f"frame {n}: {kind} file frames/{rel} missing"
-    sig = _SIGNATURES["npy" if fmt == "npy_f16" else "png" if fmt == "png16_mm" else fmt]
-    with open(f, "rb") as fh:
-        head = fh.read(len(sig))
-    if head != sig:
-        return f"frame {n}: {kind} file frames/{rel} unreadable (not a {fmt} file)"
+    try:
+        header = read_frame_header(f, fmt)
+    except (FrameHeaderError, OSError) as e:
+        return f"frame {n}: {kind} file frames/{rel} unreadable (not a complete {fmt} file: {e})"
+    expected = EXPECTED_PIXELS[(kind, fmt)]
+    if header.pixel not in expected:
+        return (
+            f"frame {n}: {kind} file frames/{rel} holds {header.pixel} pixels, recording.json "
+            f"frames.{kind}.format {fmt!r} needs {' or '.join(expected)}"
+        )
+    if expect_hw[0] is not None and (header.height, header.width) != expect_hw:
+        return (
+            f"frame {n}: {kind} file frames/{rel} is {header.width}x{header.height}, "
+            f"calibration camera is {expect_hw[1]}x{expect_hw[0]}"
+        )
     if not decode:
         return None
     try:
@@ -459,7 +473,12 @@ def _read_recording_json(label: str, path: Path, problems: list[str]) -> dict | 
 
 
 def _check_streams(
-    label: str, rec_json: dict, path: Path, cache: StreamCache | None, problems: list[str]
+    label: str,
+    rec_json: dict,
+    path: Path,
+    cache: StreamCache | None,
+    problems: list[str],
+    assume_repaired: Collection[str] = (),
 ) -> None:
     streams = rec_json.get("streams", {})
     if not isinstance(streams, dict):
@@ -468,8 +487,9 @@ def _check_streams(
     if not streams:
         problems.append(f"{label}: no streams declared")
     for sname, info in streams.items():
-        data = _check_stream(label, sname, info, path, problems)
-        if data is not None and cache is not None:
+        repaired = sname in assume_repaired
+        data = _check_stream(label, sname, info, path, problems, repaired)
+        if data is not None and cache is not None and not repaired:
             cache._cache_stream(sname, data)  # open_recording(validate=True) parses once
 
 
@@ -496,6 +516,7 @@ def validate_recording(
     decode_frames: bool = True,
     name: str | None = None,
     raise_on_error: bool = True,
+    assume_repaired: Collection[str] = (),
 ) -> list[str]:
     """Check a recording against the format.
 
@@ -504,15 +525,20 @@ def validate_recording(
     declared header (the standard columns for standard names), holds numbers, is non-empty,
     has only finite values and strictly increasing timestamps (plus unit quaternions in pose and
     odometry, 0/1 bumper contact); frames.csv matches frames.count, frame times increase, every
-    frame file exists with a valid signature (and, with ``decode_frames``, decodes to the
-    calibrated size and the declared dtype); segments and outcomes; truth arrays and classes.
+    frame file exists and its header says it is a complete file of the declared format with
+    the declared pixel format and the calibrated size (``headers.read_frame_header``; with
+    ``decode_frames`` every frame is also decoded); segments and outcomes; truth arrays and
+    classes.
 
     Args:
         rec: a ``Recording`` (its parsed streams are kept in it) or a recording folder.
         decode_frames: decode every frame (slow on long recordings); otherwise frame files are
-            checked for existence and signature, and only frame 0 is decoded.
+            checked from their headers (truncation, pixel format, size), and only frame 0 is
+            decoded. Damage inside the compressed image data is found only by decoding.
         name: name used in messages (default: the folder's name).
         raise_on_error: raise RecordingError listing all problems; else return them.
+        assume_repaired: streams whose NaN/inf and non-increasing samples are not reported
+            (what ``repair_recording`` would remove): what a repair would leave wrong.
 
     Returns:
         the list of problems (empty when the recording is valid).
@@ -523,7 +549,7 @@ def validate_recording(
     problems: list[str] = []
     rec_json = _read_recording_json(label, path, problems)
     if rec_json is not None:
-        _check_streams(label, rec_json, path, cache, problems)
+        _check_streams(label, rec_json, path, cache, problems, assume_repaired)
         cal = _check_calibration(label, rec_json, path, problems)
         _check_frames(label, rec_json, cal, path, decode_frames, problems)
         _check_segments(label, rec_json, problems)
