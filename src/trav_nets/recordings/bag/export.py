@@ -33,6 +33,7 @@ from trav_nets.recordings.bag.messages import (
 )
 from trav_nets.recordings.format import TMP_PREFIX, RecordingError
 from trav_nets.recordings.reader import Recording, open_recording
+from trav_nets.recordings.targets import check_bag_target, check_output_folder, replace_path
 
 # (stamp ns, order among equal stamps, topic, message type, message factory)
 Message = tuple[int, int, str, str, Any]
@@ -57,7 +58,8 @@ def export_bag(
             "ros1" writes a ROS 1 ``.bag`` file.
         topics: topic overrides on top of the recording's robot config.
         storage: "mcap", "sqlite3" or "ros1".
-        overwrite: replace an existing output.
+        overwrite: replace an existing output, when it is a ROS bag (file or ROS 2 bag
+            folder) or an empty folder; anything else is refused (``recordings.targets``).
         compress_rgb: also PNG recordings put their image files unchanged on
             ``<rgb>/compressed`` (sensor_msgs/CompressedImage, format "png") instead of raw
             rgb8 Images, for smaller bags. JPEG recordings always do this.
@@ -69,10 +71,8 @@ def export_bag(
     if storage not in STORAGES:
         raise RecordingError(f"bag export: storage {storage!r}, expected one of {STORAGES}")
     out = Path(out)
-    if out.exists() and not overwrite:
-        raise RecordingError(
-            f"bag export: {out} already exists; pass overwrite=True (--overwrite) to replace it"
-        )
+    check_output_folder(out.parent, "bag export: output folder")
+    check_bag_target(out, "bag export", overwrite)
     out.parent.mkdir(parents=True, exist_ok=True)
     # write into a private folder next to the output, then rename: an interrupted export
     # leaves no bag at ``out``
@@ -102,9 +102,8 @@ def export_bag(
                         f"bag export: expected one .mcap file in {bag_path}, found {inner}"
                     )
                 bag_path = inner[0]
-        if out.exists():
-            shutil.rmtree(out) if out.is_dir() else out.unlink()
-        os.replace(bag_path, out)
+        check_bag_target(out, "bag export", overwrite)  # again: it may have changed meanwhile
+        replace_path(bag_path, out)
     finally:
         shutil.rmtree(tmp_dir, ignore_errors=True)
     return out

@@ -30,6 +30,7 @@ from trav_nets.recordings.bag.messages import (
     resolve_topics,
 )
 from trav_nets.recordings.format import RecordingError, check_name
+from trav_nets.recordings.targets import check_output_folder, check_recording_target
 from trav_nets.recordings.writer import RecordingWriter
 
 
@@ -147,7 +148,8 @@ def import_bag(
         robot: robot config (``topics``, ``frames``, ``wheel_joints`` and the description).
         name: recording name (default: the bag's metadata name, else the bag's file stem).
         topics: topic overrides.
-        overwrite: replace an existing recording.
+        overwrite: replace an existing recording (only a recording folder written by
+            trav_nets, never another folder: ``recordings.targets``).
         repair: remove NaN/inf and non-increasing samples (counted) instead of failing.
         max_removed_fraction: limit for ``repair``.
         depth_tolerance_s: a depth image pairs with the rgb image nearest in time within this.
@@ -164,13 +166,24 @@ def import_bag(
     from rosbags.typesys import Stores, get_typestore  # deferred: as above
 
     bag = Path(bag)
+    expected = "expected a ROS 1 .bag file, a ROS 2 bag folder, or a .mcap / .db3 file"
     if not bag.exists():
         raise RecordingError(f"bag {str(bag)!r}: not found")
+    if bag.is_dir() and not (bag / "metadata.yaml").is_file():
+        raise RecordingError(
+            f"bag {str(bag)!r}: a folder without metadata.yaml, not a ROS 2 bag folder ({expected})"
+        )
+    check_output_folder(out_dir, "bag import: OUT_DIR")
+    if name is not None:  # else the name comes from the bag, checked once it is read
+        target = Path(out_dir) / check_name(name)
+        check_recording_target(target, f"bag {str(bag)!r}: recording {name!r}", overwrite)
     try:
         reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except (AnyReaderError, OSError, ValueError, KeyError) as e:
-        raise RecordingError(f"bag {str(bag)!r}: cannot be read as a ROS 1/ROS 2 bag: {e}") from e
+        raise RecordingError(
+            f"bag {str(bag)!r}: cannot be read as a ROS 1/ROS 2 bag ({expected}): {e}"
+        ) from e
     try:
         job = _BagImport(reader, bag, robot, topics)
         job.select_topics()
@@ -478,9 +491,12 @@ class _BagImport:
             rgb_fmt = self.compressed_kind or "png"  # compressed bytes are kept as they are
         # None: decided by the first depth image's encoding
         depth_fmt = (frames_info.get("depth") or {}).get("format")
+        name = check_name(name or rec_meta.get("name") or self.bag.stem)
+        target = Path(check_output_folder(out_dir, "bag import: OUT_DIR")) / name
+        check_recording_target(target, f"{self.label}: recording {name!r}", overwrite)
         writer = RecordingWriter(
             out_dir,
-            check_name(name or rec_meta.get("name") or self.bag.stem),
+            name,
             robot=rec_meta.get("robot") or self.robot,
             source=rec_meta.get("source") or ("ros1_bag" if self.ros1 else "ros2_bag"),
             meta=rec_meta.get("meta") or {},
@@ -513,6 +529,8 @@ class _BagImport:
                 "format": "ros1" if self.ros1 else "ros2",
                 "notes": list(self.notes),
             }
+            # again: the target may have changed while the bag was read
+            check_recording_target(target, f"{self.label}: recording {name!r}", overwrite)
             path = writer.close_import(self.label, repair, max_removed_fraction)
         except BaseException:
             writer.abort()
