@@ -9,7 +9,7 @@ import pytest
 
 from trav_nets.__main__ import main
 from trav_nets.recordings import RecordingError, open_recording
-from trav_nets.recordings.borealtc import import_borealtc
+from trav_nets.recordings.borealtc import detect_time_unit, import_borealtc
 
 REAL = Path("/work/shared/data/borealtc")
 
@@ -130,3 +130,86 @@ def test_real_borealtc_flooring(tmp_path: Path):
     # the vertical specific force of a robot on a floor averages to about g
     assert np.mean(imu["az"]) == pytest.approx(9.81, abs=0.3)
     assert rec.meta["streams"]["motors"]["rate_hz"] == pytest.approx(6.5, rel=0.1)
+
+
+# ------------------------------------------------------------------ time units
+EPOCH_S = 1_700_000_000.0  # 2023-11-14, a wall-clock start
+
+
+def _write_run_in_unit(folder: Path, run: str, scale: float, t0_s: float = 0.0, imu_hz=100.0):
+    """imu_NN.csv (200 samples at ``imu_hz``) and pro_NN.csv (13 at 6.5 Hz) with the time
+    column written as ``(t0_s + t) / scale`` (scale 1e-9: nanoseconds, as integers when whole)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    t_imu = t0_s + np.arange(200) / imu_hz
+    t_pro = t0_s + np.arange(13) / 6.5
+
+    def stamp(t: float) -> str:
+        v = t / scale
+        return str(round(v)) if scale < 1 and abs(v - round(v)) < 1e-3 else repr(v)
+
+    rows = ["time,wx,wy,wz,ax,ay,az"] + [
+        f"{stamp(t)},0.1,0.2,0.3,-1.5,2.5,9.8" for t in t_imu.tolist()
+    ]
+    (folder / f"imu_{run}.csv").write_text("\n".join(rows) + "\n")
+    rows = ["time,curL,curR,velL,velR"] + [f"{stamp(t)},1.0,2.0,0.5,0.25" for t in t_pro.tolist()]
+    (folder / f"pro_{run}.csv").write_text("\n".join(rows) + "\n")
+    return t_imu, t_pro
+
+
+@pytest.mark.parametrize("t0_s", [0.0, EPOCH_S], ids=["from-zero", "epoch"])
+@pytest.mark.parametrize(("unit", "scale"), [("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)])
+def test_time_unit_detected_and_converted(tmp_path: Path, unit: str, scale: float, t0_s: float):
+    t_imu, t_pro = _write_run_in_unit(tmp_path / "ASPHALT", "00", scale, t0_s)
+    result = import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+    rec = open_recording(result.paths[0])
+    imu, motors = rec.stream("imu"), rec.stream("motors")
+    tol = 1e-6 if t0_s else 1e-12  # float64 resolution of an epoch time in seconds
+    assert np.allclose(imu.t, t_imu, rtol=0, atol=tol) and np.allclose(motors.t, t_pro, atol=tol)
+    assert rec.duration_s == pytest.approx(199 / 100, abs=1e-5)
+    assert rec.meta["streams"]["motors"]["rate_hz"] == pytest.approx(6.5, rel=1e-5)
+    assert rec.user_meta["time_units"] == {"imu_00.csv": unit, "pro_00.csv": unit}
+    converted = [n for n in result.notes if "converted to seconds" in n]
+    if unit == "s":
+        assert converted == []
+    else:
+        assert converted == [
+            f"ASPHALT/imu_00.csv: column 'time' is in {unit}, converted to seconds",
+            f"ASPHALT/pro_00.csv: column 'time' is in {unit}, converted to seconds",
+        ]
+
+
+def test_fast_imu_in_milliseconds_is_not_taken_for_seconds(tmp_path: Path):
+    """1 kHz in ms has a step of 1: also a plausible 1 Hz in seconds; 1 kHz is nearer 100 Hz."""
+    t_imu, _ = _write_run_in_unit(tmp_path / "ICE", "00", 1e-3, imu_hz=1000.0)
+    rec = open_recording(import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "h"}).paths[0])
+    assert np.allclose(rec.stream("imu").t, t_imu, atol=1e-12)
+    assert rec.user_meta["time_units"]["imu_00.csv"] == "ms"
+
+
+def test_detect_time_unit_prefers_a_wall_clock_reading():
+    # a 0.2 step is 5 Hz in s (nearer the 6.5 Hz nominal) or 5 kHz in ms; the start only makes
+    # sense as a Unix time in ms
+    t = EPOCH_S * 1e3 + 0.2 * np.arange(20)
+    assert detect_time_unit(t, 6.5, "f") == ("ms", pytest.approx(5000.0, rel=1e-3))
+    assert detect_time_unit(0.2 * np.arange(20), 6.5, "f") == ("s", pytest.approx(5.0))
+
+
+@pytest.mark.parametrize(
+    ("times", "message"),
+    [
+        (np.arange(200) * 1e-5, r"median time step 1e-05 gives no plausible sample rate \(1e\+05 Hz in s, 1e\+08 Hz in ms"),
+        (np.zeros(200), r"median time step 0.0 is not positive"),
+        (np.array([3.0]), r"1 finite timestamp\(s\), need 2 to detect the time unit"),
+    ],
+    ids=["100 kHz", "constant", "one sample"],
+)  # fmt: skip
+def test_implausible_times_are_refused_naming_file_and_column(tmp_path: Path, times, message):
+    folder = tmp_path / "SNOW"
+    _write_run(folder, "00")
+    rows = ["time,wx,wy,wz,ax,ay,az"] + [f"{t!r},0.1,0.2,0.3,-1.5,2.5,9.8" for t in times.tolist()]
+    (folder / "imu_00.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(
+        RecordingError, match=rf"BorealTC import: file .*SNOW/imu_00.csv: column 'time': {message}"
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})  # fmt: skip
+    assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
