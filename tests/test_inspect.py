@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -211,9 +212,37 @@ def test_cli_bag_round_trip(tmp_path: Path, capsys):
     )
 
 
-def test_module_help_lists_commands():
-    out = subprocess.run(
-        [sys.executable, "-m", "trav_nets", "--help"], capture_output=True, text=True, check=True
-    ).stdout
-    for cmd in ("bag", "import", "inspect", "validate", "repair"):
-        assert cmd in out
+# Every command and the arguments its usage must name (docs/recordings.md, "Command line").
+COMMAND_ARGUMENTS = {
+    ("bag", "export"): ["recording", "out", "--storage", "--topic", "--overwrite", "--compress-rgb"],
+    ("bag", "import"): ["bag", "out_dir", "robot=<name>", "--conf-dir", "--name", "--topic", "--overwrite", "--repair"],
+    ("import", "borealtc"): ["src_dir", "out_dir", "--overwrite", "--repair"],
+    ("inspect",): ["path", "--json", "--min-speed"],
+    ("validate",): ["path", "--decode-frames"],
+    ("repair",): ["recording", "--stream", "--max-removed-fraction", "--dry-run"],
+}  # fmt: skip
+
+
+def _help(*cmd: str) -> tuple[str, list[str]]:
+    """(usage text, the sub-commands it lists) of ``python -m trav_nets <cmd> --help``."""
+    run = subprocess.run(
+        [sys.executable, "-m", "trav_nets", *cmd, "--help"], capture_output=True, text=True
+    )
+    assert run.returncode == 0 and run.stderr == "", (cmd, run.stderr)
+    usage = run.stdout.split("\n\n")[0]
+    assert usage.startswith(" ".join(["usage: python -m trav_nets", *cmd])), usage
+    listed = re.search(r"\{([a-z,]+)\}", usage)
+    return usage, listed.group(1).split(",") if listed else []
+
+
+def test_module_help_lists_commands_that_run():
+    _, top = _help()
+    assert top == list(dict.fromkeys(c[0] for c in COMMAND_ARGUMENTS))
+    for group in ("bag", "import"):
+        _, subs = _help(group)
+        assert subs == [c[1] for c in COMMAND_ARGUMENTS if c[0] == group]
+    for cmd, arguments in COMMAND_ARGUMENTS.items():
+        usage, _ = _help(*cmd)
+        words = set(re.findall(r"[\w=<>-]+", usage.replace("[", " ").replace("]", " ")))
+        missing = [a for a in arguments if a not in words]
+        assert not missing, (cmd, missing, usage)

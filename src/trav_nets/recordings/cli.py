@@ -1,5 +1,10 @@
 """Command-line commands for recordings: ``bag export|import``, ``import borealtc``, ``inspect``,
-``validate``, ``repair``. Registered by ``trav_nets.__main__``."""
+``validate``, ``repair``. Registered by ``trav_nets.__main__``.
+
+A bad input (a missing path, a file where a folder is expected, a folder that is not a bag or
+not a recording, an unknown robot) prints one line ``trav_nets <command>: <message>`` naming
+the argument or file, and exits with status 2; a list of problems follows on indented lines.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ from pathlib import Path
 
 from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config
 from trav_nets.recordings.borealtc import import_borealtc
-from trav_nets.recordings.format import RecordingError
+from trav_nets.recordings.format import RECORDING_JSON, RecordingError
 from trav_nets.recordings.reader import list_recordings
 from trav_nets.recordings.summary import format_summary, inspect_path
 from trav_nets.recordings.validate import repair_recording, validate_recording
@@ -128,7 +133,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     rep.set_defaults(func=_repair)
 
 
+def _folder_arg(path: Path, what: str) -> Path:
+    """``path`` if it is an existing folder, else RecordingError naming the argument ``what``."""
+    if not path.exists():
+        raise RecordingError(f"{what} {str(path)!r} does not exist")
+    if not path.is_dir():
+        raise RecordingError(f"{what} {str(path)!r} is a file, expected a folder")
+    return path
+
+
+def _recording_arg(path: Path, what: str = "RECORDING") -> Path:
+    """``path`` if it is a recording folder (it has recording.json), else RecordingError."""
+    _folder_arg(path, what)
+    if not (path / RECORDING_JSON).is_file():
+        raise RecordingError(
+            f"{what} {str(path)!r} is a folder without {RECORDING_JSON}, not a recording"
+        )
+    return path
+
+
 def _bag_export(args: argparse.Namespace) -> int:
+    _recording_arg(args.recording)
     out = export_bag(
         args.recording,
         args.out,
@@ -161,6 +186,7 @@ def _bag_import(args: argparse.Namespace) -> int:
 
 
 def _import_borealtc(args: argparse.Namespace) -> int:
+    _folder_arg(args.src_dir, "SRC_DIR")
     result = import_borealtc(
         args.src_dir,
         args.out_dir,
@@ -179,6 +205,7 @@ def _import_borealtc(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    _folder_arg(args.path, "PATH")
     summaries, stray = inspect_path(args.path, min_speed_m_s=args.min_speed)
     for s in stray:
         print(f"warning: {s}", file=sys.stderr)
@@ -190,8 +217,11 @@ def _inspect(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    _folder_arg(args.path, "PATH")
     stray: list[str] = []
     paths = list_recordings(args.path, stray)
+    if not paths and not stray:
+        raise RecordingError(f"{args.path}: no recordings found")
     bad = len(stray)
     for s in stray:
         print(f"INVALID {s}")
@@ -206,6 +236,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _repair(args: argparse.Namespace) -> int:
+    _recording_arg(args.recording)
     report = repair_recording(
         args.recording, args.stream, args.max_removed_fraction, dry_run=args.dry_run
     )
@@ -216,13 +247,41 @@ def _repair(args: argparse.Namespace) -> int:
         )
     if not report:
         print("nothing to repair")
+    # what the repair does not fix (missing files, bad frames, calibration, ...) is still wrong
+    remaining = validate_recording(
+        args.recording,
+        decode_frames=False,
+        raise_on_error=False,
+        assume_repaired=list(report) if args.dry_run else (),
+    )
+    if remaining:
+        state = "would remain" if args.dry_run else "remain"
+        print(f"{len(remaining)} problem(s) {state} that repair does not fix:")
+        for pr in remaining:
+            print(f"  {pr}")
+        return 1
     return 0
 
 
+def command_name(args: argparse.Namespace) -> str:
+    """The command as typed: "bag export", "import borealtc", "validate", ..."""
+    parts = [args.command]
+    for sub in ("bag_command", "import_command"):
+        if getattr(args, sub, None):
+            parts.append(getattr(args, sub))
+    return " ".join(parts)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run a parsed command, turning RecordingError into a message and exit status 2."""
+    """Run a parsed command; a RecordingError or OSError becomes one line
+    ``trav_nets <command>: <message>`` on stderr and exit status 2."""
     try:
         return args.func(args)
     except RecordingError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        message = str(e)
+    except OSError as e:  # a file system error that no check above anticipated
+        message = f"{e.strerror or e}: {e.filename}" if e.filename else str(e)
+    cmd = command_name(args)
+    message = message.removeprefix(f"{cmd}: ")  # the library's own label of the command
+    print(f"trav_nets {cmd}: {message}", file=sys.stderr)
+    return 2

@@ -451,8 +451,12 @@ def list_recordings(folder: str | Path, problems: list[str] | None = None) -> li
     a list is given, else a warning is emitted.
     """
     folder = Path(folder)
+    if not folder.exists():
+        raise RecordingError(f"{folder}: does not exist")
     if not folder.is_dir():
-        raise RecordingError(f"{folder}: not a folder")
+        raise RecordingError(
+            f"{folder}: is a file, expected a recording folder or a folder of recordings"
+        )
     if (folder / RECORDING_JSON).is_file():
         return [folder]
     paths = []
