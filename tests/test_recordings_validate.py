@@ -46,16 +46,15 @@ def test_png_header_finds_truncation_and_damage(tmp_path: Path):
     f = tmp_path / "a.png"
     cv2.imwrite(str(f), np.random.default_rng(1).integers(0, 255, (40, 50, 3), np.uint8))
     good = f.read_bytes()
+    not_iend = r"truncated or damaged: the last 12 of its {} bytes are not an IEND chunk"
     cases = {
-        "cut in the image data": (good[: len(good) // 2], r"truncated: chunk IDAT at byte 33"),
-        "IEND cut off": (good[:-12], r"truncated: ends at byte \d+ inside the chunk chain"),
-        "bytes appended": (good + b"\0", r"1 byte\(s\) after the IEND chunk"),
+        "cut in the image data": (good[: len(good) // 2], not_iend.format(len(good) // 2)),
+        "IEND cut off": (good[:-12], not_iend.format(len(good) - 12)),
+        "bytes appended": (good + b"\0", not_iend.format(len(good) + 1)),
         "IHDR damaged": (good[:20] + b"\xff" + good[21:], r"IHDR chunk damaged \(CRC mismatch\)"),
         "no signature": (b"GIF89a" + good[6:], r"no PNG signature"),
-        "shuffled after IHDR": (
-            _shuffled(good, 33, len(good)),
-            r"damaged: no PNG chunk at byte 33",
-        ),
+        "shuffled after IHDR": (_shuffled(good, 33, len(good)), not_iend.format(len(good))),
+        "only headers": (good[:33] + good[-12:], r"truncated: 45 bytes, no room for image data"),
     }
     for what, (data, message) in cases.items():
         f.write_bytes(data)

@@ -4,20 +4,21 @@
 without decoding it, and raises ``FrameHeaderError`` (saying what is wrong) when the file is
 not a complete file of its format:
 
-- PNG (``png``, ``png16_mm``): the signature, the IHDR chunk (its CRC included) and the chain
-  of chunk headers from IHDR to IEND, which must end exactly at the end of the file. Catches
-  truncation anywhere, bytes appended, a damaged signature/IHDR, and damage that breaks a
-  chunk's length or type field. Not caught: damage inside the compressed IDAT data (the
-  chunk CRCs over the data are not computed, that would read every byte); the full decode
-  (``validate --decode-frames``) catches it.
+- PNG (``png``, ``png16_mm``): the signature, the IHDR chunk (its CRC included: size, bit
+  depth, colour type) and an IEND chunk as the file's last 12 bytes. Catches truncation
+  anywhere, bytes appended, a damaged signature or IHDR, and shuffled bytes unless the first
+  33 and the last 12 survive. Not caught: damage between them that keeps the file's length
+  and ends (inside the compressed IDAT data, say); the full decode (``validate
+  --decode-frames``) catches it. Following the chunk chain would catch damaged chunk headers
+  too, but costs 8 times as much (one read per 8 KiB chunk) for little more.
 - JPEG (``jpg``): the SOI marker, the marker segments up to the frame header (SOFn: size,
   precision, components) and the EOI marker as the file's last two bytes. Damage inside the
   entropy-coded data is left to the full decode.
 - NPY (``npy_f16``): the magic, the header (dtype, shape) and a file length equal to header
   plus ``height * width * itemsize`` bytes.
 
-Each check reads a few small pieces of the file (a PNG: 8 bytes per chunk, about one chunk per
-8 KiB of image data), never the pixel data.
+Each check reads two or three small pieces of the file (a PNG: the first 33 bytes and the last
+12), never the pixel data.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ JPEG_SOI = b"\xff\xd8"
 JPEG_EOI = b"\xff\xd9"
 NPY_MAGIC = b"\x93NUMPY"
 _PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+_PNG_MIN_SIZE = 33 + 12 + 12 + 8  # signature and IHDR, an IDAT with a minimal zlib stream, IEND
 _PNG_COLOUR = {0: "grey", 2: "RGB", 3: "palette", 4: "grey+alpha", 6: "RGBA"}
 # SOFn markers (C4 DHT, C8 JPG and CC DAC are not frame headers)
 _JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
@@ -95,39 +97,14 @@ def _png_header(fd: int, size: int) -> FrameHeader:
     width, height, bit_depth, colour = struct.unpack(">IIBB", head[16:26])
     if width == 0 or height == 0:
         raise FrameHeaderError(f"IHDR size {width}x{height}")
-    _png_chunk_chain(fd, size, 33)
+    if size < _PNG_MIN_SIZE:
+        raise FrameHeaderError(f"truncated: {size} bytes, no room for image data")
+    if os.pread(fd, 12, size - 12) != _PNG_IEND:
+        raise FrameHeaderError(
+            f"truncated or damaged: the last 12 of its {size} bytes are not an IEND chunk"
+        )
     name = _PNG_COLOUR.get(colour, f"colour type {colour}")
     return FrameHeader(width, height, f"{bit_depth}-bit {name}")
-
-
-def _png_chunk_chain(fd: int, size: int, off: int) -> None:
-    """Follow the chunk headers from byte ``off``: at least one IDAT, then IEND ending
-    exactly at the end of the file."""
-    idat = 0
-    while True:
-        chunk = os.pread(fd, 8, off)
-        if len(chunk) < 8:
-            raise FrameHeaderError(
-                f"truncated: ends at byte {size} inside the chunk chain, no IEND chunk"
-            )
-        length, kind = struct.unpack(">I4s", chunk)
-        if not kind.isalpha():
-            raise FrameHeaderError(f"damaged: no PNG chunk at byte {off} (type {kind!r})")
-        end = off + 12 + length
-        if end > size:
-            raise FrameHeaderError(
-                f"truncated: chunk {kind.decode()} at byte {off} needs {end} bytes, the file has {size}"
-            )
-        if kind == b"IEND":
-            break
-        idat += kind == b"IDAT"
-        off = end
-    if os.pread(fd, 12, off) != _PNG_IEND:
-        raise FrameHeaderError(f"damaged IEND chunk at byte {off}")
-    if end != size:
-        raise FrameHeaderError(f"{size - end} byte(s) after the IEND chunk")
-    if not idat:
-        raise FrameHeaderError("no IDAT chunk (no image data)")
 
 
 def _jpeg_header(fd: int, size: int) -> FrameHeader:
