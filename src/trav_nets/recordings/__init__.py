@@ -6,7 +6,10 @@
 - ``reader``: ``open_recording`` -> ``Recording`` (lazy streams and frames, poses, truth),
   ``list_recordings``, ``diff_recordings``.
 - ``validate``: ``validate_recording`` (errors name recording, stream or file, and problem)
-  and ``repair_recording`` (explicit removal of bad samples, with counts).
+  and ``repair_recording`` (explicit removal of bad samples, with counts); ``headers``: the
+  cheap checks of frame files from their headers (truncation, pixel format, size).
+- ``targets``: what ``overwrite`` may replace (only recordings and bags of ours), and the
+  swap that keeps the old data until the new one is in place.
 - ``stats``: pure functions for gravity-removed vertical acceleration per terrain class.
 - ``bag``: ROS bag export (MCAP, sqlite3, ROS 1) and import with rosbags (``bag.messages``,
   ``bag.export``, ``bag.importer``).
