@@ -124,6 +124,9 @@ def test_real_borealtc_flooring(tmp_path: Path):
     ]
     rec = open_recording(result.paths[0])
     assert rec.robot["name"] == "husky" and rec.user_meta["terrain"] == "FLOORING"
+    # the published CSVs are in seconds: detected so, nothing converted
+    assert set(rec.user_meta["time_units"].values()) == {"s"}
+    assert not [n for n in result.notes if "converted to seconds" in n]
     imu = rec.stream("imu")
     rate = (len(imu) - 1) / imu.duration_s
     assert rate == pytest.approx(100.0, rel=0.02)
