@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from helpers import DATA, ROOT, compose_config
 from trav_nets.recordings import list_recordings
 from trav_nets.run import train
-from trav_nets.run.train import check_trainer_config
+from trav_nets.run.train import check_trainer_config, resumed_run_dir
 
 
 def _error_line(stderr: str, prog: str) -> str:
@@ -45,7 +45,7 @@ def test_epoch_limits_without_a_length_are_refused(limits, message):
     check_trainer_config(OmegaConf.create({"max_epochs": -1, "max_steps": 100}))
 
 
-def test_worlds_without_straight_segments_name_the_folder_and_drivers(
+def test_recordings_without_straight_segments_name_the_folder_and_drivers(
     tiny_recordings, tiny_data_overrides, tmp_path
 ):
     recs = tmp_path / "goal_seeking_only"
@@ -103,3 +103,13 @@ def test_an_added_unknown_key_is_an_error_in_every_entry_point(script, args, tmp
     line = _error_line(res.stderr, script)
     assert "'epochz' is not a key of" in line and "valid top-level keys" in line
     assert "Traceback" not in res.stderr
+
+
+def test_resuming_from_a_checkpoint_outside_a_run_directory_is_refused(tmp_path):
+    stray = tmp_path / "somewhere" / "last.ckpt"
+    stray.parent.mkdir()
+    stray.write_bytes(b"not needed")
+    with pytest.raises(FileNotFoundError, match=r"not in <run directory>/checkpoints/"):
+        resumed_run_dir(stray)
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        resumed_run_dir(tmp_path / "missing.ckpt")

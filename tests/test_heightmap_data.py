@@ -105,7 +105,7 @@ def make_dm(tiny_recordings, tmp_path, **kw):
     return HeightmapTraversalDataModule(**args)
 
 
-def test_datamodule_splits_by_recording_cache_and_balance(tiny_recordings, tmp_path):
+def test_datamodule_splits_by_world_cache_and_balance(tiny_recordings, tmp_path):
     dm = make_dm(tiny_recordings, tmp_path)
     dm.prepare_data()
     dm.setup("fit")
@@ -247,7 +247,7 @@ def test_a_folder_that_is_not_the_default_is_never_filled_with_simulated_data(tm
     assert not folder.exists() or not any(folder.iterdir())
 
 
-def test_worlds_are_simulated_into_the_default_folder_or_when_asked(tmp_path):
+def test_recordings_are_simulated_into_the_default_folder_or_when_asked(tmp_path):
     default = tmp_path / "default"
     _kinematic_dm(default, default_recordings_dir=str(default)).prepare_data()
     assert len(list_recordings(default)) == 1

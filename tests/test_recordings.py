@@ -195,6 +195,16 @@ def test_interrupted_writer_not_accepted(tmp_path: Path):
     assert not tmp.exists()
 
 
+def test_writer_overwrite_never_replaces_a_folder_that_is_not_a_recording(tmp_path: Path):
+    folder = tmp_path / "r1"
+    (folder / "chapters").mkdir(parents=True)
+    (folder / "thesis.tex").write_text("\\chapter{Terrain}")
+    with pytest.raises(RecordingError, match=r"refusing to replace .*thesis\.tex"):
+        RecordingWriter(tmp_path, "r1", robot=TEST_ROBOT, overwrite=True)
+    assert (folder / "thesis.tex").read_text() == "\\chapter{Terrain}"
+    assert (folder / "chapters").is_dir()
+
+
 def test_refuses_overwrite_then_replaces(tmp_path: Path):
     path = make_recording(tmp_path, n_frames=2)
     with pytest.raises(RecordingError, match="already exists.*overwrite=True"):

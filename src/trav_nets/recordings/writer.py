@@ -43,6 +43,7 @@ from trav_nets.recordings.format import (
     write_stream_csv,
     write_text,
 )
+from trav_nets.recordings.targets import check_recording_target
 from trav_nets.recordings.validate import repair_recording, validate_recording
 
 TRUTH_ARRAYS = {
@@ -236,16 +237,8 @@ class RecordingWriter:
         return f"recording {self.name!r}"
 
     def _check_target(self) -> None:
-        if self.final_path.exists() and not self.overwrite:
-            what = (
-                "a complete recording"
-                if (self.final_path / RECORDING_JSON).is_file()
-                else "a folder"
-            )
-            raise RecordingError(
-                f"{self._label()}: {self.final_path} already exists ({what}); "
-                "pass overwrite=True (--overwrite) to replace it"
-            )
+        # overwrite replaces a recording written by trav_nets, never another folder or a file
+        check_recording_target(self.final_path, self._label(), self.overwrite)
 
     def _check_open(self) -> None:
         if self._closed:
