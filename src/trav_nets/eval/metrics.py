@@ -34,37 +34,30 @@ def decide(p: torch.Tensor, threshold: float = THRESHOLD) -> torch.Tensor:
     return (p >= threshold).long()
 
 
-class TraversableAccuracy(BinaryAccuracy):
+class _Decided:
+    """Mixin: the metric sees the decisions p >= ``threshold``, not the probabilities."""
+
+    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.decision_threshold = threshold
+
+    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
+        super().update(decide(preds, self.decision_threshold), target.long())
+
+
+class TraversableAccuracy(_Decided, BinaryAccuracy):
     """Accuracy of the decisions p >= ``threshold``."""
 
-    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.decision_threshold = threshold
 
-    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        super().update(decide(preds, self.decision_threshold), target.long())
-
-
-class TraversableF1(BinaryF1Score):
+class TraversableF1(_Decided, BinaryF1Score):
     """F1 score (traversable = positive) of the decisions p >= ``threshold``."""
 
-    def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.decision_threshold = threshold
 
-    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        super().update(decide(preds, self.decision_threshold), target.long())
-
-
-class BinaryBalancedAccuracy(MulticlassAccuracy):
+class BinaryBalancedAccuracy(_Decided, MulticlassAccuracy):
     """Mean of the true-positive and true-negative rates of the decisions p >= ``threshold``."""
 
     def __init__(self, threshold: float = THRESHOLD, **kwargs) -> None:
-        super().__init__(num_classes=2, average="macro", **kwargs)
-        self.threshold = threshold
-
-    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        super().update(decide(preds, self.threshold), target.long())
+        super().__init__(threshold, num_classes=2, average="macro", **kwargs)
 
 
 def binary_metric_collection() -> MetricCollection:
