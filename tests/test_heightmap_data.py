@@ -264,3 +264,18 @@ def test_empty_default_folder_without_simulate_config_fails_clearly(tmp_path):
     )
     with pytest.raises(FileNotFoundError, match="holds no recordings"):
         dm.prepare_data()
+
+
+def test_patch_offset_cuts_the_patch_ahead_of_the_robot():
+    h = wall_map(x_wall=6.0)
+    x, y, yaw = np.array([5.0, 5.0]), np.array([5.0, 5.0]), np.array([0.0, 0.0])
+    centred, _ = extract_patches(h, 0.1, (0.0, 0.0), x, y, yaw, 8)
+    # 0.8 m ahead along the heading = the centred patch of a robot standing 0.8 m further east
+    ahead, _ = extract_patches(h, 0.1, (0.0, 0.0), x, y, yaw, 8, offset_m=0.8)
+    moved, _ = extract_patches(h, 0.1, (0.0, 0.0), x + 0.8, y, yaw, 8)
+    torch.testing.assert_close(ahead, moved)
+    assert centred[0, 0].max() == 0 and ahead[0, 0].max() == 1  # now the wall is in view
+    north, _ = extract_patches(h, 0.1, (0.0, 0.0), x, y, yaw + np.pi / 2, 8, offset_m=0.8)
+    torch.testing.assert_close(
+        north, extract_patches(h, 0.1, (0.0, 0.0), x, y + 0.8, yaw + np.pi / 2, 8)[0]
+    )

@@ -129,3 +129,25 @@ def test_real_heightmaps_load(shared_heightmaps):
     heights, res = load_heightmap_image(shared_heightmaps / "gravelpit1.png")
     assert heights.shape == (513, 513) and res == pytest.approx(10.0 / 513)
     assert heights.min() >= 0 and heights.max() <= 3.0
+
+
+def test_patch_offset_shifts_the_map_along_the_heading():
+    """A predictor whose patch lies d ahead answers at x what a centred one answers at x + d."""
+    centred = cnn_predictor()
+    ahead = HeightmapPatchPredictor(
+        centred.scorer, S, RES, centred.stride, centred.meta_json, patch_offset_m=0.0
+    )
+    out_res = RES * centred.stride
+    ahead.patch_offset_m = 3 * out_res  # three output cells ahead
+    h = terrain(n=120, seed=4)
+    for yaw, shift in ((0.0, (0, 3)), (np.pi / 2, (3, 0))):  # east: +columns, north: +rows
+        a = oriented_traversability_maps(centred, h, RES, headings=[yaw]).probability[0]
+        b = oriented_traversability_maps(ahead, h, RES, headings=[yaw]).probability[0]
+        di, dj = shift
+        ref = a[di:, dj:]
+        got = b[: b.shape[0] - di, : b.shape[1] - dj]
+        known = np.isfinite(ref) & np.isfinite(got)
+        assert known.sum() > 100
+        np.testing.assert_allclose(got[known], ref[known], atol=1e-4)
+    # the offset is read from meta.json when the module has no attribute (a .pt2)
+    assert predictor_meta(ahead)["patch_offset_m"] == pytest.approx(3 * out_res)

@@ -25,6 +25,8 @@ simulate:
 cache_dir: ${paths.cache_dir}
 patch_size: 60
 patch_resolution_m: 0.02
+# patch centre this far ahead of the robot along its heading (0: centred on the robot)
+patch_offset_m: 0.0
 labels:
   window_s: 0.75
   progress_ratio: 0.8889      # threshold = ratio * speed * window = 0.10 m at 0.15 m/s, 0.75 s

@@ -9,6 +9,7 @@ net_kwargs:
   height_scale_m: 0.1
 patch_size: ${data.patch_size}
 resolution_m: ${data.patch_resolution_m}
+patch_offset_m: ${data.patch_offset_m}
 lr: 3.0e-3
 weight_decay: 1.0e-4
 pos_weight: auto

@@ -8,4 +8,5 @@ baseline_kwargs:
 features: heightmap_stats
 patch_size: ${data.patch_size}
 resolution_m: ${data.patch_resolution_m}
+patch_offset_m: ${data.patch_offset_m}
 stride: 4

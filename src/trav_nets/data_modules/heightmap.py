@@ -210,8 +210,11 @@ def build_heightmap_dataset(
     patch_size: int,
     patch_resolution_m: float,
     speed_m_s: float | None,
+    patch_offset_m: float = 0.0,
 ) -> dict[str, Any]:
     """Patches and labels of all recordings (see the module docstring).
+
+    ``patch_offset_m``: each patch is centred this far ahead of the robot along its heading.
 
     Returns:
         dict with patches (N, 1, S, S) float16 centred heights, metres; label (N,) float32;
@@ -240,6 +243,7 @@ def build_heightmap_dataset(
             lab["yaw"],
             patch_size,
             patch_resolution_m,
+            offset_m=patch_offset_m,
         )
         keep = inside.numpy()
         p = p[inside]
@@ -346,6 +350,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         cache_dir: where built tensors are cached; None disables the cache.
         patch_size: S, cells per patch side.
         patch_resolution_m: patch cell size, metres.
+        patch_offset_m: the patch centre lies this far ahead of the robot along its
+            heading (0: centred; the exported predictor's ``patch_offset_m``).
         labels: window_s, progress_ratio, threshold_m (None: derived), skip_start_s,
             skip_end_s, stride_s, max_tilt_deg, drivers (keys not given: the defaults).
         val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out;
@@ -372,6 +378,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         cache_dir: str | None = None,
         patch_size: int | None = None,
         patch_resolution_m: float | None = None,
+        patch_offset_m: float | None = None,
         labels: dict[str, Any] | None = None,
         val_worlds: float | None = None,
         test_worlds: float | None = None,
@@ -386,6 +393,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         given = {
             "patch_size": patch_size,
             "patch_resolution_m": patch_resolution_m,
+            "patch_offset_m": patch_offset_m,
             "labels": labels,
             "val_worlds": val_worlds,
             "test_worlds": test_worlds,
@@ -421,6 +429,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             "labels": self.labels_cfg,
             "patch_size": int(self.hparams.patch_size),
             "patch_resolution_m": float(self.hparams.patch_resolution_m),
+            "patch_offset_m": float(self.hparams.patch_offset_m),
             "speed_m_s": self.speed_m_s,
         }
         return fingerprint(paths, self.files_read, config, BUILD_VERSION)
@@ -453,6 +462,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
                 int(self.hparams.patch_size),
                 float(self.hparams.patch_resolution_m),
                 self.speed_m_s,
+                float(self.hparams.patch_offset_m),
             )
             if cache is not None:
                 cache.save(fp, data)

@@ -108,10 +108,17 @@ class HeightmapPatchPredictor(nn.Module):
     output_name = "probability"
 
     def __init__(
-        self, scorer: nn.Module, patch_size: int, resolution_m: float, stride: int, meta_json: str
+        self,
+        scorer: nn.Module,
+        patch_size: int,
+        resolution_m: float,
+        stride: int,
+        meta_json: str,
+        patch_offset_m: float = 0.0,
     ) -> None:
         super().__init__()
         self.scorer = scorer
+        self.patch_offset_m = float(patch_offset_m)
         self.patch_size = int(patch_size)
         self.resolution_m = float(resolution_m)
         self.stride = int(stride)
@@ -215,13 +222,15 @@ class HeightmapPatchPredictor(nn.Module):
             "resolution_m": self.resolution_m,
             "patch_size": s,
             "dense_stride": self.stride,
+            "patch_offset_m": self.patch_offset_m,
             "input": {
                 "name": self.input_name,
                 "shape": ["N", 1, s, s],
                 "dtype": "float32",
                 "units": "m",
                 "range_m": [-MAX_ABS_HEIGHT_M, MAX_ABS_HEIGHT_M],
-                "layout": "absolute heights (centred inside), robot at the patch centre, heading "
+                "layout": "absolute heights (centred inside), patch centre patch_offset_m "
+                "ahead of the robot along its heading (0: the robot at the centre), heading "
                 "along increasing column index, robot's left toward row 0",
             },
             "output": {

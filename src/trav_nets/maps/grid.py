@@ -50,6 +50,7 @@ def extract_patches(
     patch_size: int,
     patch_resolution_m: float | None = None,
     chunk: int = 1024,
+    offset_m: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Oriented patches around robot poses.
 
@@ -61,6 +62,8 @@ def extract_patches(
         patch_size: S.
         patch_resolution_m: patch cell size; default ``resolution_m``.
         chunk: poses per grid_sample call (bounds memory).
+        offset_m: the patch centre lies this far ahead of the robot along its heading
+            (0: centred on the robot; the predictor's ``patch_offset_m``).
 
     Returns:
         patches (N, 1, S, S) float32 absolute heights, metres, and inside (N,) bool, True
@@ -72,9 +75,9 @@ def extract_patches(
     xb, yb = (
         torch.as_tensor(a.copy(), dtype=torch.float64) for a in patch_offsets(patch_size, res_p)
     )
-    x = torch.as_tensor(np.asarray(x, dtype=np.float64)).reshape(-1)
-    y = torch.as_tensor(np.asarray(y, dtype=np.float64)).reshape(-1)
     yaw = torch.as_tensor(np.asarray(yaw, dtype=np.float64)).reshape(-1)
+    x = torch.as_tensor(np.asarray(x, dtype=np.float64)).reshape(-1) + offset_m * torch.cos(yaw)
+    y = torch.as_tensor(np.asarray(y, dtype=np.float64)).reshape(-1) + offset_m * torch.sin(yaw)
     n, s = x.shape[0], int(patch_size)
     patches = torch.empty(n, 1, s, s, dtype=torch.float32)
     inside = torch.empty(n, dtype=torch.bool)

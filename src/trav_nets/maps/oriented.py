@@ -53,6 +53,12 @@ class OrientedMaps:
         write_bytes(Path(path), npz_bytes(arrays))
 
 
+def _patch_offset_m(predictor: Any, meta: dict[str, Any] | None) -> float:
+    """How far ahead of the robot its patch is centred (0 for predictors without the field)."""
+    offset = getattr(predictor, "patch_offset_m", None)
+    return float((meta or {}).get("patch_offset_m", 0.0) if offset is None else offset)
+
+
 def _predictor_geometry(predictor: Any, meta: dict[str, Any] | None) -> tuple[int, float, int]:
     meta = meta or {}
     s = int(getattr(predictor, "patch_size", meta.get("patch_size", 0)) or 0)
@@ -94,13 +100,15 @@ def oriented_traversability_maps(
         resolution_m: cell size of ``heights``.
         origin_xy: world xy of cell [0, 0].
         headings: a count K (headings 2 pi k / K) or a list of headings in radians.
-        meta: the predictor's meta.json (needed for ``.pt2`` modules without attributes).
+        meta: the predictor's meta.json (needed for ``.pt2`` modules without attributes;
+            ``patch_offset_m``, absent in older predictors, means a centred patch).
         batch_size: patches per call when the predictor has no ``dense`` method.
 
     Returns:
         maps on a world grid of cell ``resolution_m(predictor) * stride``.
     """
     s, res_p, stride = _predictor_geometry(predictor, meta)
+    ahead = _patch_offset_m(predictor, meta)
     h = torch.as_tensor(np.asarray(heights, dtype=np.float32))
     if h.ndim != 2:
         raise ValueError(f"heights: expected a 2-D (H, W) map, got shape {tuple(h.shape)}")
@@ -133,7 +141,8 @@ def oriented_traversability_maps(
         c, sn = np.cos(yaw), np.sin(yaw)
         u = wx * c + wy * sn
         v = -wx * sn + wy * c
-        b = ((u - g.u0) / res_p - half) / stride
+        # the robot at (u, v) sees the patch centred ``ahead`` metres further along u
+        b = ((u + ahead - g.u0) / res_p - half) / stride
         a = ((g.v0 - v) / res_p - half) / stride
         a32, b32 = a.float(), b.float()
         val, inside = bilinear_at_index_torch(p, a32, b32)

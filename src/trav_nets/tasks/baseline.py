@@ -33,6 +33,7 @@ class BaselineTask(BinaryTraversabilityTask):
             (N, 1, S, S) patches and the resolution).
         patch_size, resolution_m: patch geometry (features and exported predictor).
         stride: window step of the predictor's dense mode, cells.
+        patch_offset_m: how far ahead of the robot the training patches are centred.
     """
 
     family: ClassVar[str] = "heightmap"
@@ -46,6 +47,7 @@ class BaselineTask(BinaryTraversabilityTask):
         patch_size: int = 60,
         resolution_m: float = 0.02,
         stride: int = 4,
+        patch_offset_m: float = 0.0,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -122,4 +124,5 @@ class BaselineTask(BinaryTraversabilityTask):
             self.hparams.resolution_m,
             self.hparams.stride,
             meta_json,
+            self.hparams.get("patch_offset_m", 0.0),
         ).eval()

@@ -28,6 +28,8 @@ class HeightmapTraversabilityTask(BinaryTraversabilityTask):
         net_kwargs: arguments of the net (besides ``patch_size``).
         patch_size: S, cells per patch side.
         resolution_m: patch cell size, metres (kept for the exported predictor).
+        patch_offset_m: how far ahead of the robot the training patches are centred
+            (kept for the exported predictor's contract).
         lr, weight_decay: AdamW settings; the learning rate follows a cosine schedule over
             the trainer's estimated steps.
         pos_weight: BCE weight of positives: "auto" (negatives / positives of the training
@@ -46,6 +48,7 @@ class HeightmapTraversabilityTask(BinaryTraversabilityTask):
         net_kwargs: dict[str, Any] | None = None,
         patch_size: int = 60,
         resolution_m: float = 0.02,
+        patch_offset_m: float = 0.0,
         lr: float = 2e-3,
         weight_decay: float = 1e-4,
         pos_weight: float | str | None = "auto",
@@ -131,4 +134,5 @@ class HeightmapTraversabilityTask(BinaryTraversabilityTask):
             self.hparams.resolution_m,
             net.stride,
             meta_json,
+            self.hparams.get("patch_offset_m", 0.0),
         ).eval()
