@@ -9,8 +9,16 @@ drawn uniformly per instance (per bump, per step, ...); a scalar is used as is.
 from __future__ import annotations
 
 import numpy as np
+from scipy import fft, linalg, ndimage
 
-from trav_nets.sim._config import WorldConfigError, int_range, number, value_range
+from trav_nets.sim._config import (
+    WorldConfigError,
+    int_range,
+    number,
+    sequence,
+    value_range,
+    vector,
+)
 
 Shape = tuple[int, int]
 
@@ -195,15 +203,21 @@ def steps(
     return out.astype(np.float32)
 
 
-def _bars(shape, resolution_m, rng, count, size_range, width_m, length_m, direction_deg, sign):
+def _bars(
+    shape, resolution_m, rng, count, size_range, width_m, length_m, direction_deg, center_m, sign
+):
     n = _draw_count(rng, int_range(count, "count"))
     s_range = size_range
     w_range = value_range(width_m, "width_m", 0.0, lo_open=True)
+    if center_m is not None:
+        # relative to the map centre, which is world (0, 0) (worlds are centred on the origin)
+        ox, oy = vector(center_m, "center_m", 2)
+        fixed = (ox + (shape[1] - 1) * resolution_m / 2, oy + (shape[0] - 1) * resolution_m / 2)
     x, y = _local_xy(shape, resolution_m)
     out = np.zeros(shape, np.float64)
     for _ in range(n):
         theta = _direction(rng, direction_deg, "direction_deg")
-        cx, cy = _centre(rng, shape, resolution_m, 0.2)
+        cx, cy = fixed if center_m is not None else _centre(rng, shape, resolution_m, 0.2)
         s = _draw(rng, s_range)
         w = _draw(rng, w_range)
         along = (x - cx) * np.cos(theta) + (y - cy) * np.sin(theta)
@@ -227,17 +241,22 @@ def rails(
     width_m=(0.05, 0.3),
     length_m=None,
     direction_deg=None,
+    center_m=None,
 ) -> np.ndarray:
-    """Straight raised bars of rectangular cross-section (rails, kerbs, beams).
+    """Straight raised bars of rectangular cross-section (rails, kerbs, beams, walls).
 
     Args:
         height_m: bar height, metres.
         width_m: bar width across its axis, metres.
         length_m: bar length, metres; None: crossing the whole map.
         direction_deg: axis direction, degrees from +x; None draws it uniformly.
+        center_m: [x, y] of every bar's centre relative to the map centre (world (0, 0)),
+            metres; None draws a centre per bar in the inner 60 % of the map.
     """
     h_range = value_range(height_m, "height_m", 0.0)
-    return _bars(shape, resolution_m, rng, count, h_range, width_m, length_m, direction_deg, +1)
+    return _bars(
+        shape, resolution_m, rng, count, h_range, width_m, length_m, direction_deg, center_m, +1
+    )
 
 
 def ditches(
@@ -250,10 +269,13 @@ def ditches(
     width_m=(0.2, 0.6),
     length_m=None,
     direction_deg=None,
+    center_m=None,
 ) -> np.ndarray:
     """Straight trenches of rectangular cross-section (the negative of ``rails``)."""
     d_range = value_range(depth_m, "depth_m", 0.0)
-    return _bars(shape, resolution_m, rng, count, d_range, width_m, length_m, direction_deg, -1)
+    return _bars(
+        shape, resolution_m, rng, count, d_range, width_m, length_m, direction_deg, center_m, -1
+    )
 
 
 def holes(
@@ -282,6 +304,125 @@ def holes(
     return out.astype(np.float32)
 
 
+def crossing_walls(
+    shape: Shape,
+    resolution_m: float,
+    rng: np.random.Generator,
+    *,
+    directions_deg=(45.0, 135.0),
+    height_m=0.2,
+    width_m=0.1,
+    length_m=None,
+    center_m=(0.0, 0.0),
+) -> np.ndarray:
+    """Straight walls through one point, one per direction: an X for two (thesis 004, Fig. 12).
+
+    Where the walls cross, the height is the higher wall's, not the sum.
+
+    Args:
+        directions_deg: axis direction of each wall, degrees from +x (list).
+        height_m: wall height, metres (a [min, max] is drawn per wall).
+        width_m: wall width across its axis, metres.
+        length_m: wall length, metres; None: across the whole map.
+        center_m: [x, y] of the crossing relative to the map centre (world (0, 0)), metres.
+    """
+    dirs = sequence(directions_deg, "directions_deg")
+    if not dirs:
+        raise WorldConfigError("world config key 'directions_deg': needs at least one direction")
+    h_range = value_range(height_m, "height_m", 0.0)
+    out = np.zeros(shape, np.float32)
+    for k, d in enumerate(dirs):
+        a = number(d, f"directions_deg[{k}]")
+        wall = _bars(shape, resolution_m, rng, 1, h_range, width_m, length_m, a, center_m, +1)
+        out = np.maximum(out, wall)
+    return out
+
+
+POISSON_RECIPES = ("solve_2d", "solve_1d", "elementwise")
+
+
+def poisson_field(shape: Shape, noise: np.ndarray, recipe: str = "solve_2d") -> np.ndarray:
+    """The discrete Poisson matrix "divided by" a matrix of random numbers (thesis 004, 3.2).
+
+    ``T`` is the tridiagonal matrix of the 1-D discrete Poisson equation (2 on the diagonal,
+    -1 next to it: MATLAB's ``gallery('tridiag', n)``, thesis Figure 10), ``A`` the 2-D
+    five-point one on the (H, W) grid with zero (Dirichlet) borders (4 and -1:
+    ``gallery('poisson', n)``), ``R`` the noise.
+
+    Args:
+        shape: (H, W) cells.
+        noise: (H, W) float64 ``R``, standard normal.
+        recipe: ``solve_2d``: ``A \\ R(:)`` reshaped to (H, W), the Poisson equation with a
+            random source (an isotropic relief, power ~ f^-4); ``solve_1d``: ``T \\ R``
+            (each column a twice-integrated random walk: ridges along y); ``elementwise``:
+            ``T ./ R`` (H x W; zero off the three diagonals: one diagonal streak).
+
+    Returns:
+        (H, W) float64, arbitrary units.
+    """
+    h, w = shape
+    if recipe == "elementwise":
+        i, j = np.indices(shape)
+        tri = np.where(i == j, 2.0, np.where(np.abs(i - j) == 1, -1.0, 0.0))
+        return tri / noise
+    if recipe == "solve_1d":
+        bands = np.zeros((3, h))
+        bands[0, 1:] = bands[2, :-1] = -1.0
+        bands[1] = 2.0
+        return linalg.solve_banded((1, 1), bands, noise)
+    if recipe == "solve_2d":
+        # A is diagonalised by the type-I sine transform; its eigenvalues are the sums of
+        # those of T along each axis, 2 - 2 cos(pi k / (n + 1)), k = 1 .. n.
+        lam_y = 2.0 - 2.0 * np.cos(np.pi * np.arange(1, h + 1) / (h + 1))
+        lam_x = 2.0 - 2.0 * np.cos(np.pi * np.arange(1, w + 1) / (w + 1))
+        spec = fft.dstn(noise, type=1) / (lam_y[:, None] + lam_x[None, :])
+        return fft.idstn(spec, type=1)
+    raise WorldConfigError(
+        f"world config key 'recipe': expected one of {list(POISSON_RECIPES)}, got {recipe!r}"
+    )
+
+
+def poisson_blur(
+    shape: Shape,
+    resolution_m: float,
+    rng: np.random.Generator,
+    *,
+    recipe="solve_2d",
+    height_range_m=1.0,
+    sigma_px=3.0,
+) -> np.ndarray:
+    """Seed 004's terrain: discrete Poisson matrix divided by normal noise, grey-scaled, blurred.
+
+    The thesis's MatLab recipe (section 3.2): the Poisson field of ``poisson_field`` (``recipe``)
+    min-max normalised to a [0, 1] grey-scale image (``mat2gray``), blurred by a Gaussian of
+    ``sigma_px`` cells (``imgaussfilt``: kernel 2 ceil(2 sigma) + 1 wide, replicated borders),
+    and extruded so that grey 1 is ``height_range_m`` above grey 0. The blur keeps the result
+    inside [0, ``height_range_m``] but narrows its range (little for ``solve_2d``, to about
+    2 % for ``elementwise``, whose spikes it smears out). The noise is one standard normal per
+    cell, drawn row by row from ``rng``.
+
+    Args:
+        recipe: ``solve_2d`` | ``solve_1d`` | ``elementwise`` (see ``poisson_field``).
+        height_range_m: height of grey 1 above grey 0, metres (the thesis does not give it).
+        sigma_px: blur sigma, cells (the thesis's 3 at 512 x 512 cells over 10 m: 5.9 cm).
+
+    Returns:
+        (H, W) float32 heights in [0, height_range_m], metres.
+    """
+    if recipe not in POISSON_RECIPES:
+        raise WorldConfigError(
+            f"world config key 'recipe': expected one of {list(POISSON_RECIPES)}, got {recipe!r}"
+        )
+    top = _draw(rng, value_range(height_range_m, "height_range_m", 0.0))
+    sigma = number(sigma_px, "sigma_px", 0.0)
+    field = poisson_field(shape, rng.standard_normal(shape), recipe)
+    lo, hi = float(field.min()), float(field.max())
+    grey = (field - lo) / (hi - lo) if hi > lo else np.zeros(shape)
+    if sigma > 0:
+        grey = ndimage.gaussian_filter(grey, sigma, mode="nearest", truncate=2.0)
+    return (top * grey).astype(np.float32)
+
+
 GENERATORS = {
     "smooth_noise": smooth_noise,
     "slope": slope,
@@ -290,4 +431,6 @@ GENERATORS = {
     "rails": rails,
     "ditches": ditches,
     "holes": holes,
+    "crossing_walls": crossing_walls,
+    "poisson_blur": poisson_blur,
 }
