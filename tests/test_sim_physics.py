@@ -196,3 +196,72 @@ def test_turning_in_place_yaws_the_requested_way(flat_world, robot):
     yaw = np.arctan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
     assert yaw > 0.3  # counter-clockwise (left), slower than commanded: skid-steer slip
     assert np.linalg.norm(rover.pose()[0][:2] - [-7.5, 0.0]) < 0.15
+
+
+# ----------------------------------------------------------------------------- seed 004's Manta
+
+
+@pytest.fixture(scope="module")
+def manta():
+    return load_robot_config("manta")
+
+
+def _circle_radius(xy: np.ndarray) -> float:
+    """Least-squares circle through (N, 2) points (x^2 + y^2 = 2 a x + 2 b y + c), metres."""
+    a, b, c = np.linalg.lstsq(np.c_[2 * xy, np.ones(len(xy))], (xy**2).sum(1), rcond=None)[0]
+    return float(np.sqrt(c + a * a + b * b))
+
+
+def test_manta_drives_3_m_straight_at_its_commanded_speed(flat_world, manta):
+    rover = _rover(flat_world, manta)
+    rover.place(-9.0, 0.0, 0.0)
+    _drive(rover, 0.0, 0.0, 0.5)
+    _drive(rover, 0.5, 0.0, 1.0)  # accelerate
+    start = rover.pose()[0]
+    _drive(rover, 0.5, 0.0, 6.0)  # 3 m at 0.5 m/s
+    end = rover.pose()[0]
+    assert (end[0] - start[0]) == pytest.approx(3.0, rel=0.05)
+    assert abs(end[1] - start[1]) < 0.05
+    assert rover.tilt_deg() < 1.0
+
+
+@pytest.mark.parametrize("omega", [5.0, -5.0])
+def test_manta_turns_no_tighter_than_its_30_deg_steering(flat_world, manta, omega):
+    # Asked for 5 rad/s at 0.5 m/s (a 0.1 m radius), it turns at the bicycle model's limit:
+    # the rear axle's centre on R = wheelbase / tan(30 deg) = 1.21 m, the base origin (half a
+    # wheelbase ahead of it) on hypot(R, wheelbase / 2) = 1.26 m.
+    L = manta["wheelbase_m"]
+    r_min = L / np.tan(np.radians(30.0))
+    radius, turned = _turn(flat_world, manta, omega)
+    assert radius >= r_min
+    assert radius == pytest.approx(np.hypot(r_min, L / 2), rel=0.03)
+    assert np.sign(turned) == np.sign(omega)  # omega > 0 turns left (counter-clockwise)
+
+
+def test_manta_steering_limit_sets_the_radius(flat_world, manta):
+    # The same car allowed 45 deg turns on R = wheelbase / tan(45 deg) = 0.70 m, under the
+    # 30 deg car's 1.21 m: the radius follows max_steer_deg, it is not the tyres' doing.
+    L = manta["wheelbase_m"]
+    radius, _ = _turn(flat_world, {**manta, "max_steer_deg": 45.0}, 5.0)
+    assert radius == pytest.approx(np.hypot(L, L / 2), rel=0.03)
+    assert radius < L / np.tan(np.radians(30.0))
+
+
+def _turn(world, robot, omega):
+    """Circle radius (m) of the base origin and yaw change (rad) over 6 s at 0.5 m/s, ``omega``."""
+    rover = _rover(world, robot)
+    rover.place(-5.0, 0.0, 0.0)
+    _drive(rover, 0.0, 0.0, 0.5)
+    limit = np.tan(np.radians(robot["max_steer_deg"])) / robot["wheelbase_m"]
+    _drive(rover, 0.5, omega, 2.0)  # into the turn
+    assert rover.cmd[1] == pytest.approx(np.sign(omega) * 0.5 * limit)
+    xy, yaw = [], []
+
+    def record(r):
+        p, q = r.pose()
+        xy.append(p[:2].copy())
+        yaw.append(2 * np.arctan2(q[3], q[0]))
+
+    _drive(rover, 0.5, omega, 6.0, record)
+    turned = np.unwrap(yaw)[-1] - yaw[0]
+    return _circle_radius(np.array(xy[::10])), float(turned)

@@ -30,6 +30,7 @@ GROUP_VEGETATION = 2
 WHEELS = ("fl", "fr", "rl", "rr")
 
 LIGHTING_MODES = ("uniform", "nonuniform")
+STEERING_MODES = ("skid", "ackermann")
 
 
 @dataclass
@@ -199,6 +200,7 @@ class BuiltModel:
     free_dof: int
     sensor_adr: dict[str, tuple[int, int]]
     sun_light: int
+    steer_actuators: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     xml: str = ""
     texture_png: bytes = b""
     visual_data: np.ndarray | None = None
@@ -231,6 +233,97 @@ def _compile(
     return model
 
 
+def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str, str, str, bool]:
+    """MJCF of the four wheels, their motors (and steering servos), and contact exclusions.
+
+    Returns:
+        wheel bodies, actuators, the ``<contact>`` block ("" if none), whether it steers.
+    """
+    r = float(robot["wheel_radius_m"])
+    ww = float(robot["wheel_width_m"])
+    track = float(robot["track_m"])
+    base = float(robot["wheelbase_m"])
+    m_wheel = float(robot["wheel_mass_kg"])
+    wheel_shape = str(robot.get("wheel_shape", "sphere"))
+    if wheel_shape not in ("sphere", "cylinder", "ellipsoid"):
+        raise ValueError(
+            f"robot '{robot.get('name')}': wheel_shape must be sphere, cylinder or ellipsoid, got '{wheel_shape}'"
+        )
+    wheel_size = {
+        "sphere": f"{r:.6g}",
+        "cylinder": f"{r:.6g} {ww / 2:.6g}",
+        "ellipsoid": f"{r:.6g} {r:.6g} {ww / 2:.6g}",
+    }[wheel_shape]
+    steering = str(robot.get("steering", "skid"))
+    if steering not in STEERING_MODES:
+        raise ValueError(
+            f"robot '{robot.get('name')}': steering must be one of {STEERING_MODES}, got '{steering}'"
+        )
+    ackermann = steering == "ackermann"
+    if ackermann:
+        max_steer = float(robot.get("max_steer_deg", 0.0))
+        if not 0.0 < max_steer < 90.0:
+            raise ValueError(
+                f"robot '{robot.get('name')}': steering 'ackermann' needs max_steer_deg in (0, 90)"
+            )
+        # the inner wheel turns further than the bicycle-model angle (Ackermann geometry)
+        inner = np.degrees(np.arctan(base / (base / np.tan(np.radians(max_steer)) - track / 2)))
+        steer_range = inner + 5.0
+    wheel_xml = []
+    for name, sx_, sy_ in (("fl", 1, 1), ("fr", 1, -1), ("rl", -1, 1), ("rr", -1, -1)):
+        wheel = f"""
+      <body name="wheel_{name}" pos="{{pos}}">
+        <joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.02" armature="0.005"/>
+        <geom name="wheel_{name}" type="{wheel_shape}" size="{wheel_size}" euler="90 0 0" mass="{m_wheel:.6g}"
+              priority="1" friction="1.0 {tyre.get("friction_torsional", 0.01)} {tyre.get("friction_rolling", 0.001)}"
+              solref="{_fmt(tyre.get("solref", [0.01, 0.8]))}" solimp="{_fmt(tyre.get("solimp", [0.9, 0.95, 0.002]))}"
+              rgba="0.1 0.1 0.1 1" group="0"/>
+      </body>"""
+        at = f"{sx_ * base / 2:.6g} {sy_ * track / 2:.6g} {r:.6g}"
+        if ackermann and sx_ > 0:
+            # a steering knuckle (vertical hinge, position servo) carries each front wheel
+            wheel_xml.append(
+                f"""
+      <body name="knuckle_{name}" pos="{at}">
+        <joint name="steer_{name}" type="hinge" axis="0 0 1" range="-{steer_range:.6g} {steer_range:.6g}"
+               damping="2.0" armature="0.01"/>
+        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>"""
+                + wheel.replace("{pos}", "0 0 0").replace("\n", "\n  ")
+                + "\n      </body>"
+            )
+        else:
+            wheel_xml.append(wheel.replace("{pos}", at))
+    torque = float(robot["max_wheel_torque_nm"])
+    # MuJoCo skips parent-child contacts only: a steered wheel's parent is its knuckle
+    exclude_xml = (
+        "  <contact>\n"
+        + "".join(f'    <exclude body1="chassis" body2="wheel_{n}"/>\n' for n in ("fl", "fr"))
+        + "  </contact>\n"
+        if ackermann
+        else ""
+    )
+
+    def motor_gain(n: str) -> Any:
+        # rear-wheel drive through the differential: the front wheels of a car roll freely
+        return 0 if ackermann and n in ("fl", "fr") else robot["wheel_velocity_gain"]
+
+    actuator_xml = "\n".join(
+        f'    <velocity name="motor_{n}" joint="wheel_{n}" kv="{motor_gain(n)}" '
+        f'forcelimited="true" forcerange="-{torque} {torque}"/>'
+        for n in WHEELS
+    )
+    if ackermann:
+        gain = float(robot.get("steer_gain_nm_per_rad", 200.0))
+        # ctrlrange is in radians (compiler angle="degree" converts joint ranges only)
+        actuator_xml += "\n" + "\n".join(
+            f'    <position name="steer_{n}" joint="steer_{n}" kp="{gain:.6g}" '
+            f'ctrlrange="-{np.radians(steer_range):.6g} {np.radians(steer_range):.6g}"/>'
+            for n in ("fl", "fr")
+        )
+
+    return "".join(wheel_xml), actuator_xml, exclude_xml, ackermann
+
+
 def build_model(
     world: Any, robot: Mapping[str, Any], lighting: Lighting, options: ModelOptions | None = None
 ) -> BuiltModel:
@@ -243,10 +336,6 @@ def build_model(
         options: physics and rendering options.
     """
     options = options or ModelOptions()
-    r = float(robot["wheel_radius_m"])
-    ww = float(robot["wheel_width_m"])
-    track = float(robot["track_m"])
-    base = float(robot["wheelbase_m"])
     blen, bwid, bhei = (float(v) for v in robot["body_size_m"])
     clearance = float(robot["ground_clearance_m"])
     m_wheel = float(robot["wheel_mass_kg"])
@@ -289,33 +378,7 @@ def build_model(
     sun_dif = _fmt(np.asarray(lighting.sun_rgb) * (0.35 if uniform else 0.9))
     sun_pos = _fmt(-sun * 15.0)
 
-    wheel_shape = str(robot.get("wheel_shape", "sphere"))
-    if wheel_shape not in ("sphere", "cylinder", "ellipsoid"):
-        raise ValueError(
-            f"robot '{robot.get('name')}': wheel_shape must be sphere, cylinder or ellipsoid, got '{wheel_shape}'"
-        )
-    wheel_size = {
-        "sphere": f"{r:.6g}",
-        "cylinder": f"{r:.6g} {ww / 2:.6g}",
-        "ellipsoid": f"{r:.6g} {r:.6g} {ww / 2:.6g}",
-    }[wheel_shape]
-    wheel_xml = []
-    for name, sx_, sy_ in (("fl", 1, 1), ("fr", 1, -1), ("rl", -1, 1), ("rr", -1, -1)):
-        wheel_xml.append(
-            f"""
-      <body name="wheel_{name}" pos="{sx_ * base / 2:.6g} {sy_ * track / 2:.6g} {r:.6g}">
-        <joint name="wheel_{name}" type="hinge" axis="0 1 0" damping="0.02" armature="0.005"/>
-        <geom name="wheel_{name}" type="{wheel_shape}" size="{wheel_size}" euler="90 0 0" mass="{m_wheel:.6g}"
-              priority="1" friction="1.0 {tyre.get("friction_torsional", 0.01)} {tyre.get("friction_rolling", 0.001)}"
-              solref="{_fmt(tyre.get("solref", [0.01, 0.8]))}" solimp="{_fmt(tyre.get("solimp", [0.9, 0.95, 0.002]))}"
-              rgba="0.1 0.1 0.1 1" group="0"/>
-      </body>"""
-        )
-    actuator_xml = "\n".join(
-        f'    <velocity name="motor_{n}" joint="wheel_{n}" kv="{robot["wheel_velocity_gain"]}" '
-        f'forcelimited="true" forcerange="-{robot["max_wheel_torque_nm"]} {robot["max_wheel_torque_nm"]}"/>'
-        for n in WHEELS
-    )
+    wheel_xml, actuator_xml, exclude_xml, ackermann = _wheels_xml(robot, tyre)
 
     obstacle_xml = []
     for i, ob in enumerate(world.obstacles):
@@ -370,10 +433,10 @@ def build_model(
       <camera name="front" pos="{_fmt(T_base_cam[:3, 3])}" xyaxes="{_fmt(cam_xyaxes)}" fovy="{cam_cfg["fovy_deg"]}"/>
       <light name="sun" mode="track" directional="true" castshadow="{"false" if uniform else "true"}"
              pos="{sun_pos}" dir="{_fmt(sun)}" diffuse="{sun_dif}" specular="0 0 0" ambient="0 0 0"/>
-{"".join(wheel_xml)}
+{wheel_xml}
     </body>
   </worldbody>
-  <actuator>
+{exclude_xml}  <actuator>
 {actuator_xml}
   </actuator>
   <sensor>
@@ -416,6 +479,15 @@ def build_model(
         free_dof=int(model.jnt_dofadr[base_joint]),
         sensor_adr={n: sensor(n) for n in ("accel", "gyro", "bumper")},
         sun_light=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, "sun"),
+        steer_actuators=np.array(
+            [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"steer_{n}")
+                for n in ("fl", "fr")
+            ]
+            if ackermann
+            else [],
+            int,
+        ),
         xml=xml,
         texture_png=texture_png,
         visual_data=vdata,

@@ -32,6 +32,20 @@ class Rover:
         self.wheel_radius_m = float(robot["wheel_radius_m"])
         self.track_m = float(robot["track_m"])
         self.max_wheel_speed = float(robot["max_speed_m_s"]) / self.wheel_radius_m * 1.5
+        # A car-like robot (``max_steer_deg``) turns no tighter than a bicycle model with that
+        # steering angle: curvature |omega / v| <= tan(max_steer) / wheelbase.
+        steer = robot.get("max_steer_deg")
+        if steer is not None and not 0.0 < float(steer) < 90.0:
+            raise ValueError(
+                f"robot '{robot.get('name')}': max_steer_deg must be in (0, 90), got {steer!r}"
+            )
+        self.ackermann = str(robot.get("steering", "skid")) == "ackermann"
+        self.wheelbase_m = float(robot["wheelbase_m"])
+        self.max_curvature_per_m = (
+            None
+            if steer is None
+            else float(np.tan(np.radians(float(steer)))) / float(robot["wheelbase_m"])
+        )
         self._friction_by_class = np.zeros(256)
         for c in world.classes:
             self._friction_by_class[c.id] = c.friction
@@ -59,13 +73,35 @@ class Rover:
 
     # -- control -------------------------------------------------------------------------
     def command(self, v: float, omega: float) -> None:
-        """Skid-steer velocity command: forward speed (m/s) and yaw rate (rad/s)."""
+        """Velocity command: forward speed (m/s) and yaw rate (rad/s).
+
+        Skid-steer: left and right wheel speeds ``(v -/+ omega track / 2) / r``. With a steering
+        limit (``max_curvature_per_m``) the yaw rate is first capped at
+        ``|v| max_curvature_per_m``; ``cmd`` holds the command applied. Ackermann
+        (``steering: ackermann``): ``v`` is the speed of the rear axle's centre, which turns
+        about a centre on the rear axle line at ``R = v / omega``; the front wheels are steered
+        to ``atan(wheelbase / (R -/+ track / 2))`` (left, right) and the rear (driven) wheels
+        turn at the speeds of a differential, ``(v -/+ omega track / 2) / r``.
+        """
+        if self.max_curvature_per_m is not None:
+            cap = abs(v) * self.max_curvature_per_m
+            omega = min(max(omega, -cap), cap)
         self.cmd[:] = (v, omega)
         half = self.track_m / 2
         left = (v - omega * half) / self.wheel_radius_m
         right = (v + omega * half) / self.wheel_radius_m
+        front = (left, right)
+        if self.ackermann:
+            kappa = omega / v if v != 0 else 0.0
+            lb = self.wheelbase_m * kappa
+            steer = np.arctan2([lb, lb], [1 - kappa * half, 1 + kappa * half])
+            self.data.ctrl[self.built.steer_actuators] = steer
+            # (unpowered) front wheels at their rolling speeds, should a config drive them
+            front = tuple(
+                v * np.hypot(lb, 1 - s * kappa * half) / self.wheel_radius_m for s in (1, -1)
+            )
         speeds = np.clip(
-            np.array([left, right, left, right]), -self.max_wheel_speed, self.max_wheel_speed
+            np.array([front[0], front[1], left, right]), -self.max_wheel_speed, self.max_wheel_speed
         )
         self.data.ctrl[self.built.actuators] = speeds
 
