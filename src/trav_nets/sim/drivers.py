@@ -329,10 +329,142 @@ class StraightSegments(Driver):
         return self._segment_outcome(rover)
 
 
+class Seed004Runs(Driver):
+    """Seed 004's runs (thesis section 3.1): ``runs_per_recording`` independent runs, each
+    from a random start pose and heading, toward a goal ``goal_distance_m`` straight ahead
+    along the start heading, at constant ``speed_m_s``, steering toward the goal within the
+    robot's steering limit, for at most ``time_limit_s``.
+
+    One segment per run. A run is ``reached`` when the rover enters the area of interest
+    (within ``goal_radius_m`` of the goal) before the limit, ``timeout`` when the limit
+    passes first, ``stuck`` / ``capsized`` as for every driver (ended early: the thesis
+    would have counted them as not reached at the limit), ``unknown`` when the rover leaves
+    the map (the edge margin) before any of these. After each run the rover is placed for
+    the next one and settles for ``settle_s``; the run's clock starts when the command
+    starts, and the goal is set from the pose the rover settled in.
+
+    The start constraints are keys (``clearance_m``, ``max_start_slope_deg``,
+    ``start_draws``): a start must lie ``clearance_m`` inside the map and from rigid
+    obstacles, on ground no steeper than ``max_start_slope_deg`` within that distance, and
+    its goal ``edge_margin_m`` inside the map (a run that comes within half the margin of
+    the map's border ends ``unknown``); ``start_draws`` random poses are tried
+    before the driver gives up with an error naming the world and the keys.
+    """
+
+    name = "seed004_runs"
+
+    def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
+        super().__init__(config, rng)
+        self.runs_per_recording = int(self._float("runs_per_recording"))
+        self.goal_distance_m = self._float("goal_distance_m")
+        self.goal_radius_m = self._float("goal_radius_m")
+        self.time_limit_s = self._float("time_limit_s")
+        self.speed_m_s = self._float("speed_m_s")
+        self.heading_gain = self._float("heading_gain")
+        self.settle_s = self._float("settle_s")
+        self.clearance_m = self._float("clearance_m")
+        self.max_slope_deg = self._float("max_start_slope_deg")
+        self.start_draws = int(self._float("start_draws"))
+        self.goal: np.ndarray | None = None
+        self._run_start = 0.0
+        self._started = 0
+
+    def start(self, rover: Any) -> None:
+        self._place(rover)
+
+    def _goal_from(self, xy: np.ndarray, yaw: float) -> np.ndarray:
+        return np.asarray(xy[:2], np.float64) + self.goal_distance_m * np.array(
+            [np.cos(yaw), np.sin(yaw)]
+        )
+
+    def _draw_start(self, rover: Any) -> tuple[float, float, float]:
+        pose = self.cfg.pop("start_pose", None)
+        if pose is not None:
+            if len(pose) != 3:
+                raise ValueError(f"driver.start_pose must be [x, y, yaw_rad], got {pose}")
+            return float(pose[0]), float(pose[1]), float(pose[2])
+        w = rover.world
+        for _ in range(self.start_draws):
+            try:
+                x, y, yaw = w.sample_free_pose(
+                    self.rng, clearance_m=self.clearance_m, max_slope_deg=self.max_slope_deg
+                )
+            except RuntimeError as e:
+                raise RuntimeError(
+                    f"driver seed004_runs: {e} (driver keys clearance_m, max_start_slope_deg)"
+                ) from None
+            xy = np.array([x, y])
+            if not (self._near_edge(rover, xy) or self._near_edge(rover, self._goal_from(xy, yaw))):
+                return x, y, yaw
+        raise RuntimeError(
+            f"driver seed004_runs: no start pose in world '{w.name}' after {self.start_draws} "
+            f"draws (start_draws) with its goal {self.goal_distance_m} m ahead (goal_distance_m) "
+            f"at least {self.edge_margin_m} m inside the map (edge_margin_m), clearance_m "
+            f"{self.clearance_m}, max_start_slope_deg {self.max_slope_deg}"
+        )
+
+    def _place(self, rover: Any) -> None:
+        if self._started >= self.runs_per_recording:
+            self.done = True
+            return
+        x, y, yaw = self._draw_start(rover)
+        rover.place(x, y, yaw)
+        self.goal = None
+        self._run_start = rover.t + self.settle_s
+        self._started += 1
+
+    def command(self, rover: Any) -> tuple[float, float]:
+        if self.done:
+            return 0.0, 0.0
+        t = rover.t
+        if t < self._run_start - 1e-9:
+            return 0.0, 0.0
+        p, q = rover.pose()
+        yaw = float(quat_to_yaw(q))
+        if self._open is None:
+            self.goal = self._goal_from(p, yaw)
+            self._open_segment(
+                rover,
+                goal_xy=[float(self.goal[0]), float(self.goal[1])],
+                goal_radius_m=self.goal_radius_m,
+                time_limit_s=self.time_limit_s,
+                speed_m_s=self.speed_m_s,
+            )
+        to_goal = self.goal - p[:2]
+        outcome = None
+        if float(np.linalg.norm(to_goal)) < self.goal_radius_m:
+            outcome = "reached"
+        else:
+            outcome = self._failure(rover)
+            if outcome is None and t - self._open["t_start"] >= self.time_limit_s - 1e-9:
+                outcome = "timeout"
+            elif outcome is None and self._near_edge(rover, p[:2], -0.5 * self.edge_margin_m):
+                outcome = "unknown"  # left the map: neither reached nor failed on the terrain
+        if outcome is not None:
+            self._close_segment(rover, outcome)
+            self._place(rover)
+            return 0.0, 0.0
+        err = _wrap(np.arctan2(to_goal[1], to_goal[0]) - yaw)
+        # A car cannot turn faster than |v| tan(max_steer) / wheelbase; capping here keeps
+        # the recorded command the applied one (Rover.command caps it the same way).
+        cap = np.inf
+        if getattr(rover, "max_curvature_per_m", None) is not None:
+            cap = abs(self.speed_m_s) * float(rover.max_curvature_per_m)
+        omega = float(np.clip(self.heading_gain * err, -cap, cap))
+        return self.speed_m_s, omega
+
+    def _end_of_time_outcome(self, rover: Any) -> str:
+        # The recording's duration_s ended the run before its own limit: not judged.
+        if self._open is not None and rover.t - self._open["t_start"] < self.time_limit_s - 1e-9:
+            return "unknown"
+        return "timeout"
+
+
 DRIVERS: dict[str, type[Driver]] = {
     "goal_seeking": GoalSeeking,
     "random_goals": GoalSeeking,
     "straight_segments": StraightSegments,
+    "seed004_runs": Seed004Runs,
 }
 
 
