@@ -98,3 +98,20 @@ def heightmap_stats_dense(
         [m_h - c, v_h.clamp_min(0.0), m_x, v_x.clamp_min(0.0), m_y, v_y.clamp_min(0.0)], dim=1
     )
     return out.to(heights.dtype)
+
+
+def heightmap_stats_absolute(heights: torch.Tensor, resolution_m: float) -> torch.Tensor:
+    """Seed 004's Table 4 statistics: :func:`heightmap_stats` with the mean of the heights
+    themselves (not centred), as the thesis computes them on its grey-level patches.
+
+    Args:
+        heights: (N, 1, S, S) float, metres (absolute).
+        resolution_m: cell size in metres.
+
+    Returns:
+        (N, 6) in the order of :data:`HEIGHTMAP_STAT_NAMES`; only column 0 differs from
+        :func:`heightmap_stats` (by the centre height).
+    """
+    out = heightmap_stats(heights, resolution_m)
+    mean = out[:, 0] + centre_heights(heights).reshape(-1)
+    return torch.cat([mean[:, None], out[:, 1:]], dim=1)

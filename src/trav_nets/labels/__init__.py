@@ -1,5 +1,27 @@
-"""Self-supervised labellers: pure functions from the robot's own streams to labels."""
+"""Self-supervised labellers: pure functions from the robot's own streams to labels.
+
+``advancement``: labels along straight segments (Chavez-Garcia et al. 2018);
+``seed004``: seed 004's runs (reached the goal within the limit), their path squares and
+Table 1's CSV.
+"""
 
 from trav_nets.labels.advancement import AdvancementLabels, advancement_labels
+from trav_nets.labels.seed004 import (
+    Seed004Run,
+    path_square_patch,
+    read_runs_csv,
+    run_from_segment,
+    run_label,
+    write_runs_csv,
+)
 
-__all__ = ["AdvancementLabels", "advancement_labels"]
+__all__ = [
+    "AdvancementLabels",
+    "Seed004Run",
+    "advancement_labels",
+    "path_square_patch",
+    "read_runs_csv",
+    "run_from_segment",
+    "run_label",
+    "write_runs_csv",
+]
