@@ -16,11 +16,13 @@ from helpers import (
     SHARED,
     TINY_DATA_OVERRIDES,
     TINY_RECORDINGS,
+    TINY_TRAINER,
     compose_config,
     straight_segments_driver,
     tiny_world,
 )
-from trav_nets.sim import write_kinematic_recordings
+from trav_nets.configs import load_group
+from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 
 @pytest.fixture
@@ -56,6 +58,57 @@ def tiny_data_overrides(tiny_recordings: Path, tmp_path: Path) -> list[str]:
         f"data.cache_dir={tmp_path / 'cache'}",
         *TINY_DATA_OVERRIDES,
     ]
+
+
+@pytest.fixture(scope="session")
+def tiny_seed004_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Seed 004's runs (Manta, Poisson/blur worlds): 4 worlds x 6 runs, MuJoCo, no camera.
+
+    The relief is 2 m high instead of 1 m so that about a fifth of the runs fail (at 1 m
+    nearly all reach their goal, and a tiny split could hold one class only).
+    """
+    out = tmp_path_factory.mktemp("tiny_seed004")
+    world = load_group("world", "seed004_poisson")
+    world["relief"][0]["height_range_m"] = 2.0
+    driver = load_group("driver", "seed004_runs")
+    driver["runs_per_recording"] = 6
+    simulate_recordings(
+        out,
+        recordings=4,
+        seed=1,
+        world=world,
+        robot="manta",
+        driver=driver,
+        duration_s=6 * (driver["settle_s"] + driver["time_limit_s"]) + 2.0,
+        camera=False,
+        workers=1,
+        progress=False,
+        summary=False,
+    )
+    return out
+
+
+@pytest.fixture
+def tiny_overrides_for(
+    tiny_data_overrides: list[str], tiny_seed004_recordings: Path, tmp_path: Path
+) -> Callable[[str], list[str]]:
+    """``tiny_overrides_for(data_target)``: the tiny data overrides of a data module class."""
+
+    def _for(target: str) -> list[str]:
+        if target.endswith("Seed004RunsDataModule"):
+            return [
+                f"data.recordings_dir={tiny_seed004_recordings}",
+                f"data.cache_dir={tmp_path / 'cache'}",
+                "data.patch_size=24",
+                "data.patch_resolution_m=0.125",  # 3 m / 24 cells
+                "data.val_worlds=1",
+                "data.test_worlds=1",
+                "data.batch_size=64",
+                *TINY_TRAINER,
+            ]
+        return tiny_data_overrides
+
+    return _for
 
 
 @pytest.fixture(scope="module")

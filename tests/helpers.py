@@ -64,6 +64,8 @@ def straight_segments_driver(**overrides: Any) -> dict[str, Any]:
     return driver
 
 
+TINY_TRAINER = ["trainer.enable_progress_bar=false", "trainer.enable_model_summary=false"]
+
 TINY_DATA_OVERRIDES = [
     "data.source=kinematic",
     "data.patch_size=24",
@@ -71,8 +73,7 @@ TINY_DATA_OVERRIDES = [
     "data.val_worlds=1",
     "data.test_worlds=1",
     "data.batch_size=64",
-    "trainer.enable_progress_bar=false",
-    "trainer.enable_model_summary=false",
+    *TINY_TRAINER,
 ]
 
 #: per family: a function (inputs (N, ...)) -> random targets the family's task trains on.

@@ -98,12 +98,14 @@ PAIRS = [(m, d) for m in MODEL_CONFIGS for d in DATA_CONFIGS]
 
 
 @pytest.mark.parametrize("model,data", PAIRS)
-def test_every_compatible_pair_runs_a_fast_dev_run_step(tiny_data_overrides, tmp_path, model, data):
+def test_every_compatible_pair_runs_a_fast_dev_run_step(tiny_overrides_for, tmp_path, model, data):
     cfg = compose_config("train", [f"model={model}", f"data={data}"], tmp_path)
     if get_class(cfg.model._target_).family != get_class(cfg.data._target_).family:
         pytest.skip("incompatible pair: test_configs checks its error")
     cfg = compose_config(
-        "train", [f"model={model}", f"data={data}", "debug=fdr", *tiny_data_overrides], tmp_path
+        "train",
+        [f"model={model}", f"data={data}", "debug=fdr", *tiny_overrides_for(cfg.data._target_)],
+        tmp_path,
     )
     results = train(cfg)
     run = Path(cfg.paths.output_dir)

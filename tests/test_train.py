@@ -14,8 +14,11 @@ from trav_nets.run import evaluate, load_run, train
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
-def test_fast_dev_run_every_experiment(compose_cfg, tiny_data_overrides, experiment):
-    cfg = compose_cfg("train", [f"experiment={experiment}", "debug=fdr", *tiny_data_overrides])
+def test_fast_dev_run_every_experiment(compose_cfg, tiny_overrides_for, experiment):
+    target = compose_cfg("train", [f"experiment={experiment}"]).data._target_
+    cfg = compose_cfg(
+        "train", [f"experiment={experiment}", "debug=fdr", *tiny_overrides_for(target)]
+    )
     results = train(cfg)
     run = Path(cfg.paths.output_dir)
     assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()

@@ -8,8 +8,9 @@ A data module provides, besides Lightning's hooks: ``summary()`` (samples per sp
 """
 
 from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule
+from trav_nets.data_modules.seed004 import Seed004RunsDataModule
 
 #: data module name -> class
-DATA_MODULES = {"heightmap": HeightmapTraversalDataModule}
+DATA_MODULES = {"heightmap": HeightmapTraversalDataModule, "seed004": Seed004RunsDataModule}
 
-__all__ = ["DATA_MODULES", "HeightmapTraversalDataModule"]
+__all__ = ["DATA_MODULES", "HeightmapTraversalDataModule", "Seed004RunsDataModule"]

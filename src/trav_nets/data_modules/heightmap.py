@@ -60,13 +60,13 @@ SOURCES = ("sim", "kinematic")
 
 
 @functools.cache
-def _default_data_config() -> dict[str, Any]:
-    return load_group("data", "heightmap_sim")
+def _data_config(name: str) -> dict[str, Any]:
+    return load_group("data", name)
 
 
-def default_data_config() -> dict[str, Any]:
-    """``conf/data/heightmap_sim.yaml`` (a copy): the defaults of this data module."""
-    return copy.deepcopy(_default_data_config())
+def default_data_config(name: str = "heightmap_sim") -> dict[str, Any]:
+    """``conf/data/<name>.yaml`` (a copy): the defaults of a data module."""
+    return copy.deepcopy(_data_config(name))
 
 
 def _straight_segments_duration_s(driver: dict[str, Any]) -> float:
@@ -90,6 +90,7 @@ def ensure_recordings(
     simulate: dict[str, Any] | None,
     generate: bool | str = "auto",
     default_dir: str | None = None,
+    duration_s: float | None = None,
 ) -> list[Path]:
     """Recordings in ``recordings_dir``, simulating them first when there are none.
 
@@ -105,6 +106,8 @@ def ensure_recordings(
             driver configs.
         generate: True, False or "auto" (see above).
         default_dir: the folder "auto" generates into.
+        duration_s: simulated time per recording (default: what the straight-segments
+            driver needs for all its segments).
     """
     recordings_dir = Path(recordings_dir)
     if recordings_dir.is_dir():
@@ -138,7 +141,7 @@ def ensure_recordings(
     if source == "sim":
         simulate_recordings(
             recordings_dir,
-            duration_s=_straight_segments_duration_s(common["driver"]),
+            duration_s=duration_s or _straight_segments_duration_s(common["driver"]),
             camera=False,
             workers=int(sim.get("workers", 2)),
             **common,
@@ -367,6 +370,8 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
 
     #: the model family this data feeds (tasks of the same family train on it)
     family: ClassVar[str] = "heightmap"
+    #: conf/data/<name>.yaml: the home of this module's defaults
+    config_name: ClassVar[str] = "heightmap_sim"
 
     def __init__(
         self,
@@ -398,13 +403,13 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             "val_worlds": val_worlds,
             "test_worlds": test_worlds,
         }
-        defaults = {k: v for k, v in default_data_config().items() if k in given}
+        defaults = {k: v for k, v in default_data_config(self.config_name).items() if k in given}
         resolved = {k: defaults[k] if v is None else v for k, v in given.items()}
         self.save_hyperparameters(logger=False)
         self.hparams.update(resolved)
         self.recordings_dir = Path(recordings_dir)
         self.simulate = dict(simulate or {})
-        self.labels_cfg = {**defaults["labels"], **dict(resolved["labels"])}
+        self.labels_cfg = {**defaults.get("labels", {}), **dict(resolved["labels"] or {})}
         self.data: dict[str, Any] | None = None
         self.splits: dict[str, list[int]] = {}
         self.datasets: dict[str, PatchDataset] = {}
@@ -423,16 +428,34 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         pose = streams.get("pose", {}).get("file", "streams/pose.csv")
         return ["recording.json", pose, "truth/world.json", "truth/world.npz"]
 
-    def fingerprint(self, paths: list[Path]) -> dict[str, Any]:
-        """Everything the built tensors depend on (contents, not names or sizes)."""
-        config = {
+    def build_config(self) -> dict[str, Any]:
+        """The settings that shape the built tensors (part of the cache fingerprint)."""
+        return {
             "labels": self.labels_cfg,
             "patch_size": int(self.hparams.patch_size),
             "patch_resolution_m": float(self.hparams.patch_resolution_m),
             "patch_offset_m": float(self.hparams.patch_offset_m),
             "speed_m_s": self.speed_m_s,
         }
-        return fingerprint(paths, self.files_read, config, BUILD_VERSION)
+
+    def fingerprint(self, paths: list[Path]) -> dict[str, Any]:
+        """Everything the built tensors depend on (contents, not names or sizes)."""
+        return fingerprint(paths, self.files_read, self.build_config(), BUILD_VERSION)
+
+    def simulation_duration_s(self) -> float | None:
+        """Simulated time per recording when recordings are generated (None: the default)."""
+        return None
+
+    def build(self, paths: list[Path]) -> dict[str, Any]:
+        """Patches and labels of ``paths`` (the layout of :func:`build_heightmap_dataset`)."""
+        return build_heightmap_dataset(
+            paths,
+            self.labels_cfg,
+            int(self.hparams.patch_size),
+            float(self.hparams.patch_resolution_m),
+            self.speed_m_s,
+            float(self.hparams.patch_offset_m),
+        )
 
     def prepare_data(self) -> None:
         self._load()
@@ -446,24 +469,18 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             self.simulate,
             self.hparams.generate,
             self.hparams.default_recordings_dir,
+            self.simulation_duration_s(),
         )
         self.recording_paths = paths
         fp = self.fingerprint(paths)
         cache = (
-            DatasetCache(self.hparams.cache_dir, "heightmap", self.recordings_dir)
+            DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
             if self.hparams.cache_dir
             else None
         )
         data = cache.load(fp) if cache is not None else None
         if data is None:
-            data = build_heightmap_dataset(
-                paths,
-                self.labels_cfg,
-                int(self.hparams.patch_size),
-                float(self.hparams.patch_resolution_m),
-                self.speed_m_s,
-                float(self.hparams.patch_offset_m),
-            )
+            data = self.build(paths)
             if cache is not None:
                 cache.save(fp, data)
         data["cache_key"] = fingerprint_key(fp)

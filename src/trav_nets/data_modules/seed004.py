@@ -1,0 +1,166 @@
+"""Seed 004's own protocol as heightmap-family data: one path square per run, labelled by
+whether the robot reached its goal within the time limit.
+
+The thesis's runs (driver ``seed004_runs``: a random start, a goal ``goal_distance_m``
+ahead, ``time_limit_s``, an area of interest) are recorded by the simulator like any
+drive; each judged run gives one sample (:mod:`trav_nets.labels.seed004`): its label
+(TRAVERSED) and the path square cut from ``truth/heights``, S x S cells of
+``goal_distance_m / S``. The path square is the patch that
+:func:`trav_nets.maps.extract_patches` cuts at the start pose with
+``offset_m = goal_distance_m / 2``, so the CNN, the baselines, the exported predictor and
+the oriented maps of the heightmap family work on it unchanged: the data config sets
+``patch_resolution_m`` and ``patch_offset_m`` to those values, and this module refuses a
+config where they disagree with the driver's goal distance.
+
+Everything else (folders, generation, cache, split by world, summaries) is the heightmap
+data module's.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule, world_of
+from trav_nets.features import centre_heights
+from trav_nets.labels.seed004 import path_square_patch, run_from_segment
+from trav_nets.recordings import open_recording
+
+log = logging.getLogger(__name__)
+
+DRIVER = "seed004_runs"
+
+
+def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
+    """Path squares and labels of every judged run of every recording.
+
+    Returns:
+        the layout of :func:`trav_nets.data_modules.heightmap.build_heightmap_dataset`:
+        patches (N, 1, S, S) float16 heights centred on the patch centre, metres; label (N,)
+        float32 (1 = reached within the limit); recording_index (N,); advancement_m (N,)
+        (here: distance from the final position to the goal); pose (N, 3) x, y, heading of
+        the start; recordings, worlds.
+    """
+    out: dict[str, list] = {
+        k: [] for k in ("patches", "label", "recording_index", "advancement_m", "pose")
+    }
+    skipped = 0
+    for m, path in enumerate(paths):
+        rec = open_recording(path)
+        truth = rec.truth
+        if truth is None:
+            raise ValueError(
+                f"recording '{path.name}': no truth/ heightmap to cut path squares from"
+            )
+        for seg in rec.segments:
+            if seg.get("driver") != DRIVER:
+                continue
+            run = run_from_segment(seg)
+            if run is None:
+                skipped += 1
+                continue
+            patch, inside = path_square_patch(
+                truth.heights,
+                truth.resolution_m,
+                truth.origin_xy,
+                run.start_xy,
+                run.goal_xy,
+                patch_size,
+            )
+            if not inside:
+                skipped += 1
+                continue
+            heading = float(
+                np.arctan2(run.goal_xy[1] - run.start_xy[1], run.goal_xy[0] - run.start_xy[0])
+            )
+            out["patches"].append(torch.from_numpy(patch)[None, None])
+            out["label"].append(float(run.traversed))
+            out["recording_index"].append(m)
+            out["advancement_m"].append(
+                float(np.hypot(run.goal_xy[0] - run.end_xy[0], run.goal_xy[1] - run.end_xy[1]))
+            )
+            out["pose"].append([run.start_xy[0], run.start_xy[1], heading])
+    if skipped:
+        log.info(
+            "seed 004 data: %d runs not judged (unknown outcome or square off the map)", skipped
+        )
+    patches = (
+        torch.cat(out["patches"]) if out["patches"] else torch.zeros(0, 1, patch_size, patch_size)
+    )
+    return {
+        "patches": (patches - centre_heights(patches)).to(torch.float16),
+        "label": torch.tensor(out["label"], dtype=torch.float32),
+        "recording_index": torch.tensor(out["recording_index"], dtype=torch.int64),
+        "advancement_m": torch.tensor(out["advancement_m"], dtype=torch.float32),
+        "pose": torch.tensor(out["pose"], dtype=torch.float32).reshape(-1, 3),
+        "recordings": [p.name for p in paths],
+        "worlds": [world_of(p) for p in paths],
+    }
+
+
+class Seed004RunsDataModule(HeightmapTraversalDataModule):
+    """Seed 004's runs: path squares labelled by reaching the goal (see the module docstring).
+
+    Takes the arguments of :class:`HeightmapTraversalDataModule`; ``labels`` is not used,
+    ``source`` must be "sim", and ``simulate.driver`` is the ``seed004_runs`` driver. Defaults
+    come from ``conf/data/seed004.yaml``.
+    """
+
+    config_name: ClassVar[str] = "seed004"
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        driver = dict(self.simulate.get("driver") or {})
+        if self.hparams.source != "sim":
+            raise ValueError(
+                f"data.source={self.hparams.source!r}: seed 004's runs are simulated by 'sim' only"
+            )
+        if driver and driver.get("type") != DRIVER:
+            raise ValueError(
+                f"data.simulate.driver.type={driver.get('type')!r}: expected {DRIVER!r}"
+            )
+        length = driver.get("goal_distance_m")
+        if length is not None:
+            s = int(self.hparams.patch_size)
+            expected = {
+                "patch_resolution_m": float(length) / s,
+                "patch_offset_m": float(length) / 2,
+            }
+            for key, value in expected.items():
+                if abs(float(self.hparams[key]) - value) > 1e-9:
+                    raise ValueError(
+                        f"data.{key}={self.hparams[key]}: the path square of a "
+                        f"{length} m run in {s} cells needs data.{key}={value:g}"
+                    )
+
+    def build_config(self) -> dict[str, Any]:
+        return {"protocol": DRIVER, "patch_size": int(self.hparams.patch_size)}
+
+    def simulation_duration_s(self) -> float | None:
+        d = dict(self.simulate["driver"])
+        per_run = float(d["settle_s"]) + float(d["time_limit_s"])
+        return int(d["runs_per_recording"]) * per_run * 1.1 + 5.0
+
+    def build(self, paths: list[Path]) -> dict[str, Any]:
+        return build_seed004_dataset(paths, int(self.hparams.patch_size))
+
+    def predictor_meta(self) -> dict[str, Any]:
+        driver = dict(self.simulate.get("driver") or {})
+        robot = self.simulate.get("robot")
+        return {
+            "labels": {
+                "definition": "seed004_reached",
+                "goal_distance_m": driver.get("goal_distance_m"),
+                "time_limit_s": driver.get("time_limit_s"),
+                "goal_radius_m": driver.get("goal_radius_m"),
+                "speed_m_s": driver.get("speed_m_s"),
+            },
+            "robot": robot.get("name", "unknown")
+            if isinstance(robot, dict)
+            else robot or "unknown",
+            "training_source": self.hparams.source,
+        }
