@@ -119,3 +119,16 @@ def test_one_decision_rule_p_at_least_half_in_every_metric():
     for key, value in expected.items():
         assert functional[key] == pytest.approx(value, abs=1e-6), key
         assert logged[key] == pytest.approx(value, abs=1e-6), key
+
+
+def test_auc_of_a_single_class_is_undefined_not_zero():
+    from trav_nets.eval import binary_metric_collection, binary_metrics
+
+    p, y = torch.tensor([0.9, 0.2, 0.7]), torch.tensor([1, 1, 1])
+    assert np.isnan(binary_metrics(p, y)["auc"])
+    collection = binary_metric_collection()
+    collection.update(p, y)
+    assert torch.isnan(collection.compute()["auc"])
+    collection.reset()
+    collection.update(p, torch.tensor([1, 0, 1]))
+    assert float(collection.compute()["auc"]) == pytest.approx(1.0)

@@ -60,11 +60,21 @@ class BinaryBalancedAccuracy(_Decided, MulticlassAccuracy):
         super().__init__(threshold, num_classes=2, average="macro", **kwargs)
 
 
+class TraversabilityAUROC(BinaryAUROC):
+    """ROC AUC, NaN when the labels hold one class only (torchmetrics returns 0 there)."""
+
+    def compute(self) -> torch.Tensor:
+        target = torch.cat(self.target) if isinstance(self.target, list) else self.target
+        if target.numel() == 0 or bool(target.min() == target.max()):
+            return torch.tensor(float("nan"))
+        return super().compute()
+
+
 def binary_metric_collection() -> MetricCollection:
     """The metrics the binary tasks log per split (clone it with a split prefix)."""
     return MetricCollection(
         {
-            "auc": BinaryAUROC(),
+            "auc": TraversabilityAUROC(),
             "acc": TraversableAccuracy(),
             "bacc": BinaryBalancedAccuracy(),
             "f1": TraversableF1(),
@@ -74,13 +84,14 @@ def binary_metric_collection() -> MetricCollection:
 
 
 def binary_metrics(p: torch.Tensor, y: torch.Tensor, prefix: str = "") -> dict[str, float]:
-    """AUC, accuracy, balanced accuracy and F1 (decisions p >= 0.5), average precision of
-    probabilities ``p`` (N,) for labels ``y`` (N,)."""
+    """AUC (NaN with one class only), accuracy, balanced accuracy and F1 (decisions
+    p >= 0.5), average precision of probabilities ``p`` (N,) for labels ``y`` (N,)."""
     p = torch.as_tensor(p).float()
     y = torch.as_tensor(y).long()
     d = decide(p)
+    one_class = y.numel() == 0 or bool(y.min() == y.max())
     return {
-        f"{prefix}auc": float(binary_auroc(p, y)),
+        f"{prefix}auc": float("nan") if one_class else float(binary_auroc(p, y)),
         f"{prefix}acc": float(binary_accuracy(d, y)),
         f"{prefix}bacc": float(multiclass_accuracy(d, y, num_classes=2, average="macro")),
         f"{prefix}f1": float(binary_f1_score(d, y)),
