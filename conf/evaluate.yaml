@@ -18,6 +18,10 @@ test_split: auto
 compare: true
 compare_max_train: 5000
 headings: 8
+# evaluate on test patches as a real elevation map gives them (0: clean)
+perturb:
+  quantise_m: 0.0       # height step, e.g. 0.012 for an 8-bit map of a 3 m range
+  noise_m: 0.0          # std of Gaussian height noise
 # test maps rendered as oriented traversability maps
 maps: 1
 heightmap:

@@ -132,3 +132,20 @@ def test_auc_of_a_single_class_is_undefined_not_zero():
     collection.reset()
     collection.update(p, torch.tensor([1, 0, 1]))
     assert float(collection.compute()["auc"]) == pytest.approx(1.0)
+
+
+def test_perturbed_heights_are_quantised_to_the_step_with_a_random_datum():
+    from trav_nets.eval.heightmap import perturb_heights
+
+    rng = np.random.default_rng(0)
+    x = torch.as_tensor(rng.normal(0, 0.1, (50, 1, 6, 6)), dtype=torch.float32)
+    q = perturb_heights(x, quantise_m=0.012, seed=3)
+    # each patch lies on its own grid of step 0.012 (shifted by a datum in [0, 0.012))
+    steps = (q - q[:, :, :1, :1]) / 0.012
+    assert torch.allclose(steps, steps.round(), atol=1e-3)
+    assert (q - x).abs().max() <= 0.006 + 1e-6  # rounding moves a height by half a step at most
+    noisy = perturb_heights(x, noise_m=0.01, seed=3)
+    assert float((noisy - x).std()) == pytest.approx(0.01, rel=0.05)
+    assert torch.equal(
+        perturb_heights(x, 0.012, 0.01, seed=3), perturb_heights(x, 0.012, 0.01, seed=3)
+    )

@@ -40,6 +40,32 @@ def predict_batched(predict: Predict, x: torch.Tensor, batch: int = 1024) -> tor
     return torch.cat([predict(x[a : a + batch]) for a in range(0, len(x), batch)])
 
 
+def perturb_heights(
+    heights: torch.Tensor, quantise_m: float = 0.0, noise_m: float = 0.0, seed: int = 0
+) -> torch.Tensor:
+    """Test patches as a real elevation map would give them: noisy and/or quantised.
+
+    Args:
+        heights: (N, 1, S, S) float32 patches, metres.
+        quantise_m: height step of the map (e.g. 3 m / 255 = 1.2 cm for an 8-bit map of a
+            3 m range); each patch gets a random datum in [0, step) first, as a map's
+            quantisation grid does not line up with a patch's centre height. 0: none.
+        noise_m: standard deviation of independent Gaussian height noise. 0: none.
+        seed: generator seed (the same perturbation for every model evaluated).
+
+    Returns:
+        (N, 1, S, S) float32 perturbed patches.
+    """
+    g = torch.Generator().manual_seed(int(seed))
+    x = heights.float()
+    if noise_m > 0:
+        x = x + noise_m * torch.randn(x.shape, generator=g)
+    if quantise_m > 0:
+        datum = torch.rand(x.shape[0], 1, 1, 1, generator=g) * quantise_m
+        x = torch.round((x + datum) / quantise_m) * quantise_m - datum
+    return x
+
+
 def _table(
     name: str,
     results: dict[str, Any],
@@ -87,9 +113,20 @@ def evaluate_test_split(
     results: dict[str, Any],
     meta: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Metrics (unless ``results`` has them), Table 5, figures and maps of the test split."""
+    """Metrics (unless ``results`` has them), Table 5, figures and maps of the test split.
+
+    ``options.perturb`` (``quantise_m``, ``noise_m``) evaluates on perturbed test patches
+    (:func:`perturb_heights`); the metrics, the model's row and every Table 5 row then
+    come from those patches (the methods are still trained on clean training patches).
+    """
     test = datamodule.datasets["test"]
     x_test, y_test = test.patches.float(), test.labels
+    perturb = dict(options.get("perturb") or {})
+    q, sigma = float(perturb.get("quantise_m") or 0.0), float(perturb.get("noise_m") or 0.0)
+    if q > 0 or sigma > 0:
+        x_test = perturb_heights(x_test, q, sigma, int(options.get("seed", 0)))
+        results = {k: v for k, v in results.items() if not k.startswith("test/")}
+        results["perturb"] = {"quantise_m": q, "noise_m": sigma}
     p_test = predict_batched(predict, x_test)
     if "test/auc" not in results:
         results.update(binary_metrics(p_test, y_test, prefix="test/"))
