@@ -64,8 +64,8 @@ def tiny_data_overrides(tiny_recordings: Path, tmp_path: Path) -> list[str]:
 def tiny_seed004_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Seed 004's runs (Manta, Poisson/blur worlds): 4 worlds x 6 runs, MuJoCo, no camera.
 
-    The relief is 2 m high instead of 1 m so that about a fifth of the runs fail (at 1 m
-    nearly all reach their goal, and a tiny split could hold one class only).
+    The relief is 2 m high instead of 1.8 m: about a fifth of the runs reach their goal,
+    and every recording holds both labels, so a tiny split is never one class.
     """
     out = tmp_path_factory.mktemp("tiny_seed004")
     world = load_group("world", "seed004_poisson")

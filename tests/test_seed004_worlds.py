@@ -40,6 +40,10 @@ def _world(recipe: str, seed: int = SEED):
     return generate_world(cfg, seed)
 
 
+#: the configured relief height (conf/world/seed004_poisson.yaml)
+RANGE_M = float(load_world_config("seed004_poisson")["relief"][0]["height_range_m"])
+
+
 def test_seed004_poisson_is_512_cells_over_10_m_and_only_the_relief():
     w = _world("solve_2d")
     assert w.shape == (N, N)
@@ -55,7 +59,7 @@ def test_solve_2d_matches_a_sparse_solve_of_the_2d_poisson_equation():
     eye = sparse.identity(N, format="csc")
     a = (sparse.kron(eye, t) + sparse.kron(t, eye)).tocsc()
     field = sparse_linalg.spsolve(a, _noise(SEED).ravel()).reshape(N, N)
-    expected = _thesis_recipe(field, 1.0)
+    expected = _thesis_recipe(field, RANGE_M)
     w = _world("solve_2d")
     np.testing.assert_allclose(w.heights_macro, expected - expected.mean(), atol=2e-6)
 
@@ -65,7 +69,7 @@ def test_the_other_readings_match_the_dense_matlab_expressions(recipe):
     t = _tridiag(N).toarray()
     r = _noise(SEED)
     field = np.linalg.solve(t, r) if recipe == "solve_1d" else t / r  # T \ R or T ./ R
-    expected = _thesis_recipe(field, 1.0)
+    expected = _thesis_recipe(field, RANGE_M)
     w = _world(recipe)
     np.testing.assert_allclose(w.heights_macro, expected - expected.mean(), atol=2e-6)
 
@@ -123,7 +127,8 @@ def test_poisson_relief_is_deterministic_per_seed_and_spans_the_height_range():
     np.testing.assert_array_equal(a.heights, b.heights)
     assert np.abs(a.heights - c.heights).mean() > 0.05
     span = float(a.heights.max() - a.heights.min())
-    assert 0.85 < span <= 1.0  # grey 0..1 = 0..1 m before the blur, which narrows it a little
+    # grey 0..1 = 0..RANGE_M before the blur, which narrows it a little
+    assert 0.85 * RANGE_M < span <= RANGE_M
 
 
 def test_poisson_recipe_and_height_errors_name_the_key():
