@@ -108,3 +108,14 @@ def test_file_that_is_not_a_predictor_is_named(tmp_path):
     path.write_text("my thesis notes")
     with pytest.raises(PredictorFormatError, match=rf"{path}: not a trav_nets predictor"):
         load_predictor(path)
+
+
+def test_upgrade_leaves_todays_drivers_alone():
+    """``runs_per_recording`` is a legacy name of straight_runs only: seed004_runs keeps it."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create(
+        {"data": {"simulate": {"driver": {"type": "seed004_runs", "runs_per_recording": 20}}}}
+    )
+    up = upgrade_run_config(cfg)
+    assert up.data.simulate.driver == {"type": "seed004_runs", "runs_per_recording": 20}

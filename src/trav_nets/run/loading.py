@@ -86,9 +86,9 @@ def upgrade_run_config(cfg: DictConfig) -> DictConfig:
             if sim:
                 _rename(sim, _LEGACY_SIMULATE_KEYS)
                 driver = sim.get("driver")
-                if driver:
+                if driver and driver.get("type") == "straight_runs":  # 0.1.0's only driver name
                     _rename(driver, _LEGACY_DRIVER_KEYS)
-                    driver["type"] = _LEGACY_VALUES.get(driver.get("type"), driver.get("type"))
+                    driver["type"] = _LEGACY_VALUES[driver["type"]]
             labels = data.get("labels")
             if labels and labels.get("drivers"):
                 labels["drivers"] = [_LEGACY_VALUES.get(d, d) for d in labels.drivers]
