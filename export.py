@@ -11,8 +11,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from trav_nets.configs import reject_added_keys
+from trav_nets.entry import report_errors
 from trav_nets.run import export_checkpoint
-from trav_nets.run.cli import report_errors
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 

@@ -4,27 +4,20 @@ python simulate.py world=park robot=pioneer3at recordings=8 out=data/sim/park
 A user error (a bad argument, an unknown key, an output folder holding recordings of another
 config) is one line ``simulate.py: <message>`` on stderr and exit status 2."""
 
-import sys
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from trav_nets.configs import UnknownKeyError, reject_added_keys, to_plain
-from trav_nets.sim import (
-    OutputConflictError,
-    SimulateArgumentError,
-    WorldConfigError,
-    simulate_recordings,
-)
-
-USER_ERRORS = (UnknownKeyError, SimulateArgumentError, WorldConfigError, OutputConflictError)
+from trav_nets.configs import reject_added_keys, to_plain
+from trav_nets.entry import report_errors
+from trav_nets.sim import simulate_recordings
 
 
 @hydra.main(config_path="conf", config_name="simulate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    try:
+    with report_errors("simulate.py"):
         reject_added_keys(
             HydraConfig.get().overrides.task, Path(__file__).parent / "conf", "simulate"
         )
@@ -47,9 +40,6 @@ def main(cfg: DictConfig) -> None:
             progress=cfg.progress,
             overwrite=cfg.overwrite,
         )
-    except USER_ERRORS as err:
-        print(f"simulate.py: {err}", file=sys.stderr)
-        sys.exit(2)
     print(f"recordings: {cfg.out}")
 
 

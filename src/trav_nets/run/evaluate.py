@@ -9,7 +9,7 @@ tested by Lightning, so the metrics equal those of training) or an exported pred
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,7 @@ class EvaluatedModel:
     predict: Any  # (N, ...) inputs -> (N,) outputs
     run_config: DictConfig | None
     task: L.LightningModule | None = None
-    meta: dict[str, Any] | None = field(default=None)
+    meta: dict[str, Any] | None = None
 
 
 def load_model(cfg: DictConfig) -> EvaluatedModel:

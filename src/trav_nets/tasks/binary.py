@@ -17,8 +17,6 @@ from torchmetrics import MetricCollection
 from trav_nets import __version__
 from trav_nets.eval.metrics import TraversableAccuracy, binary_metric_collection
 
-SPLITS = ("train", "val", "test")
-
 #: layout of the task checkpoints (hparams names, state); 1 = trav_nets 0.2
 CHECKPOINT_FORMAT = 1
 
