@@ -17,6 +17,9 @@ test_split: auto
 # seed 004's Table 5 rows on the six statistics (scikit-learn methods when installed)
 compare: true
 compare_max_train: 5000
+compare_features: relative  # relative: the centred patches the models see | thesis: Table 4's grey levels of the run's map, absolute mean (data=seed004)
+compare_scaling: standard   # standard: statistics standardised per method | none: raw, as the thesis's script fed them
+compare_cv_folds: 0         # K > 0: also the thesis's cross-validation, K random folds over all samples (worlds ignored)
 headings: 8
 # evaluate on test patches as a real elevation map gives them (0: clean)
 perturb:
@@ -28,5 +31,12 @@ heightmap:
   path: null            # a PNG or a folder of PNGs
   size_m: null          # ground width of the image; known defaults for ../shared/data/heightmaps
   height_range_m: null  # height of full scale
+# seed 004's direction experiments (thesis Figures 12-15): each 1 m cell of a world's map
+# judged for the run across it in 8 directions -> directions/<world>.png, TensorBoard
+directions:
+  worlds: auto          # auto: seed004_xwall + seed004_poisson for models trained on seed 004's runs
+  seed: 2026            # world seed (the training sets derive theirs from their own seeds)
+  cell_m: 1.0
+  headings: 8
 batch_size: 512
 seed: 0

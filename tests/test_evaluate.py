@@ -87,6 +87,61 @@ def test_table5_methods_against_direct_sklearn():
     assert "| SVC(C=1) |" in table_markdown(rows, "t")
 
 
+def test_table5_thesis_scaling_feeds_raw_statistics():
+    """scaling="none" (the thesis's script): kNN on the raw statistics, no scaler."""
+    pytest.importorskip("sklearn")
+    from sklearn.metrics import roc_auc_score
+    from sklearn.neighbors import KNeighborsClassifier
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(600, 6)) * np.array([1, 100, 1, 0.01, 1, 1])  # scales differ
+    y = (X[:, 0] - 0.02 * X[:, 1] + 0.3 * rng.normal(size=600) > 0).astype(int)
+    raw = compare_on_statistics(X[:400], y[:400], X[400:], y[400:], scaling="none")
+    ref = KNeighborsClassifier(3).fit(X[:400], y[:400]).predict_proba(X[400:])[:, 1]
+    ref_auc = roc_auc_score(y[400:], ref)
+    assert raw["KNeighborsClassifier(n_neighbors=3)"]["auc"] == pytest.approx(ref_auc, abs=1e-6)
+    scaled = compare_on_statistics(X[:400], y[:400], X[400:], y[400:], scaling="standard")
+    assert scaled["KNeighborsClassifier(n_neighbors=3)"]["auc"] != pytest.approx(ref_auc, abs=1e-3)
+    with pytest.raises(ValueError, match="compare_scaling='minmax'"):
+        compare_on_statistics(X[:400], y[:400], X[400:], y[400:], scaling="minmax")
+
+
+def test_stratified_folds_deal_each_class_evenly():
+    from trav_nets.eval.compare import stratified_folds
+
+    y = np.array([0] * 13 + [1] * 7)
+    fold = stratified_folds(y, 3, seed=1)
+    for c, n in ((0, 13), (1, 7)):
+        counts = np.bincount(fold[y == c], minlength=3)
+        assert counts.sum() == n and counts.max() - counts.min() <= 1
+    assert not np.array_equal(fold, stratified_folds(y, 3, seed=2))
+    with pytest.raises(ValueError, match="class 1 has only 7 samples"):
+        stratified_folds(y, 8, seed=0)
+    with pytest.raises(ValueError, match="at least 2 folds"):
+        stratified_folds(y, 1, seed=0)
+
+
+def test_cross_validation_rows_average_sklearn_on_the_same_folds():
+    pytest.importorskip("sklearn")
+    from sklearn.metrics import roc_auc_score
+    from sklearn.naive_bayes import GaussianNB
+
+    from trav_nets.eval.compare import cross_validate_statistics, stratified_folds
+
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(300, 6))
+    y = (X[:, 2] + 0.8 * rng.normal(size=300) > 0.3).astype(int)
+    rows = cross_validate_statistics(X, y, folds=4, seed=7, scaling="none")
+    fold = stratified_folds(y, 4, seed=7)
+    aucs = []
+    for k in range(4):
+        m = GaussianNB().fit(X[fold != k], y[fold != k])
+        aucs.append(roc_auc_score(y[fold == k], m.predict_proba(X[fold == k])[:, 1]))
+    assert rows["GaussianNB()"]["auc"] == pytest.approx(np.mean(aucs), abs=1e-6)
+    assert rows["GaussianNB()"]["auc_std"] == pytest.approx(np.std(aucs), abs=1e-6)
+    assert "± " in table_markdown(rows, "cv")
+
+
 def test_binary_metrics_against_sklearn():
     pytest.importorskip("sklearn")
     from sklearn.metrics import accuracy_score, balanced_accuracy_score, f1_score, roc_auc_score

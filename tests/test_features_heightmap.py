@@ -56,3 +56,23 @@ def test_dense_equals_patchwise(s, stride):
     for u, v in [(0, 0), (2, 5), (d.shape[2] - 1, d.shape[3] - 1)]:
         p = h[:, :, stride * u : stride * u + s, stride * v : stride * v + s]
         torch.testing.assert_close(d[0, :, u, v], heightmap_stats(p, 0.02)[0], atol=2e-6, rtol=1e-5)
+
+
+def test_grey_level_statistics_of_a_hand_built_ramp():
+    """Table 4's units on a ramp: the map spans 0..2 m, so 1 m is grey level 127.5."""
+    from trav_nets.features.heightmap import heightmap_stats_grey
+
+    s, res, map_res = 4, 0.5, 0.25
+    cols = np.arange(s) * 0.1  # rises 0.1 m per 0.5 m cell along the heading (columns)
+    h = np.tile(1.0 + cols, (s, 1))  # absolute heights 1.0 .. 1.3 m
+    x = torch.tensor(h, dtype=torch.float64)[None, None]
+    got = heightmap_stats_grey(
+        x, res, torch.tensor([0.0], dtype=torch.float64), torch.tensor([2.0]), map_res
+    )[0]
+    grey = 127.5 * h
+    # forward differences along columns in grey levels, per map pixel (a cell = 2 pixels)
+    gx = np.diff(grey, axis=1) / (res / map_res)
+    gy = (grey[:-1, :] - grey[1:, :]) / (res / map_res)
+    expected = [grey.mean(), grey.var(), gx.mean(), gx.var(), gy.mean(), gy.var()]
+    np.testing.assert_allclose(got.numpy(), expected, rtol=1e-9, atol=1e-9)
+    assert got[0] == pytest.approx(127.5 * 1.15) and got[2] == pytest.approx(12.75 / 2)

@@ -71,6 +71,58 @@ def test_path_square_is_the_predictors_patch_at_the_start_pose(tiny_seed004_reco
     assert bool(inside[0])
     expected = (patch - centre_heights(patch)).to(torch.float16).float()
     torch.testing.assert_close(dm.data["patches"][i : i + 1].float(), expected, atol=2e-3, rtol=0)
+    # the level taken off gives back the absolute heights; the map's range and cell size
+    # (the thesis's grey-level statistics) are the truth map's
+    absolute = dm.data["patches"][i].float() + dm.data["level_m"][i]
+    torch.testing.assert_close(absolute[None], patch, atol=2e-3, rtol=0)
+    lo, hi = dm.data["map_range_m"][i].tolist()
+    assert lo == pytest.approx(float(truth.heights.min())) and hi == pytest.approx(
+        float(truth.heights.max())
+    )
+    assert dm.data["map_resolution_m"][i].item() == pytest.approx(truth.resolution_m)
+    test_pose = dm.split_field("test", "pose")
+    assert len(test_pose) == len(dm.datasets["test"])
+    with pytest.raises(KeyError, match="no per-sample field 'depth'"):
+        dm.split_field("test", "depth")
+
+
+def test_table5_in_thesis_units_with_cross_validation(tiny_seed004_recordings, tmp_path):
+    """evaluate's Table 5 with the thesis's statistics, raw features and its random folds."""
+    pytest.importorskip("sklearn")
+    from trav_nets.eval.heightmap import evaluate_test_split, split_statistics
+    from trav_nets.features.heightmap import heightmap_stats_grey
+
+    dm = _dm(tiny_seed004_recordings, tmp_path, cache_dir=None, val_worlds=0, test_worlds=1)
+    dm.setup()
+    train = dm.datasets["train"]
+    got = split_statistics(dm, "train", train.patches.float(), "thesis")
+    m = dm.masks["train"]
+    absolute = dm.data["patches"][m].double() + dm.data["level_m"][m].double()[:, None, None, None]
+    lo_hi = dm.data["map_range_m"][m].double()
+    ref = heightmap_stats_grey(absolute, 0.125, lo_hi[:, 0], lo_hi[:, 1], truth_res(dm))
+    np.testing.assert_allclose(got, ref.numpy(), rtol=1e-6)
+    assert (got[:, 0] >= 0).all() and (got[:, 0] <= 255).all()  # grey levels of the map
+
+    def predict(x):
+        return torch.full((x.shape[0],), 0.5)
+
+    options = {
+        "compare_features": "thesis",
+        "compare_scaling": "none",
+        "compare_cv_folds": 2,
+        "maps": 0,
+        "directions": {"worlds": []},
+    }
+    res = evaluate_test_split(predict, dm, options, tmp_path, "constant", {})
+    assert "KNeighborsClassifier(n_neighbors=3)" in res["table_cv"]
+    table = json.loads((tmp_path / "table.json").read_text())
+    assert set(table) == {"held_out", "cross_validation"}
+    md = (tmp_path / "table.md").read_text()
+    assert "2-fold cross-validation" in md and "statistics: thesis, scaling: none" in md
+
+
+def truth_res(dm):
+    return float(dm.data["map_resolution_m"][0])
 
 
 def test_patch_geometry_must_match_the_run_length(tiny_seed004_recordings, tmp_path):

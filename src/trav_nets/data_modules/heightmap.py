@@ -412,6 +412,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         self.labels_cfg = {**defaults.get("labels", {}), **dict(resolved["labels"] or {})}
         self.data: dict[str, Any] | None = None
         self.splits: dict[str, list[int]] = {}
+        self.masks: dict[str, torch.Tensor] = {}  # split -> (N,) bool over the built samples
         self.datasets: dict[str, PatchDataset] = {}
         self.recording_paths: list[Path] = []
 
@@ -503,6 +504,7 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             )
         for name, members in self.splits.items():
             mask = torch.isin(data["recording_index"], torch.as_tensor(members, dtype=torch.int64))
+            self.masks[name] = mask
             self.datasets[name] = PatchDataset(data["patches"][mask], data["label"][mask])
         log.info("heightmap data: %s", json.dumps(self.summary()))
         self._check_not_empty()
@@ -577,6 +579,19 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
         y = self.datasets["train"].labels
         pos = float(y.sum())
         return float((len(y) - pos) / pos) if pos > 0 else 1.0
+
+    def split_field(self, split: str, key: str) -> torch.Tensor:
+        """A per-sample field of the built data set (e.g. ``pose``) for the samples of ``split``,
+        in the order of ``datasets[split]``."""
+        if self.data is None or split not in self.masks:
+            raise RuntimeError(f"split_field({split!r}, {key!r}): call setup() first")
+        if key not in self.data:
+            fields = sorted(k for k, v in self.data.items() if isinstance(v, torch.Tensor))
+            raise KeyError(
+                f"data set of {self.recordings_dir} ({type(self).__name__}) has no per-sample "
+                f"field {key!r}; it has {fields}"
+            )
+        return self.data[key][self.masks[split]]
 
     def recording_names(self, split: str) -> list[str]:
         return [self.data["recordings"][i] for i in self.splits[split]]

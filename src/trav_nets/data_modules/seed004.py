@@ -43,11 +43,17 @@ def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
         patches (N, 1, S, S) float16 heights centred on the patch centre, metres; label (N,)
         float32 (1 = reached within the limit); recording_index (N,); advancement_m (N,)
         (here: distance from the final position to the goal); pose (N, 3) x, y, heading of
-        the start; recordings, worlds.
+        the start; level_m (N,) the centre height taken off each patch (absolute heights
+        are ``patches + level_m``); map_range_m (N, 2) lowest and highest height of the
+        run's map and map_resolution_m (N,) its cell size (the thesis's grey-level
+        statistics, :func:`trav_nets.features.heightmap.heightmap_stats_grey`); recordings,
+        worlds.
     """
     out: dict[str, list] = {
-        k: [] for k in ("patches", "label", "recording_index", "advancement_m", "pose")
+        k: []
+        for k in ("patches", "label", "recording_index", "advancement_m", "pose", "map_range_m")
     }
+    map_resolution_m: list[float] = []
     skipped = 0
     for m, path in enumerate(paths):
         rec = open_recording(path)
@@ -84,6 +90,8 @@ def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
                 float(np.hypot(run.goal_xy[0] - run.end_xy[0], run.goal_xy[1] - run.end_xy[1]))
             )
             out["pose"].append([run.start_xy[0], run.start_xy[1], heading])
+            out["map_range_m"].append([float(truth.heights.min()), float(truth.heights.max())])
+            map_resolution_m.append(float(truth.resolution_m))
     if skipped:
         log.info(
             "seed 004 data: %d runs not judged (unknown outcome or square off the map)", skipped
@@ -91,12 +99,16 @@ def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
     patches = (
         torch.cat(out["patches"]) if out["patches"] else torch.zeros(0, 1, patch_size, patch_size)
     )
+    level = centre_heights(patches)
     return {
-        "patches": (patches - centre_heights(patches)).to(torch.float16),
+        "patches": (patches - level).to(torch.float16),
+        "level_m": level.reshape(-1),
         "label": torch.tensor(out["label"], dtype=torch.float32),
         "recording_index": torch.tensor(out["recording_index"], dtype=torch.int64),
         "advancement_m": torch.tensor(out["advancement_m"], dtype=torch.float32),
         "pose": torch.tensor(out["pose"], dtype=torch.float32).reshape(-1, 3),
+        "map_range_m": torch.tensor(out["map_range_m"], dtype=torch.float32).reshape(-1, 2),
+        "map_resolution_m": torch.tensor(map_resolution_m, dtype=torch.float32),
         "recordings": [p.name for p in paths],
         "worlds": [world_of(p) for p in paths],
     }
@@ -138,7 +150,8 @@ class Seed004RunsDataModule(HeightmapTraversalDataModule):
                     )
 
     def build_config(self) -> dict[str, Any]:
-        return {"protocol": DRIVER, "patch_size": int(self.hparams.patch_size)}
+        # layout 2: level_m, map_range_m and map_resolution_m per sample
+        return {"protocol": DRIVER, "patch_size": int(self.hparams.patch_size), "layout": 2}
 
     def simulation_duration_s(self) -> float | None:
         d = dict(self.simulate["driver"])

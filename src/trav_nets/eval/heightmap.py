@@ -19,10 +19,16 @@ import numpy as np
 import torch
 
 from trav_nets.atomic import write_json, write_text
-from trav_nets.eval.compare import compare_on_statistics, table_markdown
+from trav_nets.eval.compare import (
+    compare_on_statistics,
+    cross_validate_statistics,
+    table_markdown,
+)
+from trav_nets.eval.directions import evaluate_directions
 from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
 from trav_nets.eval.metrics import binary_metrics
 from trav_nets.features import heightmap_stats
+from trav_nets.features.heightmap import heightmap_stats_grey
 from trav_nets.maps import oriented_traversability_maps
 from trav_nets.maps.heightmap_io import load_heightmap_image
 from trav_nets.maps.render import save_map_outputs
@@ -66,6 +72,42 @@ def perturb_heights(
     return x
 
 
+FEATURES = ("relative", "thesis")
+
+
+def split_statistics(
+    datamodule: Any, split: str, x: torch.Tensor, features: str = "relative"
+) -> np.ndarray:
+    """(N, 6) float64 statistics of the patches ``x`` of ``split`` for Table 5.
+
+    ``features="relative"``: :func:`heightmap_stats` of the centred patches, the models' own
+    input. ``"thesis"``: Table 4's units (:func:`heightmap_stats_grey`: grey levels of the
+    run's map, absolute mean, gradients per map pixel); needs a data set that keeps each
+    patch's level and map range (``data=seed004``).
+    """
+    res = float(datamodule.hparams.patch_resolution_m)
+    if features == "relative":
+        return heightmap_stats(x, res).double().numpy()
+    if features != "thesis":
+        raise ValueError(f"compare_features={features!r}: expected one of {list(FEATURES)}")
+    try:
+        level = datamodule.split_field(split, "level_m")
+        lo_hi = datamodule.split_field(split, "map_range_m")
+        map_res = datamodule.split_field(split, "map_resolution_m")
+    except KeyError as e:
+        raise ValueError(
+            f"compare_features=thesis: {e.args[0]}; the thesis's grey-level statistics need "
+            "absolute heights and map ranges (data=seed004 keeps them)"
+        ) from None
+    if not torch.allclose(map_res, map_res[:1]):
+        raise ValueError("compare_features=thesis: the maps of this split differ in resolution")
+    absolute = x.double() + level.double().reshape(-1, 1, 1, 1)
+    stats = heightmap_stats_grey(
+        absolute, res, lo_hi[:, 0].double(), lo_hi[:, 1].double(), float(map_res[0])
+    )
+    return stats.numpy()
+
+
 def _table(
     name: str,
     results: dict[str, Any],
@@ -78,18 +120,39 @@ def _table(
     rows = {name: {k: results[f"test/{k}"] for k in ("auc", "acc", "bacc")}}
     train = datamodule.datasets.get("train")
     if options.get("compare", True) and train is not None and len(train) > 0:
-        res = float(datamodule.hparams.patch_resolution_m)
+        features = str(options.get("compare_features", "relative"))
         rows.update(
             compare_on_statistics(
-                heightmap_stats(train.patches.float(), res).double().numpy(),
+                split_statistics(datamodule, "train", train.patches.float(), features),
                 train.labels.numpy(),
-                heightmap_stats(x_test, res).double().numpy(),
+                split_statistics(datamodule, "test", x_test, features),
                 y_test.numpy(),
                 int(options.get("compare_max_train", 5000)),
                 int(options.get("seed", 0)),
+                str(options.get("compare_scaling", "standard")),
             )
         )
     return rows
+
+
+def _cv_table(datamodule: Any, options: Mapping[str, Any]) -> dict[str, dict[str, float]]:
+    """The thesis's cross-validation over every sample of every split (worlds ignored)."""
+    features = str(options.get("compare_features", "relative"))
+    parts = [
+        (split_statistics(datamodule, s, ds.patches.float(), features), ds.labels.numpy())
+        for s, ds in datamodule.datasets.items()
+        if len(ds) > 0
+    ]
+    X = np.concatenate([p[0] for p in parts])
+    y = np.concatenate([p[1] for p in parts])
+    return cross_validate_statistics(
+        X,
+        y,
+        int(options["compare_cv_folds"]),
+        int(options.get("compare_max_train", 5000)),
+        int(options.get("seed", 0)),
+        str(options.get("compare_scaling", "standard")),
+    )
 
 
 def _figures(
@@ -136,8 +199,23 @@ def evaluate_test_split(
     md = table_markdown(
         rows, f"Table 5 on held-out recordings ({len(y_test)} test patches, {n_rec} recordings)"
     )
+    tables = {"held_out": rows}
+    if int(options.get("compare_cv_folds", 0) or 0) > 0 and options.get("compare", True):
+        cv = _cv_table(datamodule, options)
+        k = int(options["compare_cv_folds"])
+        n_all = sum(len(ds) for ds in datamodule.datasets.values())
+        md += "\n" + table_markdown(
+            cv, f"Table 5 by {k}-fold cross-validation over all {n_all} samples (worlds ignored)"
+        )
+        tables["cross_validation"] = cv
+        results["table_cv"] = cv
+    setting = (
+        f"statistics: {options.get('compare_features', 'relative')}, "
+        f"scaling: {options.get('compare_scaling', 'standard')}"
+    )
+    md += f"\n({setting})\n"
     write_text(out / "table.md", md)
-    write_json(out / "table.json", rows)
+    write_json(out / "table.json", tables)
     results["table"] = rows
     print(md)
     res = float(datamodule.hparams.patch_resolution_m)
@@ -190,7 +268,8 @@ def evaluate_heightmap(
         predict: (N, 1, S, S) float32 heights -> (N,) probabilities.
         datamodule: the set-up heightmap data module, or None (heightmap images only).
         options: evaluate.yaml's keys: compare, compare_max_train, seed, maps, headings,
-            heightmap {path, size_m, height_range_m}.
+            heightmap {path, size_m, height_range_m}, directions {worlds, seed, cell_m,
+            headings}.
         out: output folder.
         name: the model's row name in Table 5.
         results: metrics known so far (a checkpoint's ``trainer.test`` metrics).
@@ -202,4 +281,8 @@ def evaluate_heightmap(
     if hm.get("path"):
         headings = int(options.get("headings", 8))
         results["heightmaps"] = evaluate_heightmap_images(predict, hm, headings, out, meta)
+    labels_meta = meta or (datamodule.predictor_meta() if datamodule is not None else None)
+    directions = evaluate_directions(predict, options.get("directions") or {}, out, labels_meta)
+    if directions:
+        results["directions"] = directions
     return results

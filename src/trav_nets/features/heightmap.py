@@ -115,3 +115,33 @@ def heightmap_stats_absolute(heights: torch.Tensor, resolution_m: float) -> torc
     out = heightmap_stats(heights, resolution_m)
     mean = out[:, 0] + centre_heights(heights).reshape(-1)
     return torch.cat([mean[:, None], out[:, 1:]], dim=1)
+
+
+def heightmap_stats_grey(
+    heights: torch.Tensor,
+    resolution_m: float,
+    map_min_m: torch.Tensor,
+    map_max_m: torch.Tensor,
+    map_resolution_m: float,
+) -> torch.Tensor:
+    """Table 4's statistics in the thesis's units: the patch as grey levels of its map.
+
+    Seed 004 computes the six statistics on the grey-scale heightmap image (0 = the map's
+    lowest point, 255 = its highest), with the mean of the grey levels themselves (not
+    centred) and gradients per map pixel. Heights become grey levels
+    ``255 (h - min) / (max - min)`` and slopes are scaled to grey levels per map pixel.
+
+    Args:
+        heights: (N, 1, S, S) float, absolute heights, metres.
+        resolution_m: patch cell size, metres.
+        map_min_m, map_max_m: (N,) lowest and highest height of each patch's map, metres.
+        map_resolution_m: cell size of the maps (the thesis: 10 m / 512 px).
+
+    Returns:
+        (N, 6) in the order of :data:`HEIGHTMAP_STAT_NAMES`.
+    """
+    lo = map_min_m.reshape(-1, 1, 1, 1).to(heights.dtype)
+    span = (map_max_m.reshape(-1, 1, 1, 1).to(heights.dtype) - lo).clamp_min(1e-9)
+    grey = 255.0 * (heights - lo) / span
+    # heightmap_stats divides cell differences by its resolution argument: in map pixels
+    return heightmap_stats_absolute(grey, resolution_m / map_resolution_m)

@@ -53,13 +53,14 @@ class OrientedMaps:
         write_bytes(Path(path), npz_bytes(arrays))
 
 
-def _patch_offset_m(predictor: Any, meta: dict[str, Any] | None) -> float:
+def patch_offset_of(predictor: Any, meta: dict[str, Any] | None) -> float:
     """How far ahead of the robot its patch is centred (0 for predictors without the field)."""
     offset = getattr(predictor, "patch_offset_m", None)
     return float((meta or {}).get("patch_offset_m", 0.0) if offset is None else offset)
 
 
-def _predictor_geometry(predictor: Any, meta: dict[str, Any] | None) -> tuple[int, float, int]:
+def predictor_geometry(predictor: Any, meta: dict[str, Any] | None) -> tuple[int, float, int]:
+    """(patch_size, resolution_m, dense stride) of a predictor, from its attributes or meta.json."""
     meta = meta or {}
     s = int(getattr(predictor, "patch_size", meta.get("patch_size", 0)) or 0)
     res = float(getattr(predictor, "resolution_m", meta.get("resolution_m", 0.0)) or 0.0)
@@ -107,8 +108,8 @@ def oriented_traversability_maps(
     Returns:
         maps on a world grid of cell ``resolution_m(predictor) * stride``.
     """
-    s, res_p, stride = _predictor_geometry(predictor, meta)
-    ahead = _patch_offset_m(predictor, meta)
+    s, res_p, stride = predictor_geometry(predictor, meta)
+    ahead = patch_offset_of(predictor, meta)
     h = torch.as_tensor(np.asarray(heights, dtype=np.float32))
     if h.ndim != 2:
         raise ValueError(f"heights: expected a 2-D (H, W) map, got shape {tuple(h.shape)}")

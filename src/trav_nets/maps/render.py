@@ -9,8 +9,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
 
 from trav_nets.geometry.grid import Grid2D  # noqa: E402
+from trav_nets.maps.directions import DirectionGrid  # noqa: E402
 from trav_nets.maps.oriented import OrientedMaps  # noqa: E402
 
 
@@ -139,3 +141,68 @@ def save_map_outputs(
     fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
     plt.close(fig)
     return paths
+
+
+#: compass position (row, column) in a 3 x 3 layout of the 8 headings 0, 45, ..., 315 deg
+_COMPASS = {0: (1, 2), 1: (0, 2), 2: (0, 1), 3: (0, 0), 4: (1, 0), 5: (2, 0), 6: (2, 1), 7: (2, 2)}
+
+
+def direction_figure(
+    heights: np.ndarray,
+    resolution_m: float,
+    origin_xy: tuple[float, float],
+    grid: DirectionGrid,
+    title: str = "",
+) -> plt.Figure:
+    """Seed 004's Figures 13 and 15: each cell green (p >= 0.5) or red, grey where unknown.
+
+    With 8 headings the panels sit where their direction points (0 deg right, 90 deg up)
+    around the heightmap itself; other counts give one row.
+    """
+    shade = hillshade(heights, resolution_m)
+    ext = Grid2D.of(heights, resolution_m, origin_xy).centre_extent_m
+    half = grid.cell_m / 2
+    cext = (
+        grid.centres_x[0] - half,
+        grid.centres_x[-1] + half,
+        grid.centres_y[0] - half,
+        grid.centres_y[-1] + half,
+    )
+    k = len(grid.headings_rad)
+    compass = k == 8
+    rows, cols = (3, 3) if compass else (1, k + 1)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 3.0 * rows + 0.5), squeeze=False)
+    decided = grid.traversable()
+    colours = ListedColormap(["#d7301f", "#1a9850"])
+    for i, yaw in enumerate(grid.headings_rad):
+        ax = axes[_COMPASS[i]] if compass else axes[0, i + 1]
+        ax.imshow(shade, cmap="gray", origin="lower", extent=ext, vmin=0, vmax=1)
+        unknown = np.where(np.isfinite(grid.probability[i]), np.nan, 1.0)
+        ax.imshow(unknown, cmap="Greys", origin="lower", extent=cext, vmin=0, vmax=2, alpha=0.6)
+        ax.imshow(
+            np.ma.masked_invalid(decided[i]),
+            cmap=colours,
+            origin="lower",
+            extent=cext,
+            vmin=0,
+            vmax=1,
+            alpha=0.5,
+        )
+        for c in grid.centres_x[:-1]:
+            ax.axvline(c + half, color="k", lw=0.3)
+        for c in grid.centres_y[:-1]:
+            ax.axhline(c + half, color="k", lw=0.3)
+        _arrow(ax, float(yaw), ext)
+        ax.set_title(f"{np.rad2deg(yaw):.0f} deg", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    centre = axes[1, 1] if compass else axes[0, 0]
+    im = centre.imshow(heights, cmap="terrain", origin="lower", extent=ext)
+    centre.set_title("heightmap [m]", fontsize=9)
+    fig.colorbar(im, ax=centre, shrink=0.8)
+    run = f"{grid.run_m:g} m runs" if grid.run_m else f"{grid.patch_m:g} m patches"
+    head = f"{title}: " if title else ""
+    fig.suptitle(
+        f"{head}{run} across {grid.cell_m:g} m cells; green traversable, red not, grey unknown"
+    )
+    return fig
