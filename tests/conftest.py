@@ -101,6 +101,8 @@ def tiny_overrides_for(
                 f"data.cache_dir={tmp_path / 'cache'}",
                 "data.patch_size=24",
                 "data.patch_resolution_m=0.125",  # 3 m / 24 cells
+                "data.patch_offset_m=1.5",  # the tiny recordings hold 3 m runs
+                "data.simulate.driver.goal_distance_m=3.0",
                 "data.val_worlds=1",
                 "data.test_worlds=1",
                 "data.batch_size=64",

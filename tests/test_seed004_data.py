@@ -125,6 +125,21 @@ def truth_res(dm):
     return float(dm.data["map_resolution_m"][0])
 
 
+def test_recordings_of_another_run_length_are_refused(tiny_seed004_recordings, tmp_path):
+    """2 m geometry over recordings of 3 m runs: an error, not squares of the wrong scale."""
+    driver = {**load_group("driver", "seed004_runs"), "goal_distance_m": 2.0}
+    dm = _dm(
+        tiny_seed004_recordings,
+        tmp_path,
+        simulate={"driver": driver},
+        patch_resolution_m=2.0 / 24,
+        patch_offset_m=1.0,
+        cache_dir=None,
+    )
+    with pytest.raises(ValueError, match=r"a run of 3 m .* = 2 m"):
+        dm.setup()
+
+
 def test_patch_geometry_must_match_the_run_length(tiny_seed004_recordings, tmp_path):
     with pytest.raises(
         ValueError, match=r"data.patch_resolution_m=0.04: .* needs data.patch_resolution_m=0.125"

@@ -35,8 +35,14 @@ log = logging.getLogger(__name__)
 DRIVER = "seed004_runs"
 
 
-def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
+def build_seed004_dataset(
+    paths: list[Path], patch_size: int, run_length_m: float | None = None
+) -> dict[str, Any]:
     """Path squares and labels of every judged run of every recording.
+
+    ``run_length_m`` (the data config's ``patch_size * patch_resolution_m``): every run's
+    start-to-goal distance must equal it, else the path squares would not have the cell size
+    the model is told (an error names the recording and both lengths).
 
     Returns:
         the layout of :func:`trav_nets.data_modules.heightmap.build_heightmap_dataset`:
@@ -69,6 +75,14 @@ def build_seed004_dataset(paths: list[Path], patch_size: int) -> dict[str, Any]:
             if run is None:
                 skipped += 1
                 continue
+            length = float(np.hypot(*(np.subtract(run.goal_xy, run.start_xy))))
+            if run_length_m is not None and abs(length - run_length_m) > 1e-4 * run_length_m:
+                raise ValueError(
+                    f"recording '{path.name}': a run of {length:g} m (start to goal), but "
+                    f"data.patch_size * data.patch_resolution_m = {run_length_m:g} m; set "
+                    "data.simulate.driver.goal_distance_m and the patch geometry to the "
+                    "recordings' run length"
+                )
             patch, inside = path_square_patch(
                 truth.heights,
                 truth.resolution_m,
@@ -159,7 +173,8 @@ class Seed004RunsDataModule(HeightmapTraversalDataModule):
         return int(d["runs_per_recording"]) * per_run * 1.1 + 5.0
 
     def build(self, paths: list[Path]) -> dict[str, Any]:
-        return build_seed004_dataset(paths, int(self.hparams.patch_size))
+        s = int(self.hparams.patch_size)
+        return build_seed004_dataset(paths, s, s * float(self.hparams.patch_resolution_m))
 
     def predictor_meta(self) -> dict[str, Any]:
         driver = dict(self.simulate.get("driver") or {})
