@@ -279,3 +279,25 @@ def test_patch_offset_cuts_the_patch_ahead_of_the_robot():
     torch.testing.assert_close(
         north, extract_patches(h, 0.1, (0.0, 0.0), x, y + 0.8, yaw + np.pi / 2, 8)[0]
     )
+
+
+def test_thesis_statistics_need_a_data_set_with_absolute_levels(tiny_recordings, tmp_path):
+    """Table 5 in the thesis's grey levels on straight-segment data: an error naming why."""
+    from trav_nets.eval.heightmap import split_statistics
+
+    dm = HeightmapTraversalDataModule(
+        recordings_dir=str(tiny_recordings),
+        source="kinematic",
+        cache_dir=None,
+        patch_size=24,
+        patch_resolution_m=0.04,
+        val_worlds=1,
+        test_worlds=1,
+    )
+    dm.setup()
+    x = dm.datasets["train"].patches.float()
+    assert split_statistics(dm, "train", x, "relative").shape == (len(x), 6)
+    with pytest.raises(ValueError, match=r"compare_features=thesis: .*'level_m'.*data=seed004"):
+        split_statistics(dm, "train", x, "thesis")
+    with pytest.raises(ValueError, match=r"compare_features='grey'"):
+        split_statistics(dm, "train", x, "grey")
