@@ -2,6 +2,10 @@
 
 :data:`FEATURES` names the feature functions a baseline task can be configured with
 (``model.features=<name>``): each maps (N, ...) inputs and their resolution to (N, D).
+
+``heightmap``: seed 004's patch statistics; ``vibration``: features of proprioceptive
+windows (N, C, T) (seed 000's Fourier features, seed 001's amplitude distance, statistics,
+band power, spectrograms) and the scalar vibration cost.
 """
 
 from trav_nets.features.heightmap import (
@@ -9,6 +13,25 @@ from trav_nets.features.heightmap import (
     centre_heights,
     heightmap_stats,
     heightmap_stats_dense,
+)
+from trav_nets.features.vibration import (
+    CMU_BAND_HZ,
+    SEED000_COEFFICIENTS_PER_AXIS,
+    VIBRATION_COST_KINDS,
+    VIBRATION_STAT_NAMES,
+    amplitude_distance,
+    band_power,
+    crest_factor,
+    fourier_features,
+    fourier_frequencies_hz,
+    kurtosis,
+    rms,
+    skewness,
+    spectrogram,
+    spectrogram_frequencies_hz,
+    standard_deviation,
+    vibration_cost,
+    vibration_stats,
 )
 
 #: feature name -> function(inputs, resolution_m) -> (N, D) features
@@ -20,4 +43,21 @@ __all__ = [
     "centre_heights",
     "heightmap_stats",
     "heightmap_stats_dense",
+    "CMU_BAND_HZ",
+    "SEED000_COEFFICIENTS_PER_AXIS",
+    "VIBRATION_COST_KINDS",
+    "VIBRATION_STAT_NAMES",
+    "amplitude_distance",
+    "band_power",
+    "crest_factor",
+    "fourier_features",
+    "fourier_frequencies_hz",
+    "kurtosis",
+    "rms",
+    "skewness",
+    "spectrogram",
+    "spectrogram_frequencies_hz",
+    "standard_deviation",
+    "vibration_cost",
+    "vibration_stats",
 ]
