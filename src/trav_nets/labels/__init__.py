@@ -3,6 +3,9 @@
 ``advancement``: labels along straight segments (Chavez-Garcia et al. 2018);
 ``seed004``: seed 004's runs (reached the goal within the limit), their path squares and
 Table 1's CSV.
+``vibration``: labelled proprioceptive windows (terrain class, speed, yaw rate, drops
+counted) from recordings' samples, and the speed normalisation of a vibration cost
+(``trav_nets.data_modules.vibration`` reads the recordings).
 """
 
 from trav_nets.labels.advancement import AdvancementLabels, advancement_labels
@@ -14,6 +17,19 @@ from trav_nets.labels.seed004 import (
     run_label,
     write_runs_csv,
 )
+from trav_nets.labels.vibration import (
+    DEFAULT_CHANNELS,
+    DEFAULT_WINDOW_S,
+    DROP_REASONS,
+    VERTICAL_CHANNEL,
+    RecordingSamples,
+    SpeedFit,
+    VibrationWindows,
+    fit_class_speed_normalisation,
+    fit_speed_power_law,
+    label_windows,
+    speed_normalised_cost,
+)
 
 __all__ = [
     "AdvancementLabels",
@@ -24,4 +40,15 @@ __all__ = [
     "run_from_segment",
     "run_label",
     "write_runs_csv",
+    "DEFAULT_CHANNELS",
+    "DEFAULT_WINDOW_S",
+    "DROP_REASONS",
+    "VERTICAL_CHANNEL",
+    "RecordingSamples",
+    "SpeedFit",
+    "VibrationWindows",
+    "fit_class_speed_normalisation",
+    "fit_speed_power_law",
+    "label_windows",
+    "speed_normalised_cost",
 ]
