@@ -362,6 +362,8 @@ def test_label_windows_on_arrays_refuses_nan_and_mismatched_channels():
     assert len(w) == 1 and w.dropped["outside_streams"] == 2
     with pytest.raises(ValueError, match=r"'s2': channels \[\('d', '1'\)\] differ from"):
         label_windows([samples(), samples("s2", channels=("d",))], rate_hz=100.0, window_s=1.0)
+    with pytest.raises(ValueError, match=r"'r': class ids \[7\] have no name"):
+        label_windows([samples(sample_classes=np.full(300, 7))], rate_hz=100.0, window_s=1.0)
     with pytest.raises(ValueError, match=r"'r': speed_m_s has shape \(5,\), expected \(300,\)"):
         label_windows([samples(speed_m_s=np.zeros(5))], rate_hz=100.0, window_s=1.0)
 

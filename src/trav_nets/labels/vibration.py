@@ -360,7 +360,13 @@ def _cut(
     windows = np.transpose(np.asarray(s.values)[:, idx[keep]], (1, 0, 2))
     t_start = s.times[idx[keep, 0]]
     _check_finite(s, windows, t_start)
-    names = [s.class_names.get(int(i), str(int(i))) for i in cls[keep]]
+    unknown = sorted({int(i) for i in cls[keep]} - {int(i) for i in s.class_names})
+    if unknown:
+        raise ValueError(
+            f"recording {s.name!r}: class ids {unknown} have no name in class_names "
+            f"{dict(s.class_names)}"
+        )
+    names = [s.class_names[int(i)] for i in cls[keep]]
     return _Part(
         windows=np.ascontiguousarray(windows, dtype=np.float32),
         class_names=np.array(names, dtype=object),
