@@ -19,6 +19,7 @@ compare: true
 compare_max_train: 5000
 compare_features: relative  # relative: the centred patches the models see | thesis: Table 4's grey levels of the run's map, absolute mean (data=seed004)
 compare_scaling: standard   # standard: statistics standardised per method | none: raw, as the thesis's script fed them
+compare_resubstitution: false  # true: also each method tested on its own training split (a diagnostic)
 compare_cv_folds: 0         # K > 0: also the thesis's cross-validation, K random folds over all samples (worlds ignored)
 headings: 8
 # evaluate on test patches as a real elevation map gives them (0: clean)

@@ -120,6 +120,18 @@ def test_table5_in_thesis_units_with_cross_validation(tiny_seed004_recordings, t
     md = (tmp_path / "table.md").read_text()
     assert "2-fold cross-validation" in md and "statistics: thesis, scaling: none" in md
 
+    # resubstitution: kNN tested on its own training data, against scikit-learn directly
+    from sklearn.metrics import roc_auc_score
+    from sklearn.neighbors import KNeighborsClassifier
+
+    options.update(compare_resubstitution=True, compare_cv_folds=0)
+    evaluate_test_split(predict, dm, options, tmp_path, "constant", {})
+    resub = json.loads((tmp_path / "table.json").read_text())["resubstitution"]
+    y = train.labels.numpy()
+    knn = KNeighborsClassifier(3).fit(got, y)
+    ref = roc_auc_score(y, knn.predict_proba(got)[:, 1])
+    assert resub["KNeighborsClassifier(n_neighbors=3)"]["auc"] == pytest.approx(ref, abs=1e-6)
+
 
 def truth_res(dm):
     return float(dm.data["map_resolution_m"][0])

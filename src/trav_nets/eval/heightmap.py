@@ -135,6 +135,26 @@ def _table(
     return rows
 
 
+def _resubstitution_table(
+    datamodule: Any, options: Mapping[str, Any]
+) -> dict[str, dict[str, float]]:
+    """Every method trained on (up to ``compare_max_train`` of) the training split and tested
+    on the whole training split: what a protocol without a separate test set would report."""
+    features = str(options.get("compare_features", "relative"))
+    train = datamodule.datasets["train"]
+    X = split_statistics(datamodule, "train", train.patches.float(), features)
+    y = train.labels.numpy()
+    return compare_on_statistics(
+        X,
+        y,
+        X,
+        y,
+        int(options.get("compare_max_train", 5000)),
+        int(options.get("seed", 0)),
+        str(options.get("compare_scaling", "standard")),
+    )
+
+
 def _cv_table(datamodule: Any, options: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     """The thesis's cross-validation over every sample of every split (worlds ignored)."""
     features = str(options.get("compare_features", "relative"))
@@ -209,6 +229,13 @@ def evaluate_test_split(
         )
         tables["cross_validation"] = cv
         results["table_cv"] = cv
+    if options.get("compare_resubstitution", False) and options.get("compare", True):
+        resub = _resubstitution_table(datamodule, options)
+        md += "\n" + table_markdown(
+            resub,
+            "Table 5 tested on its own training data (resubstitution: a diagnostic, not a result)",
+        )
+        tables["resubstitution"] = resub
     setting = (
         f"statistics: {options.get('compare_features', 'relative')}, "
         f"scaling: {options.get('compare_scaling', 'standard')}"
