@@ -16,7 +16,7 @@ wheel_shape: sphere           # sphere | cylinder | ellipsoid (spheres give the 
 friction_cone: pyramidal
 tyre:
   solref: [0.02, 1.0]
-  solimp: [0.9, 0.95, 0.002]
+  solimp: [0.01, 0.95, 0.003]  # soft onset, as pioneer3at.yaml: without it skid-steer turning hops the wheels
   friction_torsional: 0.01
   friction_rolling: 0.001
 bumper:
@@ -41,7 +41,7 @@ sensors:
   odometry:
     rate_hz: 50.0
     radius_scale_std: 0.01
-    track_scale: 2.5
+    track_scale: 2.0                # in place on road the Husky yaws at 0.49 of the command (benchmarks/turning_vibration.py --robot husky)
     track_scale_std: 0.03
   pose:
     rate_hz: 50.0

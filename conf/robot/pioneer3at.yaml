@@ -17,7 +17,11 @@ wheel_shape: sphere           # sphere | cylinder | ellipsoid (spheres give the 
 friction_cone: pyramidal
 tyre:
   solref: [0.02, 1.0]          # contact time constant (s) and damping ratio: pneumatic tyre compliance
-  solimp: [0.9, 0.95, 0.002]
+  # Impedance from 0.01 at first touch to 0.95 at 3 mm of deflection: a tyre's contact patch
+  # grows from a point as it deflects. A contact that is nearly rigid from first touch
+  # ([0.9, 0.95, 0.002]) makes MuJoCo lift a sliding wheel off the ground: skid-steer turning
+  # then hops the wheels (std of az ~4 m/s^2 turning in place on road, docs/simulation.md).
+  solimp: [0.01, 0.95, 0.003]
   friction_torsional: 0.01
   friction_rolling: 0.001
 bumper:
@@ -42,7 +46,7 @@ sensors:
   odometry:
     rate_hz: 50.0
     radius_scale_std: 0.01          # systematic error of the effective wheel radius (drift)
-    track_scale: 2.5                # skid-steer: effective track = track_m * track_scale (wheel slip when turning)
+    track_scale: 1.5                # skid-steer: effective track = track_m * track_scale (wheel slip when turning; in place on road the rover yaws at 0.66 of the command, benchmarks/turning_vibration.py)
     track_scale_std: 0.03
   pose:
     rate_hz: 50.0
