@@ -3,6 +3,7 @@
     python benchmarks/turning_vibration.py                       # the robot as configured
     python benchmarks/turning_vibration.py --variants            # + one change at a time
     python benchmarks/turning_vibration.py --robot husky --set tyre.solimp=[0.9,0.95,0.002]
+    python benchmarks/turning_vibration.py --physics noslip_iterations=0
     python benchmarks/turning_vibration.py --skip-park --skip-borealtc
 
 Prints the standard deviation of the IMU's vertical specific force `az` (as recorded:
@@ -20,7 +21,8 @@ pairs with the wheel out of contact while turning in place (`lift`), and the rat
 asks for (turning / straight on road: at most 1.5; gravel / road: at least 3). Then the first
 recordings of the default park data set (`conf/simulate.yaml`: random_goals, 40 s; camera
 off), cut into 1 s windows labelled by the truth class under the robot, and the gravel / road
-ratio over all windows, turns included. Last, when ../shared/data/borealtc is present, the same
+ratio over all windows, turns included. Also the side effects on road slopes of 10-30 deg:
+the creep of the parked rover and its climbing speed. Last, when ../shared/data/borealtc is present, the same
 statistic on the real Husky recordings, straight (|wz| < 0.1 rad/s) against turning
 (|wz| > 0.3 rad/s) windows.
 """
@@ -58,23 +60,25 @@ from trav_nets.sim.sensors import Sensors  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 BOREALTC = ROOT.parent / "shared" / "data" / "borealtc"
 
-# (name, robot overrides, timestep_s or None), each applied to the configured robot: one change
-# at a time, so a row that repeats the configured value repeats its figures
-VARIANTS: list[tuple[str, dict[str, Any], float | None]] = [
-    ("as configured", {}, None),
-    ("timestep 1 ms", {}, 0.001),
-    ("timestep 0.5 ms", {}, 0.0005),
-    ("cone pyramidal", {"friction_cone": "pyramidal"}, None),
-    ("cone elliptic", {"friction_cone": "elliptic"}, None),
-    ("solimp [0.9, 0.95, 0.002]", {"tyre.solimp": [0.9, 0.95, 0.002]}, None),
-    ("solimp [0.01, 0.95, 0.003]", {"tyre.solimp": [0.01, 0.95, 0.003]}, None),
-    ("solref [0.05, 1]", {"tyre.solref": [0.05, 1.0]}, None),
-    ("solref [0.02, 2]", {"tyre.solref": [0.02, 2.0]}, None),
-    ("wheel cylinder", {"wheel_shape": "cylinder"}, None),
-    ("torsional friction 0.1", {"tyre.friction_torsional": 0.1}, None),
-    ("wheel torque 10 N m", {"max_wheel_torque_nm": 10.0}, None),
-    ("impratio 0.1", {"impratio": 0.1}, None),
-    ("impratio 0.05", {"impratio": 0.05}, None),
+# (name, robot overrides, physics overrides), each applied to the configured robot and
+# physics: one change at a time, so a row that repeats the configured value repeats its figures
+VARIANTS: list[tuple[str, dict[str, Any], dict[str, Any]]] = [
+    ("as configured", {}, {}),
+    ("timestep 1 ms", {}, {"timestep_s": 0.001}),
+    ("timestep 0.5 ms", {}, {"timestep_s": 0.0005}),
+    ("noslip_iterations 0", {}, {"noslip_iterations": 0}),
+    ("noslip_iterations 3", {}, {"noslip_iterations": 3}),
+    ("cone pyramidal", {"friction_cone": "pyramidal"}, {}),
+    ("cone elliptic", {"friction_cone": "elliptic"}, {}),
+    ("solimp [0.9, 0.95, 0.002]", {"tyre.solimp": [0.9, 0.95, 0.002]}, {}),
+    ("solimp [0.01, 0.95, 0.003]", {"tyre.solimp": [0.01, 0.95, 0.003]}, {}),
+    ("solref [0.05, 1]", {"tyre.solref": [0.05, 1.0]}, {}),
+    ("solref [0.02, 2]", {"tyre.solref": [0.02, 2.0]}, {}),
+    ("wheel cylinder", {"wheel_shape": "cylinder"}, {}),
+    ("torsional friction 0.1", {"tyre.friction_torsional": 0.1}, {}),
+    ("wheel torque 10 N m", {"max_wheel_torque_nm": 10.0}, {}),
+    ("impratio 0.1", {"impratio": 0.1}, {}),
+    ("impratio 0.05", {"impratio": 0.05}, {}),
 ]
 
 
@@ -108,7 +112,7 @@ def window_std(x: np.ndarray, n: int) -> np.ndarray:
 def drive(
     world: Any,
     robot: Mapping[str, Any],
-    timestep_s: float,
+    physics: Mapping[str, Any],
     start: tuple[float, float, float],
     v: float,
     omega: float,
@@ -120,7 +124,9 @@ def drive(
         ``std``: (n,) std of IMU az in each 1 s window; ``wz``: mean gyro yaw rate;
         ``speed``: mean ground speed; ``lift``: share of (step, wheel) pairs without contact.
     """
-    built = build_model(world, robot, Lighting("uniform"), ModelOptions(timestep_s=timestep_s))
+    options = ModelOptions.from_config(physics)
+    timestep_s = options.timestep_s
+    built = build_model(world, robot, Lighting("uniform"), options)
     rover = Rover(built, world)
     rover.place(*start)
     sensors = Sensors(rover, robot["sensors"], timestep_s, np.random.default_rng(0))
@@ -153,14 +159,16 @@ def drive(
     }
 
 
-def flat_cases(robot: Mapping[str, Any], timestep_s: float, seconds: float) -> dict[str, float]:
+def flat_cases(
+    robot: Mapping[str, Any], physics: Mapping[str, Any], seconds: float
+) -> dict[str, float]:
     """The drives of the table on the flat_test strips (see the module docstring)."""
     world = flat_world()
     omega_max = float(driver_defaults("random_goals")["max_yaw_rate_rad_s"])
     wheel_speed = omega_max * float(robot["track_m"]) / 2
 
     def run(x0, y0, yaw, v, omega):
-        return drive(world, robot, timestep_s, (x0, y0, yaw), v, omega, seconds)
+        return drive(world, robot, physics, (x0, y0, yaw), v, omega, seconds)
 
     road = run(-9.5, 0.0, 0.0, 0.4, 0.0)
     turn_l = run(-7.5, 0.0, 0.0, 0.0, 0.8)
@@ -183,8 +191,32 @@ def flat_cases(robot: Mapping[str, Any], timestep_s: float, seconds: float) -> d
     }
 
 
+def slope_world(angle_deg: float):
+    """12 m x 6 m of road rising towards +x at ``angle_deg``."""
+    cfg = load_world_config("flat_test")
+    cfg.update(
+        size_m=[12.0, 6.0],
+        relief=[{"type": "slope", "angle_deg": angle_deg, "direction_deg": 0.0}],
+        regions={"background": "road", "layers": []},
+    )
+    return generate_world(cfg, seed=1)
+
+
+def slope_cases(
+    robot: Mapping[str, Any], physics: Mapping[str, Any]
+) -> list[tuple[float, float, float]]:
+    """(angle, creep of the parked rover in m/s, climbing speed at 0.4 m/s along the slope)."""
+    rows = []
+    for angle in (10.0, 20.0, 30.0):
+        world = slope_world(angle)
+        parked = drive(world, robot, physics, (0.0, 0.0, 0.0), 0.0, 0.0, 5.0)
+        climb = drive(world, robot, physics, (-4.5, 0.0, 0.0), 0.4, 0.0, 5.0)
+        rows.append((angle, parked["speed"], climb["speed"]))
+    return rows
+
+
 def park_windows(
-    robot: Mapping[str, Any], timestep_s: float, recordings: int, out: Path
+    robot: Mapping[str, Any], physics: Mapping[str, Any], recordings: int, out: Path
 ) -> dict[str, list[tuple[float, float]]]:
     """(az std, mean |wz|) of every 1 s window of the first ``recordings`` of the default park
     data set (seed 0), by the truth class under the robot (windows with a class covering
@@ -202,7 +234,7 @@ def park_windows(
             camera=False,
             lighting="alternate",
             recordings_per_world=2,
-            physics={"timestep_s": timestep_s},
+            physics=dict(physics),
             overwrite=True,
         )
         rec = open_recording(path)
@@ -239,6 +271,76 @@ def borealtc_windows(root: Path) -> dict[str, dict[str, list[float]]]:
     return out
 
 
+def print_flat(
+    robot: Mapping[str, Any], physics: Mapping[str, Any], variants, seconds: float
+) -> None:
+    omega_max = float(driver_defaults("random_goals")["max_yaw_rate_rad_s"])
+    print(
+        f"  road, gravel: straight 0.4 m/s; turn, g.turn: in place 0.8 rad/s; arc: 0.3 m/s 0.5 rad/s;"
+        f" turn_w / road_w: in place at {omega_max:g} rad/s / straight at the same wheel speed;"
+        f" yaw: in-place yaw rate / command; lift: wheels without contact in place, %"
+    )
+    print(
+        f"{'variant':28s} {'road':>5s} {'turn':>5s} {'arc':>5s} {'gravel':>6s} {'g.turn':>6s} "
+        f"{'turn/road':>9s} {'turn_w/road_w':>13s} {'grav/road':>9s} {'yaw':>5s} {'lift':>5s} {'s':>4s}"
+    )
+    for name, change, physics_change in variants:
+        t0 = time.perf_counter()
+        r = flat_cases(apply_overrides(robot, change), {**physics, **physics_change}, seconds)
+        print(
+            f"{name:28s} {r['road']:5.2f} {r['turn']:5.2f} {r['arc']:5.2f} {r['gravel']:6.2f} "
+            f"{r['g.turn']:6.2f} {r['turn'] / r['road']:9.1f} "
+            f"{r['turn_w']:4.2f}/{r['road_w']:4.2f}={r['turn_w'] / r['road_w']:3.1f} "
+            f"{r['gravel'] / r['road']:9.1f} {r['yaw']:5.2f} {100 * r['lift']:5.1f} "
+            f"{time.perf_counter() - t0:4.0f}",
+            flush=True,
+        )
+    print(
+        "\non road slopes: creep of the parked rover (zero command, wheels held by their servos) "
+        "and its horizontal speed climbing at 0.4 m/s"
+    )
+    for angle, creep, climb in slope_cases(robot, physics):
+        print(f"{angle:4.0f} deg  creep {creep * 1e3:5.1f} mm/s  climbing {climb:5.3f} m/s")
+
+
+def print_park(robot: Mapping[str, Any], physics: Mapping[str, Any], recordings: int) -> None:
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        by_class = park_windows(robot, physics, recordings, Path(tmp))
+    wall = time.perf_counter() - t0
+    print(
+        f"\npark, recordings 0..{recordings - 1} of seed 0 (40 s, random_goals, "
+        f"camera off: {wall / recordings:.1f} s each), 1 s windows by truth class"
+    )
+    print(f"{'class':10s} {'windows':>7s} {'az std':>7s} {'turning':>7s} {'az std':>7s}")
+    means = {}
+    for name, rows in sorted(by_class.items()):
+        a = np.array(rows)
+        turning = a[a[:, 1] > 0.3, 0]
+        means[name] = a[:, 0].mean()
+        print(
+            f"{name:10s} {len(a):7d} {means[name]:7.2f} {len(turning):7d} "
+            f"{turning.mean() if len(turning) else float('nan'):7.2f}"
+        )
+    if "gravel" in means and "road" in means:
+        print(f"gravel / road over all windows: {means['gravel'] / means['road']:.1f}")
+    else:
+        print("no road or no gravel windows: increase --park-recordings")
+
+
+def print_borealtc(root: Path) -> None:
+    print(
+        "\nBorealTC (Husky A200, 100 Hz), az std in 1 s windows: straight |wz| < 0.1, "
+        "turning |wz| > 0.3 rad/s"
+    )
+    for name, kinds in borealtc_windows(root).items():
+        s, tr = np.array(kinds["straight"]), np.array(kinds["turning"])
+        print(
+            f"{name:12s} straight {s.mean() if len(s) else float('nan'):5.2f} ({len(s):4d})  "
+            f"turning {tr.mean() if len(tr) else float('nan'):5.2f} ({len(tr):4d})"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robot", default="pioneer3at")
@@ -250,10 +352,11 @@ def main() -> None:
         help="robot config override, dotted key, YAML value (repeatable)",
     )
     parser.add_argument(
-        "--timestep-s",
-        type=float,
-        default=None,
-        help="physics timestep (default: conf/simulate.yaml physics.timestep_s)",
+        "--physics",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="physics option override (conf/simulate.yaml physics:), YAML value (repeatable)",
     )
     parser.add_argument("--seconds", type=float, default=8.0, help="measured seconds per drive")
     parser.add_argument("--variants", action="store_true", help="also the one-change variants")
@@ -262,78 +365,28 @@ def main() -> None:
     parser.add_argument("--skip-borealtc", action="store_true")
     args = parser.parse_args()
 
-    sim_cfg = yaml.safe_load((ROOT / "conf" / "simulate.yaml").read_text())
-    timestep_s = args.timestep_s or float(sim_cfg["physics"]["timestep_s"])
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--set {item!r}: expected KEY=VALUE")
-        overrides[key] = yaml.safe_load(value)
-    robot = apply_overrides(load_robot_config(args.robot), overrides)
+    def key_values(items: list[str], flag: str) -> dict[str, Any]:
+        out = {}
+        for item in items:
+            key, sep, value = item.partition("=")
+            if not sep:
+                parser.error(f"{flag} {item!r}: expected KEY=VALUE")
+            out[key] = yaml.safe_load(value)
+        return out
 
-    variants = VARIANTS if args.variants else VARIANTS[:1]
-    omega_max = float(driver_defaults("random_goals")["max_yaw_rate_rad_s"])
+    overrides = key_values(args.set, "--set")
+    robot = apply_overrides(load_robot_config(args.robot), overrides)
+    sim_cfg = yaml.safe_load((ROOT / "conf" / "simulate.yaml").read_text())
+    physics = {**sim_cfg["physics"], **key_values(args.physics, "--physics")}
     print(
-        f"robot {args.robot} {overrides or ''}, timestep {timestep_s * 1e3:g} ms, "
+        f"robot {args.robot} {overrides or ''}, physics {physics}, "
         f"{args.seconds:g} s per drive; std of IMU az in 1 s windows, m/s^2"
     )
-    print(
-        f"  road, gravel: straight 0.4 m/s; turn, g.turn: in place 0.8 rad/s; arc: 0.3 m/s 0.5 rad/s;"
-        f" turn_w / road_w: in place at {omega_max:g} rad/s / straight at the same wheel speed;"
-        f" yaw: in-place yaw rate / command; lift: wheels without contact in place, %"
-    )
-    print(
-        f"{'variant':28s} {'road':>5s} {'turn':>5s} {'arc':>5s} {'gravel':>6s} {'g.turn':>6s} "
-        f"{'turn/road':>9s} {'turn_w/road_w':>13s} {'grav/road':>9s} {'yaw':>5s} {'lift':>5s} {'s':>4s}"
-    )
-    for name, change, dt in variants:
-        t0 = time.perf_counter()
-        r = flat_cases(apply_overrides(robot, change), dt or timestep_s, args.seconds)
-        print(
-            f"{name:28s} {r['road']:5.2f} {r['turn']:5.2f} {r['arc']:5.2f} {r['gravel']:6.2f} "
-            f"{r['g.turn']:6.2f} {r['turn'] / r['road']:9.1f} "
-            f"{r['turn_w']:4.2f}/{r['road_w']:4.2f}={r['turn_w'] / r['road_w']:3.1f} "
-            f"{r['gravel'] / r['road']:9.1f} {r['yaw']:5.2f} {100 * r['lift']:5.1f} "
-            f"{time.perf_counter() - t0:4.0f}",
-            flush=True,
-        )
-
+    print_flat(robot, physics, VARIANTS if args.variants else VARIANTS[:1], args.seconds)
     if not args.skip_park:
-        t0 = time.perf_counter()
-        with tempfile.TemporaryDirectory() as tmp:
-            by_class = park_windows(robot, timestep_s, args.park_recordings, Path(tmp))
-        wall = time.perf_counter() - t0
-        print(
-            f"\npark, recordings 0..{args.park_recordings - 1} of seed 0 (40 s, random_goals, "
-            f"camera off: {wall / args.park_recordings:.1f} s each), 1 s windows by truth class"
-        )
-        print(f"{'class':10s} {'windows':>7s} {'az std':>7s} {'turning':>7s} {'az std':>7s}")
-        means = {}
-        for name, rows in sorted(by_class.items()):
-            a = np.array(rows)
-            turning = a[a[:, 1] > 0.3, 0]
-            means[name] = a[:, 0].mean()
-            print(
-                f"{name:10s} {len(a):7d} {means[name]:7.2f} {len(turning):7d} "
-                f"{turning.mean() if len(turning) else float('nan'):7.2f}"
-            )
-        if "gravel" in means and "road" in means:
-            print(f"gravel / road over all windows: {means['gravel'] / means['road']:.1f}")
-        else:
-            print("no road or no gravel windows: increase --park-recordings")
-
+        print_park(robot, physics, args.park_recordings)
     if not args.skip_borealtc and BOREALTC.is_dir():
-        print(
-            "\nBorealTC (Husky A200, 100 Hz), az std in 1 s windows: straight |wz| < 0.1, "
-            "turning |wz| > 0.3 rad/s"
-        )
-        for name, kinds in borealtc_windows(BOREALTC).items():
-            s, tr = np.array(kinds["straight"]), np.array(kinds["turning"])
-            print(
-                f"{name:12s} straight {s.mean() if len(s) else float('nan'):5.2f} ({len(s):4d})  "
-                f"turning {tr.mean() if len(tr) else float('nan'):5.2f} ({len(tr):4d})"
-            )
+        print_borealtc(BOREALTC)
 
 
 if __name__ == "__main__":

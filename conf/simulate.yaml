@@ -25,3 +25,4 @@ physics:
   visual_resolution_m: 0.10   # rendered surface; collisions use the world's full resolution
   shadow_size: 2048
   texture_max_px: 2048
+  noslip_iterations: 3        # friction re-solved without soft-contact slip: held wheels do not creep on slopes (docs/simulation.md)

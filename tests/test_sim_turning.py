@@ -23,6 +23,7 @@ from trav_nets.recordings import open_recording
 from trav_nets.sim import (
     Lighting,
     Rover,
+    SimulateArgumentError,
     build_model,
     generate_world,
     load_robot_config,
@@ -30,6 +31,7 @@ from trav_nets.sim import (
     simulate_recording,
 )
 from trav_nets.sim.drivers import driver_defaults
+from trav_nets.sim.model import ModelOptions
 from trav_nets.sim.sensors import Sensors
 
 DT = 0.005
@@ -126,6 +128,33 @@ def test_in_place_yaw_rate_follows_the_command_and_the_odometry_slip_model(
     turned = true_yaw[-1] - true_yaw[0]
     assert abs(turned) > 0.5 * abs(omega) * (t_pose[-1] - t_pose[0])
     assert odo_yaw[-1] - odo_yaw[0] == pytest.approx(turned, rel=0.15)
+
+
+def test_a_parked_rover_on_a_slope_creeps_only_as_fast_as_its_wheel_servos_yield(robot):
+    # The tyre's soft onset must not cost static friction: on a 10 deg road slope with a zero
+    # command, the contacts hold (noslip_iterations) and the rover rolls back only as fast as
+    # the velocity servos yield under the downhill load, m g sin(a) r^2 / (4 kv) along the
+    # slope. (Without noslip it creeps 4x faster; the former tyre, 2x.)
+    angle = np.radians(10.0)
+    cfg = load_world_config("flat_test")
+    cfg.update(
+        size_m=[12.0, 6.0],
+        relief=[{"type": "slope", "angle_deg": 10.0, "direction_deg": 0.0}],
+        regions={"background": "road", "layers": []},
+    )
+    world = generate_world(cfg, seed=1)
+    streams, _ = _drive(world, robot, (0.0, 0.0, 0.0), 0.0, 0.0, 5.0)
+    t, pose = streams["pose"]
+    downhill = -(pose[-1, 0] - pose[0, 0]) / np.cos(angle) / (t[-1] - t[0])
+    r, kv = robot["wheel_radius_m"], robot["wheel_velocity_gain"]
+    servo = robot["mass_kg"] * 9.81 * np.sin(angle) * r**2 / (4 * kv)
+    assert downhill == pytest.approx(servo, rel=0.15), (downhill, servo)
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "3"])
+def test_noslip_iterations_must_be_an_integer_of_at_least_zero(bad):
+    with pytest.raises(SimulateArgumentError, match=r"physics.noslip_iterations .* got"):
+        ModelOptions.from_config({"noslip_iterations": bad})
 
 
 def _windows_by_class(path: Path) -> dict[str, list[tuple[float, float]]]:

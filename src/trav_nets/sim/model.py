@@ -97,18 +97,32 @@ class Lighting:
 
 @dataclass
 class ModelOptions:
-    """Physics and rendering options of the built model."""
+    """Physics and rendering options of the built model.
+
+    ``noslip_iterations``: MuJoCo's post-solve passes that re-solve the friction forces
+    without the soft contacts' regularisation, so that a wheel held by static friction does
+    not creep (the tyres' soft onset, ``tyre.solimp``, doubled that creep: 5.8 -> 11.9 mm/s
+    for the Pioneer parked on a 10 deg road slope; with 3 passes 3.0, what its wheel servos
+    yield).
+    """
 
     timestep_s: float = 0.005
     visual_resolution_m: float = 0.10
     shadow_size: int = 2048
     texture_max_px: int = 2048
+    noslip_iterations: int = 3
     camera: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | None) -> ModelOptions:
         cfg = dict(cfg or {})
-        known = {"timestep_s", "visual_resolution_m", "shadow_size", "texture_max_px"}
+        known = {
+            "timestep_s",
+            "visual_resolution_m",
+            "shadow_size",
+            "texture_max_px",
+            "noslip_iterations",
+        }
         unknown = set(cfg) - known
         if unknown:
             raise SimulateArgumentError(
@@ -118,6 +132,11 @@ class ModelOptions:
         if not 0 < opts.timestep_s <= 0.02:
             raise SimulateArgumentError(
                 f"physics.timestep_s must be in (0, 0.02] s, got {opts.timestep_s}"
+            )
+        n = opts.noslip_iterations
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise SimulateArgumentError(
+                f"physics.noslip_iterations must be an integer >= 0, got {n!r}"
             )
         return opts
 
@@ -399,7 +418,8 @@ def build_model(
     xml = f"""
 <mujoco model="{robot.get("name", "rover")}_on_{world.name}">
   <compiler angle="degree" autolimits="true"/>
-  <option timestep="{options.timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="{cone}" impratio="{impratio}"/>
+  <option timestep="{options.timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="{cone}" impratio="{impratio}"
+          noslip_iterations="{options.noslip_iterations}"/>
   <statistic extent="{extent:.6g}" center="0 0 0"/>
   <visual>
     <global offwidth="{max(width, 640)}" offheight="{max(height, 480)}"/>
