@@ -21,7 +21,8 @@ pairs with the wheel out of contact while turning in place (`lift`), and the rat
 asks for (turning / straight on road: at most 1.5; gravel / road: at least 3). Then the first
 recordings of the default park data set (`conf/simulate.yaml`: random_goals, 40 s; camera
 off), cut into 1 s windows labelled by the truth class under the robot, and the gravel / road
-ratio over all windows, turns included. Also the side effects on road slopes of 10-30 deg:
+ratio over all windows, turns included. Also one wheel alone, a sphere sliding on a plane
+(the mechanism: with a contact that is rigid from first touch it hops), and the side effects on road slopes of 10-30 deg:
 the creep of the parked rover and its climbing speed. Last, when ../shared/data/borealtc is present, the same
 statistic on the real Husky recordings, straight (|wz| < 0.1 rad/s) against turning
 (|wz| > 0.3 rad/s) windows.
@@ -40,6 +41,7 @@ from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
@@ -191,6 +193,47 @@ def flat_cases(
     }
 
 
+def sphere_slide(
+    robot: Mapping[str, Any], physics: Mapping[str, Any], v: float
+) -> tuple[float, float]:
+    """One wheel alone: a sphere of the wheel's radius carrying a quarter of the robot's mass,
+    with the robot's tyre contact and friction cone, dragged at ``v`` on a flat plane (no
+    rotation: pure sliding, as a skid-steer wheel scrubs). Returns the share of steps without
+    contact and the std of its vertical acceleration, m/s^2, over 5 s."""
+    tyre = robot.get("tyre", {})
+    solref = " ".join(str(x) for x in tyre.get("solref", [0.02, 1.0]))
+    solimp = " ".join(str(x) for x in tyre.get("solimp", [0.9, 0.95, 0.002]))
+    r = robot["wheel_radius_m"]
+    xml = f"""<mujoco>
+  <option timestep="{physics["timestep_s"]}" integrator="implicitfast"
+          cone="{robot.get("friction_cone", "pyramidal")}" impratio="{robot.get("impratio", 1.0)}"
+          noslip_iterations="{physics.get("noslip_iterations", 0)}"/>
+  <worldbody>
+    <geom type="plane" size="5 5 0.1" friction="0 0 0"/>
+    <body pos="0 0 {r}">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint type="slide" axis="0 1 0"/>
+      <joint type="slide" axis="0 0 1"/>
+      <geom type="sphere" size="{r}" mass="{robot["mass_kg"] / 4}" priority="1"
+            friction="0.9 0.01 0.001" solref="{solref}" solimp="{solimp}"/>
+    </body>
+  </worldbody>
+  <actuator><velocity joint="x" kv="2000"/></actuator>
+</mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    dt = model.opt.timestep
+    for k in range(int(round(1.5 / dt))):
+        data.ctrl[0] = v if k * dt >= 1.0 else 0.0
+        mujoco.mj_step(model, data)
+    airborne, acc = 0, []
+    for _ in range(int(round(5.0 / dt))):
+        mujoco.mj_step(model, data)
+        airborne += data.ncon == 0
+        acc.append(data.qacc[2])
+    return airborne / len(acc), float(np.std(acc))
+
+
 def slope_world(angle_deg: float):
     """12 m x 6 m of road rising towards +x at ``angle_deg``."""
     cfg = load_world_config("flat_test")
@@ -303,6 +346,23 @@ def print_flat(
         print(f"{angle:4.0f} deg  creep {creep * 1e3:5.1f} mm/s  climbing {climb:5.3f} m/s")
 
 
+def print_sphere(robot: Mapping[str, Any], physics: Mapping[str, Any]) -> None:
+    print(
+        f"\none wheel alone (sphere r {robot['wheel_radius_m']} m, {robot['mass_kg'] / 4:g} kg) "
+        "sliding on a plane: share of steps airborne, std of vertical acceleration (m/s^2)"
+    )
+    for label, solimp in (
+        ("former tyre", [0.9, 0.95, 0.002]),
+        ("as configured", robot["tyre"]["solimp"]),
+    ):
+        tyre = {**robot["tyre"], "solimp": solimp}
+        cells = []
+        for v in (0.1, 0.3, 0.6, 1.0):
+            air, std = sphere_slide({**robot, "tyre": tyre}, physics, v)
+            cells.append(f"{v:3.1f} m/s {100 * air:3.0f} % {std:5.2f}")
+        print(f"{label:13s} solimp {str(solimp):18s} " + "  ".join(cells))
+
+
 def print_park(robot: Mapping[str, Any], physics: Mapping[str, Any], recordings: int) -> None:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -383,6 +443,7 @@ def main() -> None:
         f"{args.seconds:g} s per drive; std of IMU az in 1 s windows, m/s^2"
     )
     print_flat(robot, physics, VARIANTS if args.variants else VARIANTS[:1], args.seconds)
+    print_sphere(robot, physics)
     if not args.skip_park:
         print_park(robot, physics, args.park_recordings)
     if not args.skip_borealtc and BOREALTC.is_dir():
