@@ -38,16 +38,22 @@ recording shorter than one window) raises an error naming the recording and fiel
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
+from trav_nets.configs import conf_dir
+from trav_nets.features import VIBRATION_COST_KINDS
 from trav_nets.labels import (
     DEFAULT_CHANNELS,
     DEFAULT_WINDOW_S,
     VERTICAL_CHANNEL,
     RecordingSamples,
+    SpeedFit,
     VibrationWindows,
     label_windows,
 )
@@ -296,3 +302,168 @@ def vibration_windows(
         min_class_share=min_class_share,
         max_yaw_rate=max_yaw_rate,
     )
+
+
+# ---------------------------------------------------------------------- speed normalisation file
+
+#: keys of one fit in a speed normalisation file, after ``SpeedFit``'s fields
+_FIT_FIELDS = (
+    "a",
+    "b",
+    "reference_speed_m_s",
+    "min_speed_m_s",
+    "n_used",
+    "n_excluded",
+    "rms_log_residual",
+)
+
+
+@dataclass(frozen=True)
+class SpeedNormalisation:
+    """The measured speed normalisation of a robot's vibration cost (``conf/vibration/*.yaml``).
+
+    Attributes:
+        robot: the robot it was measured with.
+        terrain_class: the class the fits were made on.
+        cost: the cost kind chosen for the vibration target (one of ``fits``).
+        fits: cost kind -> power law ``cost = a speed^b`` (``trav_nets.labels.SpeedFit``).
+        speed_range_m_s: cost kind -> (slowest, fastest) mean speed of the fitted windows.
+        band_hz: the band of ``"band_power"``, Hz.
+        window_s: the windows' length, seconds.
+        command: the command that measured it.
+        path: the file read.
+    """
+
+    robot: str
+    terrain_class: str
+    cost: str
+    fits: Mapping[str, SpeedFit]
+    speed_range_m_s: Mapping[str, tuple[float, float]]
+    band_hz: tuple[float, float]
+    window_s: float
+    command: str
+    path: Path
+
+    @property
+    def fit(self) -> SpeedFit:
+        """The fit of the chosen cost kind."""
+        return self.fits[self.cost]
+
+
+def _field(data: Mapping[str, Any], key: str, where: str, kind: type | tuple[type, ...]) -> Any:
+    if key not in data:
+        raise ValueError(f"{where}: missing key {key!r}")
+    value = data[key]
+    numeric = kind in (float, int) or kind == (float, int)
+    if numeric and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise ValueError(f"{where}: {key!r} must be a number, got {value!r}")
+    if numeric and not np.isfinite(value):
+        raise ValueError(f"{where}: {key!r} must be finite, got {value!r}")
+    if not numeric and not isinstance(value, kind):
+        raise ValueError(
+            f"{where}: {key!r} must be a {getattr(kind, '__name__', kind)}, got {value!r}"
+        )
+    return value
+
+
+def _pair(data: Mapping[str, Any], key: str, where: str) -> tuple[float, float]:
+    value = _field(data, key, where, list)
+    if len(value) != 2 or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value
+    ):
+        raise ValueError(f"{where}: {key!r} must be two numbers [lo, hi], got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def speed_normalisation_path(robot: str) -> Path:
+    """``conf/vibration/<robot>.yaml``, where a robot's measured normalisation is kept."""
+    return conf_dir() / "vibration" / f"{robot}.yaml"
+
+
+def load_speed_normalisation(path_or_robot: str | Path) -> SpeedNormalisation:
+    """Read a speed normalisation file (``benchmarks/vibration_speed_fit.py --write``).
+
+    Args:
+        path_or_robot: a ``.yaml`` file, or a robot name (``conf/vibration/<robot>.yaml``).
+
+    Raises:
+        FileNotFoundError naming the file (and the robots that have one); ValueError naming
+        the file and the key that is missing or malformed.
+    """
+    p = Path(path_or_robot)
+    if p.suffix not in (".yaml", ".yml"):
+        p = speed_normalisation_path(str(path_or_robot))
+    if not p.is_file():
+        have = sorted(q.stem for q in p.parent.glob("*.yaml")) if p.parent.is_dir() else []
+        raise FileNotFoundError(
+            f"speed normalisation file {p} not found (robots with one: {have}); measure it "
+            "with python benchmarks/vibration_speed_fit.py --write"
+        )
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        raise ValueError(f"speed normalisation file {p}: not valid YAML ({e})") from None
+    where = f"speed normalisation file {p}"
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a mapping, got {type(data).__name__}")
+    fits_raw = _field(data, "fits", where, dict)
+    fits, ranges = {}, {}
+    for kind, raw in fits_raw.items():
+        at = f"{where}: fits.{kind}"
+        if kind not in VIBRATION_COST_KINDS:
+            raise ValueError(f"{at}: unknown cost kind; expected one of {VIBRATION_COST_KINDS}")
+        if not isinstance(raw, dict):
+            raise ValueError(f"{at}: expected a mapping, got {raw!r}")
+        values = {k: _field(raw, k, at, (float, int)) for k in _FIT_FIELDS}
+        fit = SpeedFit(**{k: int(v) if k.startswith("n_") else float(v) for k, v in values.items()})
+        if fit.a <= 0 or fit.reference_speed_m_s <= 0:
+            raise ValueError(f"{at}: 'a' and 'reference_speed_m_s' must be > 0")
+        fits[kind] = fit
+        ranges[kind] = _pair(raw, "speed_range_m_s", at)
+    cost = _field(data, "cost", where, str)
+    if cost not in fits:
+        raise ValueError(f"{where}: 'cost' is {cost!r}, which has no entry in fits {list(fits)}")
+    return SpeedNormalisation(
+        robot=_field(data, "robot", where, str),
+        terrain_class=_field(data, "terrain_class", where, str),
+        cost=cost,
+        fits=fits,
+        speed_range_m_s=ranges,
+        band_hz=_pair(data, "band_hz", where),
+        window_s=float(_field(data, "window_s", where, (float, int))),
+        command=str(data.get("command", "")),
+        path=p,
+    )
+
+
+def speed_normalisation_yaml(
+    *,
+    robot: str,
+    terrain_class: str,
+    cost: str,
+    fits: Mapping[str, SpeedFit],
+    speed_range_m_s: Mapping[str, tuple[float, float]],
+    band_hz: Sequence[float],
+    window_s: float,
+    command: str,
+    header: str = "",
+) -> str:
+    """The text of a speed normalisation file (:func:`load_speed_normalisation` reads it)."""
+    body = {
+        "robot": robot,
+        "terrain_class": terrain_class,
+        "cost": cost,
+        "window_s": float(window_s),
+        "band_hz": [float(b) for b in band_hz],
+        "command": command,
+        "fits": {
+            kind: {
+                **{k: getattr(f, k) for k in _FIT_FIELDS},
+                "speed_range_m_s": [float(v) for v in speed_range_m_s[kind]],
+            }
+            for kind, f in fits.items()
+        },
+    }
+    text = yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
+    lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    return lines + text

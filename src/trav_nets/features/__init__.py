@@ -25,6 +25,7 @@ from trav_nets.features.vibration import (
     fourier_features,
     fourier_frequencies_hz,
     kurtosis,
+    psd_band_rms,
     rms,
     skewness,
     spectrogram,
@@ -32,6 +33,7 @@ from trav_nets.features.vibration import (
     standard_deviation,
     vibration_cost,
     vibration_stats,
+    welch_psd,
 )
 
 #: feature name -> function(inputs, resolution_m) -> (N, D) features
@@ -53,6 +55,7 @@ __all__ = [
     "fourier_features",
     "fourier_frequencies_hz",
     "kurtosis",
+    "psd_band_rms",
     "rms",
     "skewness",
     "spectrogram",
@@ -60,4 +63,5 @@ __all__ = [
     "standard_deviation",
     "vibration_cost",
     "vibration_stats",
+    "welch_psd",
 ]

@@ -40,6 +40,12 @@ How the papers' features are read here:
   channel with a periodic Hamming window of ``n_fft`` samples, hop ``hop_length``, no
   padding (``center=False``), divided by the window's sum (a sine of amplitude A on a bin
   reads about A / 2). The defaults (32, 8) are ours, not BorealTC's published settings.
+- **Power spectral density** (:func:`welch_psd`): Welch's average of modified periodograms,
+  as ``scipy.signal.welch`` with its defaults (periodic Hann segments of ``segment_samples``,
+  half overlap, mean removed per segment, one-sided density, segments that fit in the
+  window): units of the channel squared per Hz ((m/s^2)^2/Hz for an acceleration). Its
+  integral over a band is the signal's mean square there (:func:`psd_band_rms` takes the
+  root); a sine of amplitude A integrates to ``A^2 / 2`` over its peak.
 """
 
 from __future__ import annotations
@@ -382,3 +388,75 @@ def vibration_cost(
     if kind == "band_power":
         return band_power(vertical_acc[:, None, :], rate_hz, band_hz)[:, 0]
     raise ValueError(f"vibration_cost: kind must be one of {VIBRATION_COST_KINDS}, got {kind!r}")
+
+
+def welch_psd(
+    signals: torch.Tensor, rate_hz: float, segment_samples: int = 64
+) -> tuple[np.ndarray, torch.Tensor]:
+    """One-sided power spectral density of each signal by Welch's method.
+
+    ``scipy.signal.welch(x, rate_hz, nperseg=segment_samples)``: periodic Hann segments,
+    ``segment_samples // 2`` overlap, the mean removed per segment, ``S_k = w_k |X_k|^2 /
+    (rate_hz sum h^2)`` per segment (``w_k`` = 2 but 1 at DC and Nyquist), averaged over the
+    ``1 + (T - segment_samples) // (segment_samples - segment_samples // 2)`` segments that fit.
+
+    Args:
+        signals: (N, T) float, T >= segment_samples (e.g. the vertical acceleration, m/s^2).
+        rate_hz: sample rate, Hz.
+        segment_samples: Welch segment length (frequency bins every ``rate_hz /
+            segment_samples`` Hz).
+
+    Returns:
+        frequencies (F,) float64 Hz, F = segment_samples // 2 + 1, and the density (N, F) in
+        the signal's units squared per Hz.
+    """
+    if not isinstance(signals, torch.Tensor) or signals.ndim != 2:
+        raise ValueError(f"welch_psd: signals must be a (N, T) tensor, got {_describe(signals)}")
+    if not signals.is_floating_point():
+        raise ValueError(f"welch_psd: signals must be floating point, got {_describe(signals)}")
+    rate = _check_rate(rate_hz, "welch_psd")
+    n, t = signals.shape
+    m = segment_samples
+    if isinstance(m, bool) or not isinstance(m, int) or not 2 <= m <= t:
+        raise ValueError(f"welch_psd: segment_samples must be an int in [2, T = {t}], got {m!r}")
+    step = m - m // 2
+    segments = signals.unfold(-1, m, step)  # (N, S, m)
+    segments = segments - segments.mean(dim=-1, keepdim=True)
+    h = torch.hann_window(m, periodic=True, dtype=signals.dtype, device=signals.device)
+    power = torch.fft.rfft(segments * h, dim=-1).abs().square().mean(dim=1)
+    w = _one_sided_weights(m // 2 + 1, m, power.dtype, power.device)
+    freqs = np.arange(m // 2 + 1) * rate / m
+    return freqs, power * w / (rate * h.square().sum())
+
+
+def psd_band_rms(
+    freqs_hz: np.ndarray, psd: torch.Tensor | np.ndarray, band_hz: tuple[float, float]
+) -> np.ndarray:
+    """RMS of a signal in a band from its density: ``sqrt(sum_{f_lo <= f_k <= f_hi} S_k df)``.
+
+    Args:
+        freqs_hz: (F,) uniformly spaced bin frequencies, Hz (:func:`welch_psd`).
+        psd: (..., F) one-sided density, units^2 / Hz.
+        band_hz: (f_lo, f_hi), Hz, inclusive; must contain at least one bin.
+
+    Returns:
+        (...) float64 RMS, the signal's units.
+    """
+    f = np.asarray(freqs_hz, dtype=np.float64)
+    lo, hi = (float(b) for b in band_hz)
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo < hi):
+        raise ValueError(
+            f"psd_band_rms: band_hz must be (f_lo, f_hi), 0 <= f_lo < f_hi, got {band_hz!r}"
+        )
+    tol = 1e-9 * max(hi, 1.0)
+    mask = (f >= lo - tol) & (f <= hi + tol)
+    if f.size < 2 or not mask.any():
+        raise ValueError(
+            f"psd_band_rms: band_hz {band_hz!r} holds no bin of {f.size} bins up to {f[-1] if f.size else 0:.4g} Hz"
+        )
+    s = (
+        psd.detach().cpu().double().numpy()
+        if isinstance(psd, torch.Tensor)
+        else np.asarray(psd, np.float64)
+    )
+    return np.sqrt(s[..., mask].sum(axis=-1) * (f[1] - f[0]))
