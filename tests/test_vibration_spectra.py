@@ -176,3 +176,45 @@ def test_the_stored_normalisation_flattens_synthetic_costs_of_its_law():
         med = [np.median(normed[speed == v]) for v in (0.15, 0.3, 0.6)]
         assert max(med) / min(med) < 1.15
         assert np.median(normed) == pytest.approx(fit.predict(fit.reference_speed_m_s), rel=0.1)
+
+
+def test_the_stored_normalisation_flattens_gravel_costs_on_a_short_simulation(tmp_path):
+    """Gravel at 0.3 and 0.6 m/s commanded (20 s each, no camera, ~10 s): the raw cost of
+    the faster drive is well above the slower one's; the normalised costs much closer."""
+    from trav_nets.configs import conf_dir, load_yaml
+    from trav_nets.data_modules.vibration import vibration_windows
+    from trav_nets.features import vibration_cost
+    from trav_nets.sim import load_world_config, simulate_recordings
+    from trav_nets.sim.drivers import driver_defaults
+
+    norm = load_speed_normalisation("pioneer3at")
+    physics = load_yaml(conf_dir() / "simulate.yaml")["physics"]
+    world = load_world_config("gravel_field")
+    medians = {}
+    for i, v in enumerate((0.3, 0.6)):
+        paths = simulate_recordings(
+            tmp_path / f"v{v}",
+            recordings=1,
+            seed=10 + i,
+            world=world,
+            robot="pioneer3at",
+            driver={**driver_defaults("random_goals"), "speed_m_s": v},
+            duration_s=20.0,
+            camera=False,
+            physics=physics,
+            progress=False,
+            summary=False,
+        )
+        w = vibration_windows(paths, channels=("a_vertical",))
+        x = torch.from_numpy(w.channel("a_vertical").astype(np.float64))
+        for kind, fit in norm.fits.items():
+            cost = vibration_cost(x, w.rate_hz, kind).numpy()
+            normed = speed_normalised_cost(cost, w.speed_m_s, fit)
+            medians[kind, v] = (np.median(cost), np.nanmedian(normed))
+    for kind in norm.fits:
+        (raw_slow, n_slow), (raw_fast, n_fast) = medians[kind, 0.3], medians[kind, 0.6]
+        assert raw_fast / raw_slow > 1.8, (kind, medians)
+        # at least half of the log speed dependence is gone (band power: measured 3.6x -> 2.1x)
+        assert abs(np.log(n_fast / n_slow)) < 0.6 * np.log(raw_fast / raw_slow), (kind, medians)
+    (_, n_slow), (_, n_fast) = medians[norm.cost, 0.3], medians[norm.cost, 0.6]
+    assert 1 / 1.7 < n_fast / n_slow < 1.7, medians  # the configured cost: measured 1.6x
