@@ -216,3 +216,127 @@ def test_implausible_times_are_refused_naming_file_and_column(tmp_path: Path, ti
     ):
         import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})  # fmt: skip
     assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
+
+
+# ------------------------------------------------------------------ columns by name, bad files
+def _write_columns(path: Path, columns: list[str], table: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [",".join(columns)] + [",".join(repr(float(v)) for v in row) for row in table]
+    path.write_text("\n".join(rows) + "\n")
+
+
+def _run_tables(n_imu: int = 60, n_pro: int = 5) -> tuple[dict, dict]:
+    """Column name -> values of an imu and a pro file, every column distinct."""
+    t = np.arange(n_imu) / 100
+    imu = {"time": t, "wx": 0.1 + t, "wy": 0.2 + t, "wz": 0.3 + t}
+    imu |= {"ax": -1.0 - t, "ay": 2.0 + 2 * t, "az": 9.8 + 0.5 * t}
+    tp = np.arange(n_pro) / 6.5
+    pro = {"time": tp, "curL": 1.0 + tp, "curR": 2.0 + tp, "velL": 0.4 + tp, "velR": 0.5 + tp}
+    return imu, pro
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_columns_are_read_by_name_in_any_order(tmp_path: Path, seed: int):
+    imu, pro = _run_tables()
+    rng = np.random.default_rng(seed)
+    imu_cols = [str(c) for c in rng.permutation(list(imu))] + ["temperature"]
+    pro_cols = [str(c) for c in rng.permutation(list(pro))]
+    imu_extra = {**imu, "temperature": np.full_like(imu["time"], 21.5)}
+    pro_cols_upper = [c.upper() if i % 2 else f" {c} " for i, c in enumerate(pro_cols)]
+    _write_columns(tmp_path / "Gravel Road" / "imu_03.csv", imu_cols,
+                   np.column_stack([imu_extra[c] for c in imu_cols]))  # fmt: skip
+    _write_columns(tmp_path / "Gravel Road" / "pro_03.csv", pro_cols_upper,
+                   np.column_stack([pro[c] for c in pro_cols]))  # fmt: skip
+    result = import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+    assert [p.name for p in result.paths] == ["borealtc-gravel-road-03"]
+    assert result.notes == ["Gravel Road/imu_03.csv: column(s) ['temperature'] not used"]
+    rec = open_recording(result.paths[0])
+    assert rec.user_meta["terrain"] == "Gravel Road"
+    s = rec.stream("imu")
+    for k, col in enumerate(("ax", "ay", "az", "wx", "wy", "wz")):
+        assert np.allclose(s.values[:, k], imu[col], rtol=0, atol=1e-12), col
+    m = rec.stream("motors")
+    for k, col in enumerate(("curL", "curR", "velL", "velR")):
+        assert np.allclose(m.values[:, k], pro[col], rtol=0, atol=1e-12), col
+
+
+def test_missing_column_names_the_file_and_the_column(tmp_path: Path):
+    imu, pro = _run_tables()
+    cols = ["time", "wx", "wy", "ax", "ay", "az"]  # no wz
+    _write_columns(tmp_path / "ICE" / "imu_00.csv", cols, np.column_stack([imu[c] for c in cols]))
+    with pytest.raises(
+        RecordingError, match=r"file .*ICE/imu_00.csv: header .* lacks column\(s\) \['wz'\]"
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"time,curL,curR,velL,velR\n0.0,1,2,3,4\n0.15,1,2\n", "not a table of numbers"),
+        (b"time,curL,curR,velL,velR\n0.0,1,2,3,4\n0.15,1,x,3,4\n", "not a table of numbers"),
+        (b"\xff\xfe\x00binary\x00garbage\n", "not a UTF-8 text CSV file"),
+        (b"", "is empty"),
+    ],
+    ids=["short row", "text value", "binary", "empty"],
+)
+def test_corrupt_file_names_it_and_writes_nothing(tmp_path: Path, content: bytes, message: str):
+    _write_run(tmp_path / "SNOW", "00")
+    _write_run(tmp_path / "SNOW", "01")
+    (tmp_path / "SNOW" / "pro_01.csv").write_bytes(content)
+    with pytest.raises(RecordingError, match=rf"file .*SNOW/pro_01.csv.*{message}"):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+    # run 00 is fine and comes first, but every file is checked before anything is written
+    assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
+
+
+def test_missing_file_names_it_and_writes_nothing(tmp_path: Path, monkeypatch):
+    _write_run(tmp_path / "SNOW", "00")
+    _write_run(tmp_path / "SNOW", "01")
+    from trav_nets.recordings import borealtc
+
+    found = borealtc.find_runs(tmp_path)
+    gone = found["SNOW"]["01"]["imu"]
+    gone.unlink()  # listed, then gone before it is read (a file removed meanwhile)
+    monkeypatch.setattr(borealtc, "find_runs", lambda src, ignored=None: found)
+    with pytest.raises(RecordingError, match=rf"file {gone} is missing"):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})
+    assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
+
+
+def test_nan_in_a_later_run_writes_nothing(tmp_path: Path):
+    _write_run(tmp_path / "ASPHALT", "00", n_imu=200)
+    _write_run(tmp_path / "ASPHALT", "01", n_imu=200, nan_at=40)
+    with pytest.raises(
+        RecordingError, match=r"ASPHALT/01: file .*imu_01.csv: stream 'imu': 1 sample"
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})  # fmt: skip
+    assert not (tmp_path / "recs").exists() or list((tmp_path / "recs").iterdir()) == []
+
+
+def test_every_file_not_imported_is_reported_with_a_reason(tmp_path: Path, capsys):
+    src = tmp_path / "src"
+    _write_run(src / "ASPHALT", "00")
+    _write_run(src / "ASPHALT", "01", imu=False)
+    (src / "ASPHALT" / "notes.txt").write_text("driven at noon\n")
+    (src / "ASPHALT" / "old").mkdir()
+    (src / "EMPTY").mkdir()
+    (src / "LICENSE").write_text("CC0\n")
+    assert main(["import", "borealtc", str(src), str(tmp_path / "recs")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert "skipped: ASPHALT/pro_01.csv: no imu_01.csv, run skipped" in err
+    assert sorted(line for line in err if line.startswith("ignored: ")) == [
+        "ignored: ASPHALT/notes.txt: not an imu_NN.csv or pro_NN.csv file, ignored",
+        "ignored: ASPHALT/old/: a folder inside a terrain folder, ignored",
+        "ignored: EMPTY/: no imu_NN.csv / pro_NN.csv files, ignored",
+        "ignored: LICENSE: not a terrain folder, ignored",
+    ]
+
+
+def test_terrain_folders_that_collide_in_name_are_refused(tmp_path: Path):
+    _write_run(tmp_path / "SANDY_LOAM", "00")
+    _write_run(tmp_path / "sandy-loam", "00")
+    with pytest.raises(
+        RecordingError, match="would both become recording 'borealtc-sandy-loam-00'"
+    ):
+        import_borealtc(tmp_path, tmp_path / "recs", robot={"name": "husky"})

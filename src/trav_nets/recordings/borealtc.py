@@ -1,9 +1,28 @@
 """Import BorealTC-style CSV folders (Husky A200 proprioception) as recordings.
 
-Layout: ``SRC/<TERRAIN>/imu_NN.csv`` (``time,wx,wy,wz,ax,ay,az``, 100 Hz, rad/s and m/s^2) and
-``SRC/<TERRAIN>/pro_NN.csv`` (``time,curL,curR,velL,velR``, about 6.5 Hz, A and m/s). Each run
-NN becomes one recording ``borealtc-<terrain>-NN`` with streams ``imu`` and ``motors`` and
-``meta.terrain = "<TERRAIN>"``. Runs with only a ``pro_NN.csv`` are skipped and reported.
+Layout: ``SRC/<TERRAIN>/imu_NN.csv`` (columns ``time, wx, wy, wz, ax, ay, az``, 100 Hz, rad/s
+and m/s^2) and ``SRC/<TERRAIN>/pro_NN.csv`` (``time, curL, curR, velL, velR``, about 6.5 Hz,
+A and m/s). Each run NN becomes one recording ``borealtc-<terrain>-NN`` with streams ``imu``
+and ``motors`` and ``meta.terrain = "<TERRAIN>"`` (the folder name exactly as it is: any name
+works; the recording name lower-cases it and turns other characters than letters and digits
+into ``-``).
+
+Columns are found **by name** in each file's header row, in any order (other public IMU sets
+in this layout order them differently); names match case-insensitively, surrounding spaces
+ignored. Extra columns are ignored and reported in the notes; a missing one is an error naming
+the file, the missing names and the header found.
+
+Nothing is dropped silently: a run with only a ``pro_NN.csv`` is skipped, and every other
+file or folder that is not part of a run (a README in the terrain folder, a LICENSE beside the
+terrain folders) is ignored, each listed with its reason (``BorealImportResult.skipped`` and
+``.ignored``; the CLI prints them).
+
+**All files are read and checked before anything is written**: a missing, unreadable or corrupt
+file (not UTF-8 text, a row with a missing value, text where a number belongs, no header), a
+file whose timestamps have no plausible unit, or (without ``repair``) NaN/inf or
+non-increasing samples raise a RecordingError naming the file, and no recording is written.
+Each recording is then written atomically (``RecordingWriter``: a temporary folder renamed into
+place once it validates).
 
 The unit of each file's ``time`` column (s, ms, us or ns: robots export all four) is detected
 from the median time step and the magnitude of the first timestamp (``detect_time_unit``),
@@ -25,6 +44,7 @@ import numpy as np
 from trav_nets.recordings.bag.messages import load_robot_config
 from trav_nets.recordings.format import RecordingError, read_stream_csv
 from trav_nets.recordings.targets import check_output_folder, check_recording_target
+from trav_nets.recordings.validate import bad_rows
 from trav_nets.recordings.writer import RecordingWriter
 
 logger = logging.getLogger(__name__)
@@ -40,7 +60,7 @@ HUSKY_FALLBACK = {
     "mass_kg": 50.0,
     "footprint_m": [0.990, 0.670],
 }
-_RUN = re.compile(r"^(imu|pro)_(\d+)\.csv$")
+_RUN = re.compile(r"^(imu|pro)_(\d+)\.csv$", re.IGNORECASE)
 # Seconds per unit of a CSV ``time`` column.
 TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 # Sample rates a robot's IMU or motor controller plausibly has.
@@ -54,11 +74,25 @@ EPOCH_RANGE_S = (946_684_800.0, 4_102_444_800.0)
 
 @dataclass
 class BorealImportResult:
-    """Recordings written, runs skipped (with why), and notes."""
+    """Recordings written, runs skipped and other files ignored (each with why), and notes."""
 
     paths: list[Path] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
+    ignored: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Run:
+    """One run's tables, read and checked, ready to write (internal)."""
+
+    terrain: str
+    run_id: str
+    files: dict[str, Path]
+    imu: np.ndarray
+    pro: np.ndarray | None
+    units: dict[str, str]
+    notes: list[str]
 
 
 def detect_time_unit(t: np.ndarray, nominal_rate_hz: float, label: str) -> tuple[str, float]:
@@ -107,38 +141,116 @@ def detect_time_unit(t: np.ndarray, nominal_rate_hz: float, label: str) -> tuple
     return unit, rates[unit]
 
 
-def _read(path: Path, expected: list[str], kind: str) -> tuple[np.ndarray, str]:
-    """The file's table with its ``time`` column in seconds, and the unit it was in."""
-    header, data = read_stream_csv(path, "BorealTC import")
-    if header != expected:
-        raise RecordingError(f"BorealTC import: file {path}: header {header}, expected {expected}")
-    unit, rate_hz = detect_time_unit(
-        data[:, 0], NOMINAL_RATE_HZ[kind], f"BorealTC import: file {path}: column 'time'"
-    )
+def column_indices(
+    header: list[str], expected: list[str], label: str
+) -> tuple[list[int], list[str]]:
+    """Where each expected column is in ``header``, matched by name.
+
+    Names match case-insensitively, surrounding spaces ignored, in any order.
+
+    Args:
+        header: the file's header names.
+        expected: the columns needed, in the order wanted.
+        label: names the file in errors.
+
+    Returns:
+        (indices into ``header`` in the order of ``expected``, the header names not used).
+
+    Raises:
+        RecordingError naming ``label``, the missing (or repeated) names and the header.
+    """
+    keys = [h.strip().lower() for h in header]
+    repeated = sorted({h for h in keys if keys.count(h) > 1 and h in {e.lower() for e in expected}})
+    if repeated:
+        raise RecordingError(f"{label}: header {header} names column(s) {repeated} more than once")
+    missing = [e for e in expected if e.lower() not in keys]
+    if missing:
+        raise RecordingError(
+            f"{label}: header {header} lacks column(s) {missing}; expected "
+            f"{expected} (by name, in any order)"
+        )
+    idx = [keys.index(e.lower()) for e in expected]
+    extra = [h for i, h in enumerate(header) if i not in idx]
+    return idx, extra
+
+
+def _read(path: Path, expected: list[str], kind: str) -> tuple[np.ndarray, str, list[str]]:
+    """The file's ``expected`` columns (in that order) with ``time`` in seconds, the unit
+    ``time`` was in, and the names of the columns not used."""
+    label = f"BorealTC import: file {path}"
+    try:
+        header, data = read_stream_csv(path, "BorealTC import")
+    except UnicodeDecodeError as e:
+        raise RecordingError(
+            f"{label}: not a UTF-8 text CSV file ({e.reason} at byte {e.start})"
+        ) from e
+    except OSError as e:
+        raise RecordingError(f"{label}: cannot be read ({e.strerror or e})") from e
+    idx, extra = column_indices(header, expected, label)
+    data = data[:, idx]
+    unit, rate_hz = detect_time_unit(data[:, 0], NOMINAL_RATE_HZ[kind], f"{label}: column 'time'")
     logger.info("%s: column 'time' in %s (%.4g Hz), converted to seconds", path, unit, rate_hz)
     if unit != "s":
-        data = data.copy()
         data[:, 0] *= TIME_UNITS[unit]
-    return data, unit
+    return data, unit, extra
 
 
-def find_runs(src_dir: str | Path) -> dict[str, dict[str, dict[str, Path]]]:
+def _check_samples(run: str, path: Path, stream: str, data: np.ndarray) -> None:
+    """Without repair: NaN/inf or non-increasing samples are an error naming the file."""
+    nonfinite, nonincreasing = bad_rows(data[:, 0], data[:, 1:])
+    hint = "\nImport again with repair (--repair) to remove bad samples, with a count."
+    if nonfinite.any():
+        rows = np.flatnonzero(nonfinite)
+        raise RecordingError(
+            f"BorealTC run {run}: file {path}: stream {stream!r}: {rows.size} sample(s) with "
+            f"NaN/inf values, first at data row {rows[0] + 1}{hint}"
+        )
+    if nonincreasing.any():
+        rows = np.flatnonzero(nonincreasing)
+        raise RecordingError(
+            f"BorealTC run {run}: file {path}: stream {stream!r}: timestamps not increasing at "
+            f"{rows.size} sample(s), first at data row {rows[0] + 1}{hint}"
+        )
+
+
+def find_runs(
+    src_dir: str | Path, ignored: list[str] | None = None
+) -> dict[str, dict[str, dict[str, Path]]]:
     """{terrain: {run id: {"imu": path, "pro": path}}} for the terrain folders under ``src_dir``
-    (or ``src_dir`` itself when it holds the CSV files)."""
+    (or ``src_dir`` itself when it holds the CSV files).
+
+    Args:
+        src_dir: the data set folder, or one terrain folder.
+        ignored: when given, receives one line per file or folder that is not part of a run,
+            with the reason.
+    """
     src = Path(src_dir)
     if not src.is_dir():
         raise RecordingError(f"BorealTC source {src}: not a folder")
-    folders = (
-        [src]
-        if any(_RUN.match(p.name) for p in src.iterdir())
-        else sorted(p for p in src.iterdir() if p.is_dir())
-    )
+    ignored = [] if ignored is None else ignored
+    entries = sorted(src.iterdir())
+    if any(_RUN.match(p.name) and p.is_file() for p in entries):
+        folders = [src]
+    else:
+        folders = [p for p in entries if p.is_dir()]
+        ignored.extend(
+            f"{p.name}: not a terrain folder, ignored" for p in entries if not p.is_dir()
+        )
     runs: dict[str, dict[str, dict[str, Path]]] = {}
     for folder in folders:
+        where = f"{folder.name}/"
+        found = False
         for f in sorted(folder.iterdir()):
             m = _RUN.match(f.name)
-            if m:
-                runs.setdefault(folder.name, {}).setdefault(m.group(2), {})[m.group(1)] = f
+            if m and f.is_file():
+                runs.setdefault(folder.name, {}).setdefault(m.group(2), {})[m.group(1).lower()] = f
+                found = True
+            elif f.is_dir():
+                ignored.append(f"{where}{f.name}/: a folder inside a terrain folder, ignored")
+            else:
+                ignored.append(f"{where}{f.name}: not an imu_NN.csv or pro_NN.csv file, ignored")
+        if not found:
+            ignored.append(f"{folder.name}/: no imu_NN.csv / pro_NN.csv files, ignored")
     if not runs:
         raise RecordingError(
             f"BorealTC source {src}: no imu_NN.csv / pro_NN.csv files in it or its sub-folders"
@@ -155,7 +267,7 @@ def import_borealtc(
     repair: bool = False,
     max_removed_fraction: float = 0.01,
 ) -> BorealImportResult:
-    """Write one recording per BorealTC run.
+    """Write one recording per BorealTC run (every file read and checked first).
 
     Args:
         src_dir: the dataset folder (terrain sub-folders) or one terrain folder.
@@ -167,7 +279,9 @@ def import_borealtc(
         max_removed_fraction: limit for ``repair``.
 
     Raises:
-        RecordingError naming the file: wrong header, unreadable table, or (without repair) bad samples.
+        RecordingError naming the file: missing or unreadable, not a table of numbers, a
+        column missing from its header, timestamps without a plausible unit, or (without
+        repair) bad samples. Nothing is written then.
     """
     result = BorealImportResult()
     if robot is None:
@@ -178,43 +292,94 @@ def import_borealtc(
             result.notes.append(
                 "conf/robot/husky.yaml not found: built-in Husky A200 description used"
             )
-    runs = find_runs(src_dir)
+    runs = find_runs(src_dir, result.ignored)
     out_dir = check_output_folder(out_dir, "import borealtc: OUT_DIR")
-    # every target is checked before anything is written
-    for terrain, run_id in _imported_runs(runs):
-        name = _recording_name(terrain, run_id)
+    names = _recording_names(runs)
+    # every target is checked, and every file read, before anything is written
+    for (terrain, run_id), name in names.items():
         check_recording_target(out_dir / name, f"BorealTC run {terrain}/{run_id}", overwrite)
-    options = {
-        "overwrite": overwrite,
-        "repair": repair,
-        "max_removed_fraction": max_removed_fraction,
-    }
+    parsed: list[_Run] = []
     for terrain, by_id in runs.items():
         for run_id, files in sorted(by_id.items()):
             if "imu" not in files:
-                result.skipped.append(
-                    f"{terrain}/pro_{run_id}.csv: no imu_{run_id}.csv, run skipped"
-                )
+                result.skipped.append(f"{_where(files['pro'])}: no imu_{run_id}.csv, run skipped")
                 continue
-            _import_run(terrain, run_id, files, out_dir, robot, result, **options)
+            parsed.append(_parse_run(terrain, run_id, files, repair))
+    for run in parsed:
+        result.notes.extend(run.notes)
+        _write_run(
+            run,
+            names[run.terrain, run.run_id],
+            out_dir,
+            robot,
+            result,
+            overwrite=overwrite,
+            repair=repair,
+            max_removed_fraction=max_removed_fraction,
+        )
     return result
 
 
-def _recording_name(terrain: str, run_id: str) -> str:
-    return f"borealtc-{terrain.lower().replace('_', '-')}-{run_id}"
+def _where(path: Path) -> str:
+    """``<TERRAIN>/<file>``: how notes and reports name a file."""
+    return f"{path.parent.name}/{path.name}"
 
 
-def _imported_runs(runs: dict[str, dict[str, dict[str, Path]]]) -> list[tuple[str, str]]:
-    """(terrain, run id) of the runs that become recordings (those with an imu file)."""
-    return [
-        (t, r) for t, by_id in runs.items() for r, files in sorted(by_id.items()) if "imu" in files
-    ]
+def recording_name(terrain: str, run_id: str) -> str:
+    """``borealtc-<terrain>-<run id>``: the terrain lower-cased, other characters than letters
+    and digits turned into ``-``."""
+    slug = re.sub(r"[^a-z0-9]+", "-", terrain.lower()).strip("-") or "terrain"
+    return f"borealtc-{slug}-{run_id}"
 
 
-def _import_run(
-    terrain: str,
-    run_id: str,
-    files: dict[str, Path],
+def _recording_names(runs: dict[str, dict[str, dict[str, Path]]]) -> dict[tuple[str, str], str]:
+    """(terrain, run id) -> recording name of the runs that become recordings (those with an
+    imu file); two runs that would get one name are an error naming both folders."""
+    names: dict[tuple[str, str], str] = {}
+    by_name: dict[str, tuple[str, str]] = {}
+    for terrain, by_id in runs.items():
+        for run_id, files in sorted(by_id.items()):
+            if "imu" not in files:
+                continue
+            name = recording_name(terrain, run_id)
+            if name in by_name:
+                other = by_name[name]
+                raise RecordingError(
+                    f"BorealTC import: runs {other[0]}/{other[1]} and {terrain}/{run_id} would "
+                    f"both become recording {name!r} (terrain folder names that differ only in "
+                    "case or punctuation); rename one folder"
+                )
+            by_name[name] = (terrain, run_id)
+            names[terrain, run_id] = name
+    return names
+
+
+def _parse_run(terrain: str, run_id: str, files: dict[str, Path], repair: bool) -> _Run:
+    """Read and check one run's files (nothing written)."""
+    label = f"{terrain}/{run_id}"
+    notes: list[str] = []
+    tables: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    for kind, expected in (("imu", IMU_COLUMNS), ("pro", PRO_COLUMNS)):
+        if kind not in files:
+            continue
+        path = files[kind]
+        tables[kind], units[path.name], extra = _read(path, expected, kind)
+        where = _where(path)
+        if extra:
+            notes.append(f"{where}: column(s) {extra} not used")
+        if units[path.name] != "s":
+            notes.append(f"{where}: column 'time' is in {units[path.name]}, converted to seconds")
+        if not repair:
+            _check_samples(label, path, "imu" if kind == "imu" else "motors", tables[kind])
+    if "pro" not in files:
+        notes.append(f"{_where(files['imu'])}: no pro_{run_id}.csv, recording has no motors stream")
+    return _Run(terrain, run_id, files, tables["imu"], tables.get("pro"), units, notes)
+
+
+def _write_run(
+    run: _Run,
+    name: str,
     out_dir: Path,
     robot: dict[str, Any],
     result: BorealImportResult,
@@ -223,28 +388,13 @@ def _import_run(
     repair: bool,
     max_removed_fraction: float,
 ) -> None:
-    """Write the recording of one run (with an imu file) and add to ``result``."""
-    name = _recording_name(terrain, run_id)
-    imu, imu_unit = _read(files["imu"], IMU_COLUMNS, "imu")
-    units = {files["imu"].name: imu_unit}
-    pro = None
-    if "pro" in files:
-        pro, units[files["pro"].name] = _read(files["pro"], PRO_COLUMNS, "pro")
-    else:
-        result.notes.append(
-            f"{terrain}/imu_{run_id}.csv: no pro_{run_id}.csv, recording has no motors stream"
-        )
-    for fname, unit in units.items():
-        if unit != "s":
-            result.notes.append(
-                f"{terrain}/{fname}: column 'time' is in {unit}, converted to seconds"
-            )
+    """Write the recording of one parsed run and add it to ``result``."""
     meta = {
-        "terrain": terrain,
+        "terrain": run.terrain,
         "dataset": "BorealTC",
-        "run": run_id,
-        "files": [f"{terrain}/{p.name}" for p in files.values()],
-        "time_units": units,
+        "run": run.run_id,
+        "files": [f"{run.terrain}/{p.name}" for p in run.files.values()],
+        "time_units": run.units,
         "T_base_imu_note": "not published; identity assumed",
     }
     w = RecordingWriter(
@@ -254,11 +404,11 @@ def _import_run(
         w.set_calibration(
             camera=None, imu={"T_base_imu": np.eye(4), "rate_hz": 100.0}, gravity_m_s2=9.81
         )
-        # imu_NN.csv is time,wx,wy,wz,ax,ay,az; the imu stream is ax,ay,az,wx,wy,wz
-        w.add_stream("imu", imu[:, 0], imu[:, [4, 5, 6, 1, 2, 3]], rate_hz=100.0)
-        if pro is not None:
-            w.add_stream("motors", pro[:, 0], pro[:, 1:5], rate_hz=None)
-        label = f"BorealTC run {terrain}/{run_id}"
+        # the tables are time,wx,wy,wz,ax,ay,az (IMU_COLUMNS); the imu stream is ax,ay,az,wx,wy,wz
+        w.add_stream("imu", run.imu[:, 0], run.imu[:, [4, 5, 6, 1, 2, 3]], rate_hz=100.0)
+        if run.pro is not None:
+            w.add_stream("motors", run.pro[:, 0], run.pro[:, 1:5], rate_hz=None)
+        label = f"BorealTC run {run.terrain}/{run.run_id}"
         check_recording_target(out_dir / name, label, overwrite)  # changed meanwhile?
         path = w.close_import(label, repair, max_removed_fraction)
     for sname, c in w.repair_report.items():

@@ -198,8 +198,12 @@ def _import_borealtc(args: argparse.Namespace) -> int:
         print(f"note: {note}", file=sys.stderr)
     for s in result.skipped:
         print(f"skipped: {s}", file=sys.stderr)
+    for s in result.ignored:
+        print(f"ignored: {s}", file=sys.stderr)
     print(
-        f"wrote {len(result.paths)} recording(s) to {args.out_dir}; skipped {len(result.skipped)} run(s) without IMU data"
+        f"wrote {len(result.paths)} recording(s) to {args.out_dir}; skipped "
+        f"{len(result.skipped)} run(s) without IMU data; ignored {len(result.ignored)} other "
+        "file(s) or folder(s)"
     )
     return 0
 
