@@ -4,10 +4,11 @@
 defaults:
   - _self_
   - data: heightmap_sim
+  # before model: a model config may pick its family's callbacks (conf/model/proprio_*.yaml)
+  - callbacks: default
   - model: heightmap_cnn
   - trainer: cpu
   - logger: tensorboard
-  - callbacks: default
   - paths: default
   - hydra: default
   - experiment: null

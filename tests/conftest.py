@@ -12,6 +12,7 @@ import pytest
 import torch
 from omegaconf import DictConfig
 
+from _proprio_factory import write_terrain_recordings
 from helpers import (
     SHARED,
     TINY_DATA_OVERRIDES,
@@ -88,13 +89,33 @@ def tiny_seed004_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def tiny_proprio_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Hand-built proprio recordings: 3 terrains x 3 recordings of 8 s (imu + motors)."""
+    out = tmp_path_factory.mktemp("tiny_proprio")
+    write_terrain_recordings(out, {"asphalt": 3, "gravel": 3, "grass": 3}, duration_s=8.0)
+    return out
+
+
+TINY_PROPRIO_OVERRIDES = ["data.window_s=1.0", "data.batch_size=32", *TINY_TRAINER]
+
+
 @pytest.fixture
 def tiny_overrides_for(
-    tiny_data_overrides: list[str], tiny_seed004_recordings: Path, tmp_path: Path
+    tiny_data_overrides: list[str],
+    tiny_seed004_recordings: Path,
+    tiny_proprio_recordings: Path,
+    tmp_path: Path,
 ) -> Callable[[str], list[str]]:
     """``tiny_overrides_for(data_target)``: the tiny data overrides of a data module class."""
 
     def _for(target: str) -> list[str]:
+        if target.endswith("ProprioDataModule"):
+            return [
+                f"data.recordings_dir={tiny_proprio_recordings}",
+                f"data.cache_dir={tmp_path / 'cache'}",
+                *TINY_PROPRIO_OVERRIDES,
+            ]
         if target.endswith("Seed004RunsDataModule"):
             return [
                 f"data.recordings_dir={tiny_seed004_recordings}",

@@ -80,4 +80,17 @@ TINY_DATA_OVERRIDES = [
 #: A new family adds its entry here; the registry tests fail until it does.
 FAMILY_TARGETS = {
     "heightmap": lambda x, g: (torch.rand(x.shape[0], generator=g) < 0.5).float(),
+    "proprio": lambda x, g: torch.randint(0, 3, (x.shape[0],), generator=g),
+}
+
+#: per family: constructor arguments a net task needs without a data module (the proprio
+#: tasks learn their layout from the data; these give one matching FAMILY_TARGETS' classes)
+FAMILY_TASK_KWARGS: dict[str, dict[str, Any]] = {
+    "proprio": {
+        "classes": ["asphalt", "grass", "gravel"],
+        "channels": ["imu.ax", "imu.ay", "imu.az", "imu.wx", "imu.wy", "imu.wz"],
+        "units": ["m/s^2", "m/s^2", "m/s^2", "rad/s", "rad/s", "rad/s"],
+        "rate_hz": 100.0,
+        "window_samples": 100,
+    },
 }

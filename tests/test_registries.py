@@ -6,6 +6,7 @@ these tests then run on it without being edited (besides its entry in
 ``helpers.FAMILY_TARGETS``).
 """
 
+import inspect
 import json
 from pathlib import Path
 
@@ -15,7 +16,13 @@ import torch
 from hydra.utils import get_class
 from torch.utils.data import DataLoader, TensorDataset
 
-from helpers import DATA_CONFIGS, FAMILY_TARGETS, MODEL_CONFIGS, compose_config
+from helpers import (
+    DATA_CONFIGS,
+    FAMILY_TARGETS,
+    FAMILY_TASK_KWARGS,
+    MODEL_CONFIGS,
+    compose_config,
+)
 from trav_nets.data_modules import DATA_MODULES
 from trav_nets.eval import EVALUATIONS
 from trav_nets.export import PREDICTORS, export_predictor, load_predictor, predictor_meta
@@ -39,8 +46,24 @@ def test_every_family_has_its_parts():
 
 
 def _net_task(name: str, **kwargs):
-    cls = NETS[name]
-    return NET_TASKS[cls.family](net=name, **kwargs)
+    """The family's task for net ``name``; keyword arguments it does not take are left out."""
+    family = NETS[name].family
+    task_cls = NET_TASKS[family]
+    accepted = inspect.signature(task_cls).parameters
+    given = {**FAMILY_TASK_KWARGS.get(family, {}), **kwargs}
+    return task_cls(net=name, **{k: v for k, v in given.items() if k in accepted})
+
+
+def _decide(p: torch.Tensor) -> torch.Tensor:
+    """Decisions of binary (N,) or class (N, K) probabilities."""
+    return p.argmax(1) if p.ndim == 2 else (p >= 0.5).float()
+
+
+def _loss(p: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    p = p.clamp(1e-6, 1 - 1e-6)
+    if p.ndim == 2:
+        return torch.nn.functional.nll_loss(torch.log(p), y)
+    return torch.nn.functional.binary_cross_entropy(p, y)
 
 
 @pytest.mark.parametrize("name", sorted(NETS))
@@ -83,14 +106,15 @@ def test_every_net_overfits_a_tiny_batch(name):
         enable_progress_bar=False,
         enable_model_summary=False,
     )
-    before = torch.nn.functional.binary_cross_entropy(task.eval().predict_proba(x), y)
+    with torch.no_grad():
+        before = _loss(task.eval().predict_proba(x), y)
     trainer.fit(task, train_dataloaders=loader)
     task.eval()
     with torch.no_grad():
         p = task.predict_proba(x)
     # random labels: only memorising the batch gets them right
-    assert ((p >= 0.5).float() == y).float().mean() >= 0.95
-    after = torch.nn.functional.binary_cross_entropy(p.clamp(1e-6, 1 - 1e-6), y)
+    assert (_decide(p) == y).float().mean() >= 0.95
+    after = _loss(p, y)
     assert after < 0.25 < before
 
 

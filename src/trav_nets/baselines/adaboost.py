@@ -341,6 +341,13 @@ class AdaBoost(BaselineModel):
         z, kind = self._decision(X)
         return decode_labels(z.argmax(1), self.classes_, kind)
 
+    def to_module(self) -> nn.Module:
+        """Eager decision function: (N, D) -> (N, K) float64 as :meth:`decision_function`
+        (the stump table in float64, so features compare with the fitted thresholds
+        exactly); scripts with TorchScript and exports with ``torch.export``."""
+        check_fitted(self, "feature_")
+        return self._ensemble(torch.float64, "cpu")
+
     def to_torchscript(self, dtype: torch.dtype = torch.float32) -> torch.jit.ScriptModule:
         """Scripted decision function: (N, D) -> (N, K) as :meth:`decision_function`."""
         check_fitted(self, "feature_")

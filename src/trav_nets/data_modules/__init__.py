@@ -4,13 +4,25 @@ One module per model family; each data module class names its ``family`` and is 
 :data:`DATA_MODULES` (what the registry tests and ``train.py``'s compatibility check read).
 A data module provides, besides Lightning's hooks: ``summary()`` (samples per split),
 ``predictor_meta()`` (what its labels mean, for meta.json) and ``example_inputs()``
-(inputs for the exporter's parity check).
+(inputs for the exporter's parity check). ``heightmap``/``seed004``: oriented heightmap
+patches labelled by traversal; ``proprio``: windows of the IMU (and motors) labelled by
+terrain class.
 """
 
 from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule
+from trav_nets.data_modules.proprio import ProprioDataModule
 from trav_nets.data_modules.seed004 import Seed004RunsDataModule
 
 #: data module name -> class
-DATA_MODULES = {"heightmap": HeightmapTraversalDataModule, "seed004": Seed004RunsDataModule}
+DATA_MODULES = {
+    "heightmap": HeightmapTraversalDataModule,
+    "seed004": Seed004RunsDataModule,
+    "proprio": ProprioDataModule,
+}
 
-__all__ = ["DATA_MODULES", "HeightmapTraversalDataModule", "Seed004RunsDataModule"]
+__all__ = [
+    "DATA_MODULES",
+    "HeightmapTraversalDataModule",
+    "ProprioDataModule",
+    "Seed004RunsDataModule",
+]

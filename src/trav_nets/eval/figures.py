@@ -88,3 +88,75 @@ def patch_grid_figure(
     fig.suptitle("patches (heading ->, colour = height rel. robot, +-0.25 m)", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def class_confusion_figure(
+    cm: torch.Tensor, class_names: list[str] | tuple[str, ...], title: str = "confusion"
+) -> plt.Figure:
+    """A K-class confusion matrix in seed 000's form: rows = true class, percent of the row
+    (colour and first line), counts on the second line."""
+    cm = torch.as_tensor(cm).double()
+    rows = cm.sum(1, keepdim=True)
+    pct = torch.where(rows > 0, 100 * cm / rows.clamp_min(1), torch.zeros_like(cm)).numpy()
+    k = len(class_names)
+    side = 1.2 + 0.75 * k
+    fig, ax = plt.subplots(figsize=(side + 0.8, side))
+    im = ax.imshow(pct, cmap="Blues", vmin=0, vmax=100)
+    for i in range(k):
+        for j in range(k):
+            ax.text(
+                j,
+                i,
+                f"{pct[i, j]:.1f}\n{int(cm[i, j])}",
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white" if pct[i, j] > 50 else "black",
+            )
+    ax.set_xticks(range(k), class_names, rotation=45, ha="right", fontsize=8)
+    ax.set_yticks(range(k), class_names, fontsize=8)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true class")
+    acc = float(cm.trace() / cm.sum()) if float(cm.sum()) else float("nan")
+    ax.set_title(f"{title} (% of row; accuracy {acc:.1%})", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    fig.tight_layout()
+    return fig
+
+
+def spectrogram_grid_figure(
+    spectrograms: np.ndarray,
+    rows: list[str],
+    freqs_hz: np.ndarray,
+    frame_s: float,
+    title: str,
+) -> plt.Figure:
+    """Example log spectrograms, one row per class.
+
+    Args:
+        spectrograms: (R, E, F, M) log magnitudes: E examples of each of R classes (NaN:
+            no example).
+        rows: R row labels (class names).
+        freqs_hz: (F,) bin frequencies.
+        frame_s: time between frames, seconds.
+        title: the figure's title (e.g. the channel shown).
+    """
+    r, e = spectrograms.shape[:2]
+    fig, axes = plt.subplots(r, e, figsize=(1.6 * e + 0.6, 1.3 * r + 0.6), squeeze=False)
+    finite = spectrograms[np.isfinite(spectrograms)]
+    lo, hi = np.percentile(finite, [2, 98]) if finite.size else (0.0, 1.0)
+    extent = (0.0, frame_s * spectrograms.shape[3], float(freqs_hz[0]), float(freqs_hz[-1]))
+    for i in range(r):
+        for j in range(e):
+            ax = axes[i, j]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if np.isfinite(spectrograms[i, j]).any():
+                ax.imshow(spectrograms[i, j], origin="lower", aspect="auto", extent=extent,
+                          vmin=lo, vmax=hi, cmap="magma")  # fmt: skip
+            if j == 0:
+                ax.set_ylabel(rows[i], fontsize=7)
+    axes[-1, 0].set_xlabel(f"{extent[1]:.2g} s, 0-{extent[3]:.0f} Hz", fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig

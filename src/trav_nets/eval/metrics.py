@@ -97,3 +97,90 @@ def binary_metrics(p: torch.Tensor, y: torch.Tensor, prefix: str = "") -> dict[s
         f"{prefix}f1": float(binary_f1_score(d, y)),
         f"{prefix}ap": float(binary_average_precision(p, y)),
     }
+
+
+# ---------------------------------------------------------------------- multi-class
+
+
+def confusion_metrics(
+    cm: torch.Tensor, class_names: list[str] | tuple[str, ...], prefix: str = ""
+) -> dict[str, float]:
+    """The figures of a multi-class confusion matrix (rows = true class, columns = predicted).
+
+    - ``acc``: trace / total;
+    - ``bacc``: the mean recall over classes that occur (scikit-learn's
+      ``balanced_accuracy_score``);
+    - ``f1``: the mean F1 over all K classes (``f1_score(average="macro",
+      labels=range(K), zero_division=0)``);
+    - ``precision/<class>``, ``recall/<class>``, ``f1/<class>``: per class; 0 where the
+      denominator is 0 (scikit-learn's ``zero_division=0``);
+    - ``support/<class>``: samples of that class.
+
+    Args:
+        cm: (K, K) counts.
+        class_names: K names (the keys of the per-class figures).
+        prefix: prepended to every key (e.g. ``"test/"``).
+    """
+    cm = torch.as_tensor(cm).double()
+    k = cm.shape[0]
+    if cm.shape != (k, k) or len(class_names) != k:
+        raise ValueError(
+            f"confusion_metrics: cm must be (K, K) with K = {len(class_names)} class names, got "
+            f"shape {tuple(cm.shape)}"
+        )
+    tp = cm.diagonal()
+    support, predicted = cm.sum(1), cm.sum(0)
+    total = float(cm.sum())
+    recall = torch.where(support > 0, tp / support.clamp_min(1), torch.zeros_like(tp))
+    precision = torch.where(predicted > 0, tp / predicted.clamp_min(1), torch.zeros_like(tp))
+    denom = precision + recall
+    f1 = torch.where(
+        denom > 0, 2 * precision * recall / denom.clamp_min(1e-300), torch.zeros_like(tp)
+    )
+    present = support > 0
+    out = {
+        f"{prefix}acc": float(tp.sum() / total) if total else float("nan"),
+        f"{prefix}bacc": float(recall[present].mean()) if bool(present.any()) else float("nan"),
+        f"{prefix}f1": float(f1.mean()),
+    }
+    for i, name in enumerate(class_names):
+        out[f"{prefix}precision/{name}"] = float(precision[i])
+        out[f"{prefix}recall/{name}"] = float(recall[i])
+        out[f"{prefix}f1/{name}"] = float(f1[i])
+        out[f"{prefix}support/{name}"] = float(support[i])
+    return out
+
+
+def confusion_percent(cm: torch.Tensor) -> torch.Tensor:
+    """(K, K) float64 confusion matrix in seed 000's form: row i is true class i, in percent
+    of its samples (a row without samples is NaN)."""
+    cm = torch.as_tensor(cm).double()
+    rows = cm.sum(1, keepdim=True)
+    return torch.where(rows > 0, 100.0 * cm / rows.clamp_min(1), torch.full_like(cm, float("nan")))
+
+
+def multiclass_metrics(
+    p: torch.Tensor, y: torch.Tensor, class_names: list[str] | tuple[str, ...], prefix: str = ""
+) -> dict[str, float]:
+    """:func:`confusion_metrics` of the decisions ``argmax p`` plus ``auc``, the macro
+    one-vs-rest ROC AUC over classes that have both positives and negatives (NaN if none).
+
+    Args:
+        p: (N, K) class probabilities.
+        y: (N,) int true class ids in [0, K).
+        class_names: K names.
+    """
+    p = torch.as_tensor(p).float()
+    y = torch.as_tensor(y).long()
+    k = len(class_names)
+    cm = torch.zeros(k, k, dtype=torch.int64)
+    if y.numel():
+        cm = torch.bincount(y * k + p.argmax(1), minlength=k * k).reshape(k, k)
+    out = confusion_metrics(cm, class_names, prefix)
+    aucs = [
+        float(binary_auroc(p[:, i], (y == i).long()))
+        for i in range(k)
+        if 0 < int((y == i).sum()) < y.numel()
+    ]
+    out[f"{prefix}auc"] = sum(aucs) / len(aucs) if aucs else float("nan")
+    return out

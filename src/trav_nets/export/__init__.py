@@ -1,6 +1,7 @@
 """Predictors (the modules that leave a training run) and the exporter that checks them.
 
-One module per model family holds its predictor (``heightmap``: heightmap patches);
+One module per model family holds its predictor (``heightmap``: heightmap patches;
+``proprio``: proprioceptive windows -> terrain-class probabilities);
 :data:`PREDICTORS` maps each meta.json ``kind`` to its class, so that loading a file can
 say what it holds. :mod:`trav_nets.export.exporter` writes any of them as TorchScript and
 ``torch.export`` programs with parity checks.
@@ -19,6 +20,7 @@ from trav_nets.export.exporter import (
     script_quietly,
 )
 from trav_nets.export.heightmap import HeightmapPatchPredictor, example_patches
+from trav_nets.export.proprio import ProprioWindowPredictor, example_windows
 
 __all__ = [
     "META_FORMAT_VERSION",
@@ -26,7 +28,9 @@ __all__ = [
     "ExportParityError",
     "HeightmapPatchPredictor",
     "PredictorFormatError",
+    "ProprioWindowPredictor",
     "example_patches",
+    "example_windows",
     "export_predictor",
     "load_predictor",
     "predictor_meta",

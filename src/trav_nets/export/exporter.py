@@ -32,11 +32,15 @@ from torch import nn
 
 from trav_nets import __version__
 from trav_nets.export.heightmap import HeightmapPatchPredictor
+from trav_nets.export.proprio import ProprioWindowPredictor
 
 log = logging.getLogger(__name__)
 
 #: meta.json ``kind`` -> predictor class: one entry per model family
-PREDICTORS: dict[str, type[nn.Module]] = {HeightmapPatchPredictor.kind: HeightmapPatchPredictor}
+PREDICTORS: dict[str, type[nn.Module]] = {
+    HeightmapPatchPredictor.kind: HeightmapPatchPredictor,
+    ProprioWindowPredictor.kind: ProprioWindowPredictor,
+}
 
 #: version of the meta.json layout (the fields common to every kind)
 META_FORMAT_VERSION = 1

@@ -9,8 +9,12 @@ check every entry (export parity, overfitting a tiny batch).
 from torch import nn
 
 from trav_nets.nets.heightmap_cnn import HeightmapCNN
+from trav_nets.nets.proprio_cnn import HammingSpectrogram, ProprioSpectrogramCNN
 
 #: net name -> class (constructor arguments are primitives)
-NETS: dict[str, type[nn.Module]] = {"heightmap_cnn": HeightmapCNN}
+NETS: dict[str, type[nn.Module]] = {
+    "heightmap_cnn": HeightmapCNN,
+    "proprio_cnn": ProprioSpectrogramCNN,
+}
 
-__all__ = ["NETS", "HeightmapCNN"]
+__all__ = ["NETS", "HammingSpectrogram", "HeightmapCNN", "ProprioSpectrogramCNN"]

@@ -74,7 +74,7 @@ def fit_baseline(
     """Fit a baseline in one pass, validate it and save its checkpoint; (path, train metrics)."""
     datamodule.prepare_data()
     datamodule.setup("fit")
-    train_metrics = task.fit_baseline(_baseline_batches(trainer, datamodule))
+    train_metrics = task.fit_baseline(_baseline_batches(trainer, datamodule), datamodule)
     log.info("baseline %s fitted: %s", task.model_name, train_metrics)
     trainer.validate(task, datamodule=datamodule, verbose=False)
     dirs = [Path(c.dirpath) for c in trainer.callbacks if isinstance(c, ModelCheckpoint)]

@@ -6,15 +6,18 @@ needs no Hydra) and builds its family's exported predictor. Each task class name
 the per-net tests iterate over).
 """
 
+from trav_nets.tasks.base import TaskBase
 from trav_nets.tasks.baseline import BaselineTask
 from trav_nets.tasks.binary import CHECKPOINT_FORMAT, BinaryTraversabilityTask
 from trav_nets.tasks.checkpoint_io import AtomicCheckpointIO
+from trav_nets.tasks.classification import TerrainClassificationTask
 from trav_nets.tasks.heightmap import HeightmapTraversabilityTask
+from trav_nets.tasks.proprio import ProprioBaselineTask, ProprioClassificationTask
 
 #: family -> the task that trains that family's nets (trav_nets.nets.NETS)
-NET_TASKS = {"heightmap": HeightmapTraversabilityTask}
+NET_TASKS = {"heightmap": HeightmapTraversabilityTask, "proprio": ProprioClassificationTask}
 #: family -> the task that fits that family's baselines (trav_nets.baselines)
-BASELINE_TASKS = {"heightmap": BaselineTask}
+BASELINE_TASKS = {"heightmap": BaselineTask, "proprio": ProprioBaselineTask}
 
 __all__ = [
     "BASELINE_TASKS",
@@ -24,4 +27,8 @@ __all__ = [
     "BaselineTask",
     "BinaryTraversabilityTask",
     "HeightmapTraversabilityTask",
+    "ProprioBaselineTask",
+    "ProprioClassificationTask",
+    "TaskBase",
+    "TerrainClassificationTask",
 ]

@@ -65,9 +65,12 @@ class BaselineTask(BinaryTraversabilityTask):
         return FEATURES[self.hparams.features](heights, self.hparams.resolution_m)
 
     def fit_baseline(
-        self, batches: Iterable[tuple[torch.Tensor, torch.Tensor]]
+        self, batches: Iterable[tuple[torch.Tensor, torch.Tensor]], datamodule: Any = None
     ) -> dict[str, float]:
-        """Fit on every (patches, labels) batch of ``batches``; returns the training metrics."""
+        """Fit on every (patches, labels) batch of ``batches``; returns the training metrics.
+
+        ``datamodule`` (the set-up data module the batches come from) is not needed here:
+        the patch geometry is in the task's arguments."""
         feats, labels = [], []
         for x, y in batches:
             feats.append(self.features(x).detach().cpu())

@@ -6,33 +6,24 @@ Every split logs the same metrics (``val/`` and ``test/`` + ``loss``, ``auc``, `
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
-import lightning as L
 import torch
 import torch.nn.functional as F
-from lightning.pytorch.trainer.states import TrainerFn
 from torchmetrics import MetricCollection
 
-from trav_nets import __version__
 from trav_nets.eval.metrics import TraversableAccuracy, binary_metric_collection
+from trav_nets.tasks.base import CHECKPOINT_FORMAT, TaskBase
 
-#: layout of the task checkpoints (hparams names, state); 1 = trav_nets 0.2
-CHECKPOINT_FORMAT = 1
+__all__ = ["CHECKPOINT_FORMAT", "BinaryTraversabilityTask"]
 
 
-class BinaryTraversabilityTask(L.LightningModule):
+class BinaryTraversabilityTask(TaskBase):
     """Metrics, evaluation steps and prediction bookkeeping of binary traversability tasks.
 
-    Subclasses set :attr:`family` (the data they train on) and provide ``predict_proba``
-    and ``build_predictor``; tasks whose model is not fitted by gradient steps set
-    :attr:`fitted_by_trainer` to False and provide ``fit_baseline`` instead.
+    Subclasses set ``family`` (the data they train on) and provide ``predict_proba`` and
+    ``build_predictor`` (:class:`trav_nets.tasks.base.TaskBase`).
     """
-
-    #: the model family: data modules of the same family feed this task
-    family: ClassVar[str] = ""
-    #: True: ``trainer.fit`` trains it; False: ``fit_baseline(loader)`` fits it in one pass
-    fitted_by_trainer: ClassVar[bool] = True
 
     def __init__(self) -> None:
         super().__init__()
@@ -46,20 +37,6 @@ class BinaryTraversabilityTask(L.LightningModule):
     def predict_proba(self, inputs: torch.Tensor) -> torch.Tensor:
         """(N,) probability of traversable for a batch of the family's inputs."""
         raise NotImplementedError
-
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        # which code wrote it: trav_nets.run.load_run refuses newer formats by this
-        checkpoint["trav_nets"] = {"version": __version__, "checkpoint_format": CHECKPOINT_FORMAT}
-        # torch's random state at the end of the epoch (it drives the shuffling, dropout and
-        # augmentation): a run resumed from this checkpoint goes on as the uninterrupted one
-        checkpoint["rng_states"] = {"torch": torch.get_rng_state()}
-
-    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        states = checkpoint.get("rng_states")
-        trainer = getattr(self, "_trainer", None)
-        # only when resuming a fit (testing a checkpoint must not reset the caller's RNG)
-        if states is not None and trainer is not None and trainer.state.fn == TrainerFn.FITTING:
-            torch.set_rng_state(states["torch"])
 
     def _eval_step(self, batch: Any, split: str) -> None:
         x, y = batch
@@ -99,19 +76,3 @@ class BinaryTraversabilityTask(L.LightningModule):
             return torch.zeros(0), torch.zeros(0)
         p, y = zip(*self.outputs[split])
         return torch.cat(p), torch.cat(y)
-
-    @property
-    def model_name(self) -> str:
-        """Name of the net or baseline (tables, meta.json)."""
-        raise NotImplementedError
-
-    def predictor_meta(self) -> dict[str, Any]:
-        """Fields of meta.json that the task knows (the exporter adds the rest)."""
-        return {
-            "model": self.model_name,
-            "hparams": {
-                k: v
-                for k, v in self.hparams.items()
-                if isinstance(v, (int, float, str, bool, type(None)))
-            },
-        }

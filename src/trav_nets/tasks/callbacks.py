@@ -1,4 +1,9 @@
-"""Callbacks that put pictures in TensorBoard: ROC, confusion, example patches, a map."""
+"""Callbacks that put pictures in TensorBoard.
+
+- :class:`TraversabilityFigures` (heightmap family): ROC, confusion, example patches, a map.
+- :class:`TerrainClassFigures` (proprio family): the K-class confusion matrix in seed 000's
+  form and example spectrograms per class.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +11,18 @@ import logging
 
 import lightning as L
 import matplotlib.pyplot as plt
+import numpy as np
 import torch
 from lightning.pytorch.loggers import TensorBoardLogger
 
-from trav_nets.eval.figures import confusion_figure, patch_grid_figure, roc_figure
+from trav_nets.eval.figures import (
+    class_confusion_figure,
+    confusion_figure,
+    patch_grid_figure,
+    roc_figure,
+    spectrogram_grid_figure,
+)
+from trav_nets.features import spectrogram, spectrogram_frequencies_hz
 from trav_nets.maps import oriented_traversability_maps
 from trav_nets.maps.render import overlay_figure
 
@@ -106,3 +119,94 @@ class TraversabilityFigures(L.Callback):
             self._curves(tb, pl_module, "test", trainer.global_step)
             if not trainer.fast_dev_run:
                 self._examples(tb, trainer, pl_module, "test", trainer.global_step)
+
+
+class TerrainClassFigures(L.Callback):
+    """Confusion matrices (every ``every_n_epochs`` validation epochs and at test) and, at the
+    end of fit and at test, example log spectrograms of each class.
+
+    Args:
+        every_n_epochs: validation epochs between confusion figures.
+        examples_per_class: windows shown per class.
+        channel: the channel whose spectrograms are shown (the first one when absent).
+        n_fft, hop_length: spectrogram settings of the figure
+            (:func:`trav_nets.features.spectrogram`).
+    """
+
+    def __init__(
+        self,
+        every_n_epochs: int = 1,
+        examples_per_class: int = 4,
+        channel: str = "imu.az",
+        n_fft: int = 32,
+        hop_length: int = 8,
+    ) -> None:
+        self.every_n_epochs = int(every_n_epochs)
+        self.examples_per_class = int(examples_per_class)
+        self.channel = channel
+        self.n_fft = int(n_fft)
+        self.hop_length = int(hop_length)
+
+    def _confusion(self, tb, pl_module, split: str, step: int) -> None:
+        # the epoch's predictions (callbacks run before the module's own epoch-end hook)
+        p, y = pl_module.predictions(split)
+        if len(y) == 0:
+            return
+        k = pl_module.n_classes
+        cm = torch.bincount(y.long() * k + p.argmax(1), minlength=k * k).reshape(k, k)
+        fig = class_confusion_figure(cm, pl_module.class_names, f"{split} confusion")
+        tb.add_figure(f"{split}/confusion", fig, global_step=step)
+        plt.close(fig)
+
+    def _spectrograms(self, tb, trainer, pl_module, split: str, step: int) -> None:
+        dm = trainer.datamodule
+        ds = getattr(dm, "datasets", {}).get(split)
+        if ds is None or len(ds) == 0 or not hasattr(dm, "layout"):
+            return
+        layout = dm.layout()
+        channels = layout["channels"]
+        c = channels.index(self.channel) if self.channel in channels else 0
+        t = int(ds.windows.shape[-1])
+        n_fft = min(self.n_fft, t)
+        g = torch.Generator().manual_seed(0)
+        k, e = len(layout["classes"]), self.examples_per_class
+        shown = None
+        for i in range(k):
+            idx = torch.flatnonzero(ds.labels == i)
+            idx = idx[torch.randperm(idx.numel(), generator=g)[:e]]
+            if idx.numel() == 0:
+                continue
+            s = spectrogram(ds.windows[idx][:, c : c + 1].double(), n_fft, self.hop_length)
+            s = torch.log(s[:, 0] + 1e-6).numpy()
+            if shown is None:
+                shown = np.full((k, e, *s.shape[1:]), np.nan)
+            shown[i, : s.shape[0]] = s
+        if shown is None:
+            return
+        fig = spectrogram_grid_figure(
+            shown,
+            list(layout["classes"]),
+            spectrogram_frequencies_hz(n_fft, layout["rate_hz"]),
+            self.hop_length / layout["rate_hz"],
+            f"{split}: log |STFT| of {channels[c]} ({layout['units'][c]}), Hamming {n_fft}",
+        )
+        tb.add_figure(f"{split}/spectrograms", fig, global_step=step)
+        plt.close(fig)
+
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is None or trainer.sanity_checking:
+            return
+        if (trainer.current_epoch + 1) % self.every_n_epochs == 0:
+            self._confusion(tb, pl_module, "val", trainer.global_step)
+
+    def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is not None and not trainer.fast_dev_run:
+            self._spectrograms(tb, trainer, pl_module, "train", trainer.global_step)
+
+    def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is not None:
+            self._confusion(tb, pl_module, "test", trainer.global_step)
+            self._spectrograms(tb, trainer, pl_module, "test", trainer.global_step)

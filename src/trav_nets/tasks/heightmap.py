@@ -8,7 +8,6 @@ The family's baseline task is :class:`trav_nets.tasks.baseline.BaselineTask`.
 
 from __future__ import annotations
 
-import math
 from typing import Any, ClassVar
 
 import torch
@@ -17,6 +16,7 @@ import torch.nn.functional as F
 from trav_nets.export.heightmap import CNNScorer, HeightmapPatchPredictor
 from trav_nets.features.heightmap import centre_heights
 from trav_nets.nets import NETS
+from trav_nets.tasks.base import warmup_cosine_schedule
 from trav_nets.tasks.binary import BinaryTraversabilityTask
 
 
@@ -103,23 +103,7 @@ class HeightmapTraversabilityTask(BinaryTraversabilityTask):
         opt = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
-        # the schedule spans max_epochs (not max_steps), so a run stopped early and resumed
-        # from last.ckpt follows exactly the schedule of an uninterrupted one
-        t = self.trainer
-        if t.max_epochs is not None and t.max_epochs > 0 and math.isfinite(t.num_training_batches):
-            total = t.max_epochs * max(int(t.num_training_batches) // t.accumulate_grad_batches, 1)
-        else:
-            total = int(t.estimated_stepping_batches)
-        total = max(total, 1)
-        warmup = max(1, int(0.1 * total))
-
-        def lr_factor(step: int) -> float:
-            if step < warmup:
-                return (step + 1) / warmup
-            progress = min(1.0, (step - warmup) / max(total - warmup, 1))
-            return 0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * progress))
-
-        sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
+        sched = warmup_cosine_schedule(self.trainer, opt)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
     def build_predictor(self, meta_json: str = "{}") -> HeightmapPatchPredictor:

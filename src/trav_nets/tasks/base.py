@@ -1,0 +1,91 @@
+"""What every task shares, whatever it predicts: checkpoint bookkeeping, meta.json fields,
+the learning-rate schedule.
+
+:class:`TaskBase` is the root of the binary traversability tasks
+(:class:`trav_nets.tasks.binary.BinaryTraversabilityTask`) and of the multi-class terrain
+tasks (:class:`trav_nets.tasks.classification.TerrainClassificationTask`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import lightning as L
+import torch
+from lightning.pytorch.trainer.states import TrainerFn
+
+from trav_nets import __version__
+
+#: layout of the task checkpoints (hparams names, state); 1 = trav_nets 0.2
+CHECKPOINT_FORMAT = 1
+
+
+class TaskBase(L.LightningModule):
+    """Checkpoint format and RNG state, meta.json fields, the family and how it is fitted.
+
+    Subclasses set :attr:`family` (the data they train on) and provide ``model_name``,
+    ``predict_proba`` and ``build_predictor``; tasks whose model is not fitted by gradient
+    steps set :attr:`fitted_by_trainer` to False and provide ``fit_baseline`` instead.
+    """
+
+    #: the model family: data modules of the same family feed this task
+    family: ClassVar[str] = ""
+    #: True: ``trainer.fit`` trains it; False: ``fit_baseline(batches, datamodule)`` fits it
+    fitted_by_trainer: ClassVar[bool] = True
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        # which code wrote it: trav_nets.run.load_run refuses newer formats by this
+        checkpoint["trav_nets"] = {"version": __version__, "checkpoint_format": CHECKPOINT_FORMAT}
+        # torch's random state at the end of the epoch (it drives the shuffling, dropout and
+        # augmentation): a run resumed from this checkpoint goes on as the uninterrupted one
+        checkpoint["rng_states"] = {"torch": torch.get_rng_state()}
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        states = checkpoint.get("rng_states")
+        trainer = getattr(self, "_trainer", None)
+        # only when resuming a fit (testing a checkpoint must not reset the caller's RNG)
+        if states is not None and trainer is not None and trainer.state.fn == TrainerFn.FITTING:
+            torch.set_rng_state(states["torch"])
+
+    @property
+    def model_name(self) -> str:
+        """Name of the net or baseline (tables, meta.json)."""
+        raise NotImplementedError
+
+    def predictor_meta(self) -> dict[str, Any]:
+        """Fields of meta.json that the task knows (the exporter adds the rest)."""
+        return {
+            "model": self.model_name,
+            "hparams": {
+                k: v
+                for k, v in self.hparams.items()
+                if isinstance(v, (int, float, str, bool, type(None)))
+            },
+        }
+
+
+def warmup_cosine_schedule(
+    trainer: L.Trainer, optimizer: torch.optim.Optimizer
+) -> torch.optim.lr_scheduler.LambdaLR:
+    """Linear warm-up over the first 10 % of the steps, then a cosine down to 2 % of the rate.
+
+    The schedule spans ``max_epochs`` (not ``max_steps``) when the trainer has an epoch
+    limit, so a run stopped early and resumed from last.ckpt follows exactly the schedule of
+    an uninterrupted one.
+    """
+    t = trainer
+    if t.max_epochs is not None and t.max_epochs > 0 and math.isfinite(t.num_training_batches):
+        total = t.max_epochs * max(int(t.num_training_batches) // t.accumulate_grad_batches, 1)
+    else:
+        total = int(t.estimated_stepping_batches)
+    total = max(total, 1)
+    warmup = max(1, int(0.1 * total))
+
+    def lr_factor(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress = min(1.0, (step - warmup) / max(total - warmup, 1))
+        return 0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * progress))
+
+    return torch.optim.lr_scheduler.LambdaLR(optimizer, lr_factor)
