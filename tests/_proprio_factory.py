@@ -22,12 +22,19 @@ TERRAINS = {
     "asphalt": (0.15, 30.0, 0.1, 2.0),
     "gravel": (0.8, 18.0, 1.0, 5.0),
     "grass": (0.4, 6.0, 0.6, 3.5),
+    "sand": (0.3, 12.0, 0.3, 6.0),
 }
 ROBOT = {"name": "testbot", "wheel_radius_m": 0.1, "track_m": 0.4}
 
 
 def write_terrain_recording(
-    out: Path, name: str, terrain: str, duration_s: float, seed: int, motors: bool = True
+    out: Path,
+    name: str,
+    terrain: str,
+    duration_s: float,
+    seed: int,
+    motors: bool = True,
+    overwrite: bool = False,
 ) -> Path:
     """One recording of ``duration_s`` on ``terrain`` (module docstring)."""
     noise, freq, amp, current = TERRAINS[terrain]
@@ -39,7 +46,7 @@ def write_terrain_recording(
     gyro = 0.1 * noise * rng.standard_normal((t.size, 3))
     with RecordingWriter(
         out, name, robot=ROBOT, source="borealtc", meta={"terrain": terrain},
-        created_utc="2026-01-01T00:00:00Z",
+        created_utc="2026-01-01T00:00:00Z", overwrite=overwrite,
     ) as w:  # fmt: skip
         w.set_calibration(imu={"T_base_imu": np.eye(4), "rate_hz": RATE_HZ}, gravity_m_s2=9.81)
         w.add_stream("imu", t, np.column_stack([acc, gyro]), rate_hz=RATE_HZ)

@@ -163,6 +163,8 @@ class ProprioWindowPredictor(nn.Module):
         self.n_channels = len(self.channels)
         self.meta_json = str(meta_json)
         self.channel_text = ", ".join(f"{c} [{u}]" for c, u in zip(self.channels, self.units))
+        # TorchScript prints floats as "100."; the message uses this text instead
+        self.rate_text = f"{self.rate_hz:g}"
         # a deployed predictor is inference only: outputs carry no autograd graph
         self.requires_grad_(False)
 
@@ -196,7 +198,7 @@ class ProprioWindowPredictor(nn.Module):
                 "windows: expected windows of "
                 + str(self.window_samples)
                 + " samples at "
-                + str(self.rate_hz)
+                + self.rate_text
                 + " Hz, got "
                 + str(windows.shape[2])
                 + " samples; cut or resample the signals to the predictor's rate_hz and "

@@ -172,7 +172,7 @@ class TerrainClassFigures(L.Callback):
         k, e = len(layout["classes"]), self.examples_per_class
         shown = None
         for i in range(k):
-            idx = torch.flatnonzero(ds.labels == i)
+            idx = torch.nonzero(ds.labels == i).flatten()
             idx = idx[torch.randperm(idx.numel(), generator=g)[:e]]
             if idx.numel() == 0:
                 continue
