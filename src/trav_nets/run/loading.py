@@ -81,7 +81,8 @@ def upgrade_run_config(cfg: DictConfig) -> DictConfig:
         data = cfg.get("data")
         if data is not None:
             _rename(data, _LEGACY_DATA_KEYS)
-            data["source"] = _LEGACY_VALUES.get(data.get("source"), data.get("source"))
+            if "source" in data:  # data configs without a source (proprio) get none
+                data["source"] = _LEGACY_VALUES.get(data.source, data.source)
             sim = data.get("simulate")
             if sim:
                 _rename(sim, _LEGACY_SIMULATE_KEYS)
