@@ -304,8 +304,9 @@ class ProprioBaselineTask(_ProprioLayout):
         elif not self.has_layout():
             raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a proprio data module")
         feats, labels = [], []
+        device = self.features.cos.device
         for x, y in batches:
-            feats.append(self.features(x.cpu()).detach())
+            feats.append(self.features(x.to(device)).detach().cpu())
             labels.append(y.detach().cpu())
         if not feats:
             raise ValueError(f"{self.model_name}: the training split holds no windows to fit on")
@@ -337,7 +338,8 @@ class ProprioBaselineTask(_ProprioLayout):
     def predict_proba(self, windows: torch.Tensor) -> torch.Tensor:
         if not self.fitted:
             raise RuntimeError(f"{type(self).__name__}({self.model_name}): predict before fit")
-        return self.scorer(windows.cpu()).to(windows.device)
+        # the stump table stays where the task is (a trainer may have moved it)
+        return self.scorer(windows.to(self.features.cos.device)).to(windows.device)
 
     # the fitted baseline travels in state_dict() (and so in every checkpoint)
     def get_extra_state(self) -> dict[str, Any] | None:
