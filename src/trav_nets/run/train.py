@@ -224,7 +224,11 @@ def print_summary(results: dict[str, Any], run_dir: Path) -> None:
         return
     tests = {k: v for k, v in results.items() if k.startswith("test/")}
     if tests:
-        print("test metrics (held-out recordings):")
+        protocol = results.get("data", {}).get("protocol")
+        held_out = (
+            "held-out windows (split=windows)" if protocol == "windows" else "held-out recordings"
+        )
+        print(f"test metrics ({held_out}):")
         for k, v in sorted(tests.items()):
             print(f"  {k:12s} {v:.4f}")
     for fmt, path in results.get("export", {}).get("paths", {}).items():

@@ -14,6 +14,7 @@ module before fitting (:meth:`TerrainClassificationTask.adopt_classes`).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -94,7 +95,10 @@ class TerrainClassificationTask(TaskBase):
 
     def _eval_epoch_end(self, split: str) -> None:
         metrics = self.eval_metrics[split]
-        computed = metrics.compute()
+        with warnings.catch_warnings():
+            # a class absent from a (sanity-check) batch: its AUC is left out below anyway
+            warnings.filterwarnings("ignore", message="No positive samples in targets")
+            computed = metrics.compute()
         cm = computed["cm"].detach().cpu()
         self.last_confusion[split] = cm
         figures = confusion_metrics(cm, self.class_names, f"{split}/")
