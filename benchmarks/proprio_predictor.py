@@ -144,7 +144,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     if args.predictor:
-        paths = {p.parent.name: p for p in args.predictor}
+        from trav_nets.export import read_meta
+
+        paths = {f"{read_meta(p).get('model', p.stem)} ({p})": p for p in args.predictor}
     else:
         paths = fresh_predictors(Path(tempfile.mkdtemp()))
     print(f"latency of one window, {args.threads} thread(s), {args.calls} calls:")
