@@ -68,7 +68,6 @@ def _overrides(recs: Path, tmp: Path, *extra: str) -> list[str]:
     ]
 
 
-@pytest.mark.slow
 def test_train_py_after_import_ends_with_the_run_directory(imported, tmp_path):
     """The commands of docs/proprioception.md on a folder in BorealTC's layout."""
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}

@@ -11,7 +11,9 @@ Data flows top to bottom (docs/frames.md has the frames and units):
   streams, the papers' hand-made features.
 - ``baselines``: the papers' classical learners, checked against scikit-learn.
 - ``data_modules``: cached datasets and LightningDataModules built from recordings.
-- ``nets`` (plain nn.Modules) and ``tasks`` (thin LightningModules): what ``train.py`` fits.
+- ``nets`` (plain nn.Modules) and ``tasks`` (thin LightningModules): what ``train.py`` fits,
+  per model family: ``heightmap`` (traversability of heightmap patches) and ``proprio``
+  (terrain classes from IMU and motor windows).
 - ``export``: TorchScript / torch.export predictors with preprocessing and metadata inside.
 - ``eval`` (metrics, tables, figures) and ``maps`` (grid and traversability maps).
 - ``run``: orchestration of ``train.py``, ``evaluate.py`` and ``export.py``; reopening
