@@ -74,7 +74,7 @@ def fit_baseline(
     """Fit a baseline in one pass, validate it and save its checkpoint; (path, train metrics)."""
     datamodule.prepare_data()
     datamodule.setup("fit")
-    train_metrics = task.fit_baseline(_baseline_batches(trainer, datamodule))
+    train_metrics = task.fit_baseline(_baseline_batches(trainer, datamodule), datamodule)
     log.info("baseline %s fitted: %s", task.model_name, train_metrics)
     trainer.validate(task, datamodule=datamodule, verbose=False)
     dirs = [Path(c.dirpath) for c in trainer.callbacks if isinstance(c, ModelCheckpoint)]
@@ -224,7 +224,11 @@ def print_summary(results: dict[str, Any], run_dir: Path) -> None:
         return
     tests = {k: v for k, v in results.items() if k.startswith("test/")}
     if tests:
-        print("test metrics (held-out recordings):")
+        protocol = results.get("data", {}).get("protocol")
+        held_out = (
+            "held-out windows (split=windows)" if protocol == "windows" else "held-out recordings"
+        )
+        print(f"test metrics ({held_out}):")
         for k, v in sorted(tests.items()):
             print(f"  {k:12s} {v:.4f}")
     for fmt, path in results.get("export", {}).get("paths", {}).items():
