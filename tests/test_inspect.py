@@ -220,6 +220,7 @@ COMMAND_ARGUMENTS = {
     ("inspect",): ["path", "--json", "--min-speed"],
     ("validate",): ["path", "--decode-frames"],
     ("repair",): ["recording", "--stream", "--max-removed-fraction", "--dry-run"],
+    ("spectra",): ["--sim", "--real", "--out", "--half-width", "--speed-band", "--segment-samples", "--window-s"],
 }  # fmt: skip
 
 
