@@ -39,10 +39,11 @@ from typing import Any, ClassVar
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import Dataset
 
 from trav_nets.configs import load_group
 from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
+from trav_nets.data_modules.loaders import SplitLoaders
 from trav_nets.features import centre_heights
 from trav_nets.geometry import quat_to_yaw, quat_up_z
 from trav_nets.labels import advancement_labels
@@ -333,11 +334,7 @@ class PatchDataset(Dataset):
         return self.patches[ii].float(), self.labels[ii]
 
 
-def _batch_collate(batch: Any) -> Any:
-    return batch
-
-
-class HeightmapTraversalDataModule(L.LightningDataModule):
+class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
     """Oriented heightmap patches labelled by simulated traversal, split by world.
 
     Args:
@@ -607,24 +604,3 @@ class HeightmapTraversalDataModule(L.LightningDataModule):
             float(truth.resolution_m),
             truth.origin_xy,
         )
-
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        return DataLoader(
-            self.datasets[split],
-            batch_size=int(self.hparams.batch_size),
-            shuffle=shuffle,
-            drop_last=False,
-            num_workers=int(self.hparams.num_workers),
-            pin_memory=bool(self.hparams.pin_memory),
-            collate_fn=_batch_collate,
-            persistent_workers=int(self.hparams.num_workers) > 0,
-        )
-
-    def train_dataloader(self) -> DataLoader:
-        return self._loader("train", shuffle=True)
-
-    def val_dataloader(self) -> DataLoader:
-        return self._loader("val", shuffle=False)
-
-    def test_dataloader(self) -> DataLoader:
-        return self._loader("test", shuffle=False)

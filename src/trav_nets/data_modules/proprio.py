@@ -47,10 +47,11 @@ from typing import Any, ClassVar
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import Dataset
 
 from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
 from trav_nets.data_modules.heightmap import ensure_recordings
+from trav_nets.data_modules.loaders import SplitLoaders
 from trav_nets.data_modules.vibration import vibration_windows
 from trav_nets.recordings.format import read_json
 
@@ -254,11 +255,7 @@ class WindowDataset(Dataset):
         return self.windows[ii], self.labels[ii]
 
 
-def _batch_collate(batch: Any) -> Any:
-    return batch
-
-
-class ProprioDataModule(L.LightningDataModule):
+class ProprioDataModule(SplitLoaders, L.LightningDataModule):
     """Labelled proprioceptive windows of a folder of recordings (module docstring).
 
     Args:
@@ -568,24 +565,3 @@ class ProprioDataModule(L.LightningDataModule):
         if ds is None or len(ds) < 2:
             return None
         return ds.windows[: min(n, len(ds))]
-
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        return DataLoader(
-            self.datasets[split],
-            batch_size=int(self.hparams.batch_size),
-            shuffle=shuffle,
-            drop_last=False,
-            num_workers=int(self.hparams.num_workers),
-            pin_memory=bool(self.hparams.pin_memory),
-            collate_fn=_batch_collate,
-            persistent_workers=int(self.hparams.num_workers) > 0,
-        )
-
-    def train_dataloader(self) -> DataLoader:
-        return self._loader("train", shuffle=True)
-
-    def val_dataloader(self) -> DataLoader:
-        return self._loader("val", shuffle=False)
-
-    def test_dataloader(self) -> DataLoader:
-        return self._loader("test", shuffle=False)

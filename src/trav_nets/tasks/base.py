@@ -34,6 +34,48 @@ class TaskBase(L.LightningModule):
     #: True: ``trainer.fit`` trains it; False: ``fit_baseline(batches, datamodule)`` fits it
     fitted_by_trainer: ClassVar[bool] = True
 
+    def __init__(self) -> None:
+        super().__init__()
+        # predictions of the last val/test epoch, read by callbacks and evaluate.py
+        self.outputs: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {"val": [], "test": []}
+
+    def _eval_step(self, batch: Any, split: str) -> None:
+        """Loss, metrics and ``outputs`` of one val/test batch (the subclass's)."""
+        raise NotImplementedError
+
+    def _eval_epoch_end(self, split: str) -> None:
+        """Log the val/test metrics of the epoch (the subclass's)."""
+        raise NotImplementedError
+
+    def _no_predictions(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`predictions` of a split without batches (the subclass's shapes)."""
+        raise NotImplementedError
+
+    def on_validation_epoch_start(self) -> None:
+        self.outputs["val"] = []
+
+    def on_test_epoch_start(self) -> None:
+        self.outputs["test"] = []
+
+    def validation_step(self, batch: Any, batch_idx: int) -> None:
+        self._eval_step(batch, "val")
+
+    def test_step(self, batch: Any, batch_idx: int) -> None:
+        self._eval_step(batch, "test")
+
+    def on_validation_epoch_end(self) -> None:
+        self._eval_epoch_end("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._eval_epoch_end("test")
+
+    def predictions(self, split: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """(probabilities, labels) of the last epoch of ``split``, concatenated."""
+        if not self.outputs[split]:
+            return self._no_predictions()
+        p, y = zip(*self.outputs[split])
+        return torch.cat(p), torch.cat(y)
+
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         # which code wrote it: trav_nets.run.load_run refuses newer formats by this
         checkpoint["trav_nets"] = {"version": __version__, "checkpoint_format": CHECKPOINT_FORMAT}
@@ -63,6 +105,23 @@ class TaskBase(L.LightningModule):
                 if isinstance(v, (int, float, str, bool, type(None)))
             },
         }
+
+
+class GradientTrained:
+    """The train-epoch metrics and the optimiser of tasks whose net ``trainer.fit`` trains:
+    AdamW (``hparams.lr``, ``hparams.weight_decay``) with :func:`warmup_cosine_schedule`
+    stepped every batch; ``train_metrics`` are logged and reset after each epoch."""
+
+    def on_train_epoch_end(self) -> None:
+        self.log_dict(self.train_metrics.compute())
+        self.train_metrics.reset()
+
+    def configure_optimizers(self) -> Any:
+        opt = torch.optim.AdamW(
+            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+        )
+        sched = warmup_cosine_schedule(self.trainer, opt)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
 
 def warmup_cosine_schedule(

@@ -31,8 +31,6 @@ class BinaryTraversabilityTask(TaskBase):
         self.train_metrics = MetricCollection({"acc": TraversableAccuracy()}, prefix="train/")
         self.val_metrics = base.clone(prefix="val/")
         self.test_metrics = base.clone(prefix="test/")
-        # predictions of the last val/test epoch, read by callbacks and evaluate.py
-        self.outputs: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {"val": [], "test": []}
 
     def predict_proba(self, inputs: torch.Tensor) -> torch.Tensor:
         """(N,) probability of traversable for a batch of the family's inputs."""
@@ -52,27 +50,5 @@ class BinaryTraversabilityTask(TaskBase):
         self.log_dict(metrics.compute(), prog_bar=split == "val")
         metrics.reset()
 
-    def on_validation_epoch_start(self) -> None:
-        self.outputs["val"] = []
-
-    def on_test_epoch_start(self) -> None:
-        self.outputs["test"] = []
-
-    def validation_step(self, batch: Any, batch_idx: int) -> None:
-        self._eval_step(batch, "val")
-
-    def test_step(self, batch: Any, batch_idx: int) -> None:
-        self._eval_step(batch, "test")
-
-    def on_validation_epoch_end(self) -> None:
-        self._eval_epoch_end("val")
-
-    def on_test_epoch_end(self) -> None:
-        self._eval_epoch_end("test")
-
-    def predictions(self, split: str) -> tuple[torch.Tensor, torch.Tensor]:
-        """(probabilities (N,), labels (N,)) of the last epoch of ``split``."""
-        if not self.outputs[split]:
-            return torch.zeros(0), torch.zeros(0)
-        p, y = zip(*self.outputs[split])
-        return torch.cat(p), torch.cat(y)
+    def _no_predictions(self) -> tuple[torch.Tensor, torch.Tensor]:
+        return torch.zeros(0), torch.zeros(0)

@@ -40,8 +40,6 @@ class TerrainClassificationTask(TaskBase):
     def __init__(self) -> None:
         super().__init__()
         self.class_names: tuple[str, ...] = ()
-        # predictions of the last val/test epoch, read by callbacks and evaluate.py
-        self.outputs: dict[str, list[tuple[torch.Tensor, torch.Tensor]]] = {"val": [], "test": []}
         self.last_confusion: dict[str, torch.Tensor] = {}
 
     @property
@@ -112,30 +110,8 @@ class TerrainClassificationTask(TaskBase):
         self.log(f"{split}/acc", acc, prog_bar=split == "val")
         metrics.reset()
 
-    def on_validation_epoch_start(self) -> None:
-        self.outputs["val"] = []
-
-    def on_test_epoch_start(self) -> None:
-        self.outputs["test"] = []
-
-    def validation_step(self, batch: Any, batch_idx: int) -> None:
-        self._eval_step(batch, "val")
-
-    def test_step(self, batch: Any, batch_idx: int) -> None:
-        self._eval_step(batch, "test")
-
-    def on_validation_epoch_end(self) -> None:
-        self._eval_epoch_end("val")
-
-    def on_test_epoch_end(self) -> None:
-        self._eval_epoch_end("test")
-
-    def predictions(self, split: str) -> tuple[torch.Tensor, torch.Tensor]:
-        """(probabilities (N, K), labels (N,)) of the last epoch of ``split``."""
-        if not self.outputs[split]:
-            return torch.zeros(0, self.n_classes), torch.zeros(0, dtype=torch.int64)
-        p, y = zip(*self.outputs[split])
-        return torch.cat(p), torch.cat(y)
+    def _no_predictions(self) -> tuple[torch.Tensor, torch.Tensor]:
+        return torch.zeros(0, self.n_classes), torch.zeros(0, dtype=torch.int64)
 
     def confusion(self, split: str) -> torch.Tensor | None:
         """(K, K) counts of the last epoch of ``split`` (rows = true class), or None."""

@@ -16,11 +16,11 @@ import torch.nn.functional as F
 from trav_nets.export.heightmap import CNNScorer, HeightmapPatchPredictor
 from trav_nets.features.heightmap import centre_heights
 from trav_nets.nets import NETS
-from trav_nets.tasks.base import warmup_cosine_schedule
+from trav_nets.tasks.base import GradientTrained
 from trav_nets.tasks.binary import BinaryTraversabilityTask
 
 
-class HeightmapTraversabilityTask(BinaryTraversabilityTask):
+class HeightmapTraversabilityTask(GradientTrained, BinaryTraversabilityTask):
     """A heightmap-patch net trained for binary traversability.
 
     Args:
@@ -94,17 +94,6 @@ class HeightmapTraversabilityTask(BinaryTraversabilityTask):
         self.train_metrics.update(torch.sigmoid(logits.detach()), y.long())
         self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(y))
         return loss
-
-    def on_train_epoch_end(self) -> None:
-        self.log_dict(self.train_metrics.compute())
-        self.train_metrics.reset()
-
-    def configure_optimizers(self) -> Any:
-        opt = torch.optim.AdamW(
-            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
-        )
-        sched = warmup_cosine_schedule(self.trainer, opt)
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
     def build_predictor(self, meta_json: str = "{}") -> HeightmapPatchPredictor:
         """Eager predictor (the module that is scripted and exported), on CPU, eval mode."""

@@ -33,7 +33,7 @@ from trav_nets.export.proprio import (
 )
 from trav_nets.features.vibration import SEED000_COEFFICIENTS_PER_AXIS
 from trav_nets.nets import NETS
-from trav_nets.tasks.base import warmup_cosine_schedule
+from trav_nets.tasks.base import GradientTrained
 from trav_nets.tasks.classification import TerrainClassificationTask
 
 #: what a proprio task learns from its data module (hyper-parameters of the task)
@@ -107,7 +107,7 @@ class _ProprioLayout(TerrainClassificationTask):
             )
 
 
-class ProprioClassificationTask(_ProprioLayout):
+class ProprioClassificationTask(GradientTrained, _ProprioLayout):
     """A proprio net trained for K terrain classes.
 
     Args:
@@ -203,17 +203,6 @@ class ProprioClassificationTask(_ProprioLayout):
         self.train_metrics.update(logits.detach(), y)
         self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=len(y))
         return loss
-
-    def on_train_epoch_end(self) -> None:
-        self.log_dict(self.train_metrics.compute())
-        self.train_metrics.reset()
-
-    def configure_optimizers(self) -> Any:
-        opt = torch.optim.AdamW(
-            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
-        )
-        sched = warmup_cosine_schedule(self.trainer, opt)
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
     def build_predictor(self, meta_json: str = "{}") -> ProprioWindowPredictor:
         """Eager predictor (the module that is scripted and exported), on CPU, eval mode."""
