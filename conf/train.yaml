@@ -4,10 +4,11 @@
 defaults:
   - _self_
   - data: heightmap_sim
-  # before model: a model config may pick its family's callbacks (conf/model/proprio_*.yaml)
+  # before model: a model config may pick its family's callbacks and its training schedule
+  # (conf/model/proprio_cnn.yaml: conf/callbacks/proprio.yaml, conf/schedule/proprio_cnn.yaml)
   - callbacks: default
-  - model: heightmap_cnn
   - trainer: cpu
+  - model: heightmap_cnn
   - logger: tensorboard
   - paths: default
   - hydra: default

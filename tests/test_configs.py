@@ -104,3 +104,13 @@ def test_default_job_is_the_heightmap_cnn_on_simulated_data(compose_cfg):
 def test_other_entry_configs_compose(compose_cfg, name):
     cfg = compose_cfg(name, ["ckpt_path=x.ckpt"])
     assert cfg.task_name == name
+
+
+def test_a_model_config_sets_its_schedule_and_the_command_line_still_wins(compose_cfg):
+    # conf/model/proprio_cnn.yaml merges conf/schedule/proprio_cnn.yaml into `trainer`
+    assert compose_cfg("train").trainer.max_epochs == 4
+    assert compose_cfg("train", ["model=proprio_cnn", "data=proprio"]).trainer.max_epochs == 30
+    cfg = compose_cfg("train", ["model=proprio_cnn", "data=proprio", "trainer.max_epochs=3"])
+    assert cfg.trainer.max_epochs == 3
+    cfg = compose_cfg("train", ["model=proprio_cnn", "data=proprio", "trainer=gpu"])
+    assert cfg.trainer.max_epochs == 30 and cfg.trainer.accelerator == "gpu"

@@ -13,7 +13,12 @@ import torch
 
 from _proprio_factory import write_terrain_recording, write_terrain_recordings
 from trav_nets.data_modules import ProprioDataModule
-from trav_nets.data_modules.proprio import split_runs, stratified_folds, windows_split
+from trav_nets.data_modules.proprio import (
+    admissible_windows,
+    split_runs,
+    stratified_folds,
+    windows_split,
+)
 
 PER_CLASS = {"asphalt": 5, "gravel": 4, "grass": 3, "sand": 2}
 
@@ -184,3 +189,39 @@ def test_bad_arguments_name_the_field(recordings):
         ProprioDataModule(str(recordings), split="windows", fold=5)
     with pytest.raises(FileNotFoundError, match="does not exist"):
         ProprioDataModule(str(recordings / "nope"), generate=False).setup()
+
+
+def test_admissible_windows_against_a_hand_count():
+    # held-out windows of 1 s at 2.0 and 5.0 in recording 0; candidates every 0.25 s
+    starts = np.arange(0.0, 7.0, 0.25)
+    ok = admissible_windows(
+        np.zeros_like(starts, dtype=int), starts, np.array([0, 0]), np.array([2.0, 5.0]), 1.0
+    )
+    # [t, t+1) misses [2, 3) and [5, 6) iff t <= 1 or 3 <= t <= 4 or t >= 6
+    expected = (starts <= 1.0) | ((starts >= 3.0) & (starts <= 4.0)) | (starts >= 6.0)
+    assert ok.tolist() == expected.tolist()
+    # another recording's held-out windows do not matter
+    assert admissible_windows(np.ones(3, int), np.zeros(3), np.array([0]), np.array([0.0]), 1.0).all()
+
+
+@pytest.mark.parametrize("split", ["runs", "windows"])
+def test_train_hop_overlaps_training_windows_only_and_never_a_held_out_one(recordings, split):
+    base = _dm(recordings, split=split, split_seed=2)
+    dm = _dm(recordings, split=split, split_seed=2, train_hop_s=0.25)
+    for s in ("val", "test"):  # held-out splits keep the hop_s windows
+        assert torch.equal(dm.datasets[s].windows, base.datasets[s].windows)
+    rec = dm.split_field("train", "recording").numpy()
+    t0 = dm.split_field("train", "t_start_s").numpy()
+    for s in ("val", "test"):
+        for r, t in zip(dm.split_field(s, "recording").tolist(), dm.split_field(s, "t_start_s")):
+            gap = np.abs(t0[rec == r] - float(t))
+            assert (gap >= 1.0 - 1e-9).all(), (s, r, float(t))  # 1 s windows: no shared instant
+    n_base, n_dense = len(base.datasets["train"]), len(dm.datasets["train"])
+    if split == "runs":  # whole training recordings, cut every 0.25 s: (6 - 1) / 0.25 + 1 each
+        assert n_dense == len(base.split_recordings("train")) * 21
+        assert base.split_recordings("train") == dm.split_recordings("train")
+    else:
+        assert n_base < n_dense < 4 * n_base
+    assert dm.summary()["train"]["windows"] == n_dense
+    with pytest.raises(ValueError, match=r"data.train_hop_s=0: expected a time > 0 s"):
+        ProprioDataModule(str(recordings), train_hop_s=0)

@@ -85,10 +85,15 @@ def _window_std(az: np.ndarray, rate_hz: float) -> float:
     return float(np.mean([np.std(az[i : i + n]) for i in range(0, len(az) - n + 1, n)]))
 
 
+@pytest.mark.parametrize("robot_name", ["pioneer3at", "husky"])
 @pytest.mark.parametrize("omega", [0.8, OMEGA_MAX, -OMEGA_MAX])
-def test_turning_in_place_on_road_shakes_at_most_1_5x_driving_straight(flat_world, robot, omega):
+def test_turning_in_place_on_road_shakes_at_most_1_5x_driving_straight(
+    flat_world, robot_name, omega
+):
     # The same speed scale: straight at the wheel speed the in-place turn commands,
-    # |omega| track / 2 (0.8 rad/s, and the drivers' maximum yaw rate).
+    # |omega| track / 2 (0.8 rad/s, and the drivers' maximum yaw rate). The Husky is the
+    # robot of the default data=proprio park.
+    robot = load_robot_config(robot_name)
     rate = robot["sensors"]["imu"]["rate_hz"]
     v = abs(omega) * robot["track_m"] / 2
     straight, _ = _drive(flat_world, robot, (-9.5, 0.0, 0.0), v, 0.0, 5.0)
@@ -100,10 +105,14 @@ def test_turning_in_place_on_road_shakes_at_most_1_5x_driving_straight(flat_worl
     assert std_turning < 0.5
 
 
-def test_wheels_stay_on_the_road_while_turning_in_place(flat_world, robot):
-    # Before the tyre's soft onset, a wheel was off the ground in a third of the steps.
+@pytest.mark.parametrize(("robot_name", "most"), [("pioneer3at", 0.01), ("husky", 0.03)])
+def test_wheels_stay_on_the_road_while_turning_in_place(flat_world, robot_name, most):
+    # Before the tyre's soft onset, a wheel was off the ground in a third of the steps
+    # (Pioneer) and in 11 % of them (Husky, whose 3 mm onset still lifted 7-12 %); now in
+    # none (Pioneer) and about 2 % (Husky, conf/robot/husky.yaml).
+    robot = load_robot_config(robot_name)
     _, lifted = _drive(flat_world, robot, (-7.5, 0.0, 0.0), 0.0, OMEGA_MAX, 4.0)
-    assert lifted < 0.01
+    assert lifted < most
 
 
 @pytest.mark.parametrize("omega", [0.8, -0.8])
@@ -198,11 +207,13 @@ def _simulate(cfg, out: Path, index: int, world) -> Path:
     )
 
 
-def test_gravel_shakes_3x_road_on_a_park_like_recording_with_turns(tmp_path):
+@pytest.mark.parametrize("robot_name", ["pioneer3at", "husky"])
+def test_gravel_shakes_3x_road_on_a_park_like_recording_with_turns(tmp_path, robot_name):
     # The default config (park relief, classes and stones, random_goals, physics), on a
     # 12 m x 12 m map that is road west of x = 0 and gravel east of it, without obstacles,
     # for 60 s: the driver crosses the border between its goals and turns on both.
-    cfg = compose_config("simulate", ["camera=false", "duration_s=60"], tmp_path)
+    overrides = ["camera=false", "duration_s=60", f"robot={robot_name}"]
+    cfg = compose_config("simulate", overrides, tmp_path)
     world = to_plain(cfg.world)
     world.update(
         size_m=[12.0, 12.0],

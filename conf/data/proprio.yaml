@@ -24,6 +24,7 @@ simulate:
 cache_dir: ${paths.cache_dir}
 window_s: 1.7              # BorealTC's window
 hop_s: null                # null: window_s (windows do not overlap)
+train_hop_s: null          # training windows every train_hop_s (overlapping, none touching a val/test window; BorealTC: 0.1); null: hop_s
 rate_hz: null              # null: the recordings' common IMU rate (an error when they differ)
 channels: auto             # auto: imu, plus motors when every recording has them; or a list
 min_class_share: 0.75      # simulated windows whose majority class covers less are dropped

@@ -1,7 +1,9 @@
 # Spectrogram CNN on raw proprioceptive windows (BorealTC's design as the starting point):
 # Hamming spectrogram inside the net, per-channel normalisation from the training windows.
-# The family's callbacks (conf/callbacks/proprio.yaml: best by val/acc, class figures).
+# The family's callbacks (conf/callbacks/proprio.yaml: best by val/acc, class figures) and its
+# schedule (conf/schedule/proprio_cnn.yaml: 30 epochs; trainer.max_epochs=N still overrides).
 defaults:
+  - /schedule@_global_.trainer: proprio_cnn
   - override /callbacks@_global_.callbacks: proprio
 
 _target_: trav_nets.tasks.ProprioClassificationTask

@@ -16,7 +16,13 @@ wheel_shape: sphere           # sphere | cylinder | ellipsoid (spheres give the 
 friction_cone: pyramidal
 tyre:
   solref: [0.02, 1.0]
-  solimp: [0.01, 0.95, 0.003]  # soft onset, as pioneer3at.yaml: without it skid-steer turning hops the wheels
+  # Soft onset as pioneer3at.yaml (without it skid-steer turning hops the wheels), over 5 mm of
+  # deflection: the Husky's 13-inch pneumatic tyres under 12 kg each. With 3 mm a diagonal pair
+  # still left the ground 7-12 % of the time turning in place at 1.2 rad/s (2.7x the straight
+  # vibration); with 5 mm 1.5-2.3 % (1.1x). 6 mm lifts none but softens the contact so much
+  # that gravel shakes only 2.8x road over the park (5 mm: 3.2x; docs/simulation.md,
+  # benchmarks/turning_vibration.py --robot husky).
+  solimp: [0.01, 0.95, 0.005]
   friction_torsional: 0.01
   friction_rolling: 0.001
 bumper:

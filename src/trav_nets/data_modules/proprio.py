@@ -28,6 +28,11 @@ Pipeline, from configured folder to batches:
      (:func:`windows_split`). Windows of one recording are then in several splits, which
      inflates accuracy (neighbouring windows look alike).
 
+   With ``train_hop_s`` set, the training split is cut again every ``train_hop_s``
+   (overlapping windows, as BorealTC trains): its windows are those of the denser cut that
+   overlap no validation or test window (:func:`admissible_windows`), so no sample of a
+   held-out window is ever trained on; validation and test keep the ``hop_s`` windows.
+
    A class without windows in every split (too few recordings for ``runs``, too few windows
    for ``windows``) is left out: logged, reported in :meth:`ProprioDataModule.summary` under
    ``left_out_classes`` with the reason, and its windows are in no split.
@@ -237,6 +242,35 @@ def windows_split(
     return split
 
 
+def admissible_windows(
+    recording: np.ndarray,
+    t_start: np.ndarray,
+    held_recording: np.ndarray,
+    held_t_start: np.ndarray,
+    window_s: float,
+) -> np.ndarray:
+    """(N,) bool: windows ``[t, t + window_s)`` that share no instant with a held-out window.
+
+    Args:
+        recording, t_start: (N,) recording index and start time (s) of candidate windows.
+        held_recording, held_t_start: (M,) the same of the held-out (val, test) windows.
+        window_s: the length of every window, seconds.
+    """
+    recording, t_start = np.asarray(recording), np.asarray(t_start, dtype=np.float64)
+    ok = np.ones(recording.shape[0], dtype=bool)
+    # windows of one length overlap iff their starts are less than a window apart; a margin of
+    # a microsecond keeps windows that only touch end to start
+    reach = float(window_s) - 1e-6
+    for r in np.unique(held_recording):
+        held = np.sort(np.asarray(held_t_start, dtype=np.float64)[held_recording == r])
+        mine = np.flatnonzero(recording == r)
+        t = t_start[mine]
+        first = np.searchsorted(held, t - reach, side="right")
+        last = np.searchsorted(held, t + reach, side="left")
+        ok[mine] = last <= first
+    return ok
+
+
 class WindowDataset(Dataset):
     """(window (C, T) float32, label ()) pairs; fetches whole batches via ``__getitems__``."""
 
@@ -268,6 +302,8 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         cache_dir: where built windows are cached; None disables the cache.
         window_s: window length, seconds (T = round(window_s rate_hz) samples).
         hop_s: time between window starts, seconds; None: ``window_s`` (no overlap).
+        train_hop_s: time between the training split's window starts (overlapping windows
+            for training only, module docstring); None: ``hop_s``.
         rate_hz: the windows' rate, Hz; None: the recordings' common IMU rate.
         channels: ``"auto"`` or a list of channel specs (``"imu"``, ``"motors"``,
             ``"a_vertical"``, ``"stream.column"``: ``trav_nets.data_modules.vibration``).
@@ -297,6 +333,7 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         cache_dir: str | None = None,
         window_s: float = 1.7,
         hop_s: float | None = None,
+        train_hop_s: float | None = None,
         rate_hz: float | None = None,
         channels: str | Sequence[str] = "auto",
         min_class_share: float = 0.75,
@@ -319,6 +356,9 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             raise ValueError(f"data.n_folds={n_folds}: expected at least 2 folds")
         if not 0 <= int(fold) < int(n_folds):
             raise ValueError(f"data.fold={fold}: expected 0 .. {int(n_folds) - 1} (data.n_folds)")
+        for name, h in (("hop_s", hop_s), ("train_hop_s", train_hop_s)):
+            if h is not None and not float(h) > 0.0:
+                raise ValueError(f"data.{name}={h}: expected a time > 0 s (or null)")
         for name, f in (("val_fraction", val_fraction), ("test_fraction", test_fraction)):
             if not 0.0 < float(f) < 1.0:
                 raise ValueError(f"data.{name}={f}: expected a fraction in (0, 1)")
@@ -326,6 +366,7 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         self.recordings_dir = Path(recordings_dir)
         self.simulate = dict(simulate or {})
         self.data: dict[str, Any] | None = None
+        self.train_data: dict[str, Any] | None = None  # the train_hop_s cut (None: not set)
         self.recording_paths: list[Path] = []
         self.window_split: torch.Tensor | None = None  # (N,) 0/1/2, -1: left out
         self.class_names: list[str] = []
@@ -335,12 +376,14 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         self.masks: dict[str, torch.Tensor] = {}
 
     # ------------------------------------------------------------------ building
-    def build_config(self, channels: Sequence[str]) -> dict[str, Any]:
-        """The settings that shape the windows (part of the cache fingerprint)."""
+    def build_config(self, channels: Sequence[str], hop_s: float | None = None) -> dict[str, Any]:
+        """The settings that shape the windows (part of the cache fingerprint); ``hop_s``
+        replaces the configured one (the training cut)."""
         hp = self.hparams
+        hop = hp.hop_s if hop_s is None else hop_s
         return {
             "window_s": float(hp.window_s),
-            "hop_s": None if hp.hop_s is None else float(hp.hop_s),
+            "hop_s": None if hop is None else float(hop),
             "rate_hz": None if hp.rate_hz is None else float(hp.rate_hz),
             "channels": list(channels),
             "min_class_share": float(hp.min_class_share),
@@ -364,7 +407,14 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         )
         self.recording_paths = paths
         channels = resolve_channels(paths, self.hparams.channels)
-        config = self.build_config(channels)
+        self.data = self._built(paths, self.build_config(channels))
+        train_hop = self.hparams.get("train_hop_s")
+        if train_hop is not None and not self.hparams.test_all_recordings:
+            self.train_data = self._built(paths, self.build_config(channels, float(train_hop)))
+        return self.data
+
+    def _built(self, paths: list[Path], config: dict[str, Any]) -> dict[str, Any]:
+        """The windows of ``paths`` under ``config``, from the cache when it has them."""
         fp = fingerprint(paths, _files_read, config, BUILD_VERSION)
         cache = (
             DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
@@ -377,7 +427,6 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             if cache is not None:
                 cache.save(fp, data)
         data["cache_key"] = fingerprint_key(fp)
-        self.data = data
         return data
 
     # ------------------------------------------------------------------ splitting
@@ -467,6 +516,26 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             mask = split == s
             self.masks[name] = mask
             self.datasets[name] = WindowDataset(data["windows"][mask], labels[mask])
+        if self.train_data is not None:
+            dense = self.train_data
+            if list(dense["recordings"]) != list(data["recordings"]) or list(
+                dense["class_names"]
+            ) != list(names):
+                raise RuntimeError("data.train_hop_s: the two cuts disagree on recordings/classes")
+            held = split >= 1
+            mask = torch.from_numpy(
+                admissible_windows(
+                    dense["recording"].numpy(),
+                    dense["t_start_s"].numpy(),
+                    data["recording"][held].numpy(),
+                    data["t_start_s"][held].numpy(),
+                    float(data["window_s"]),
+                )
+            )
+            dense_labels = class_map[dense["labels"]]
+            mask &= dense_labels >= 0
+            self.masks["train"] = mask
+            self.datasets["train"] = WindowDataset(dense["windows"][mask], dense_labels[mask])
 
     def align_classes(self, classes: Sequence[str]) -> None:
         """Label the windows by ``classes`` (a model's, in its output order): the data's
@@ -506,25 +575,33 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         labels = self.datasets[split].labels
         return torch.bincount(labels, minlength=len(self.class_names)).tolist()
 
+    def _source(self, split: str) -> dict[str, Any]:
+        """The built windows that ``masks[split]`` indexes (the train_hop_s cut for train)."""
+        if split == "train" and self.train_data is not None:
+            return self.train_data
+        return self.data
+
     def split_recordings(self, split: str) -> list[str]:
         """Names of the recordings with windows in ``split``."""
-        rec = self.data["recording"][self.masks[split]]
-        return sorted({self.data["recordings"][i] for i in rec.tolist()})
+        data = self._source(split)
+        rec = data["recording"][self.masks[split]]
+        return sorted({data["recordings"][i] for i in rec.tolist()})
 
     def split_field(self, split: str, key: str) -> torch.Tensor:
         """A per-window field of the built data (``recording``, ``t_start_s``, ``speed_m_s``,
         ``yaw_rate_rad_s``) for the windows of ``split``, in dataset order."""
         if self.data is None or split not in self.masks:
             raise RuntimeError(f"split_field({split!r}, {key!r}): call setup() first")
-        n = self.data["labels"].shape[0]
+        data = self._source(split)
+        n = data["labels"].shape[0]
         fields = sorted(
             k
-            for k, v in self.data.items()
+            for k, v in data.items()
             if isinstance(v, torch.Tensor) and v.shape[:1] == (n,) and k != "windows"
         )
         if key not in fields:
             raise KeyError(f"proprio data of {self.recordings_dir}: no field {key!r}; has {fields}")
-        return self.data[key][self.masks[split]]
+        return data[key][self.masks[split]]
 
     def summary(self) -> dict[str, Any]:
         """Recordings and windows per class per split; classes left out and why; drops."""
@@ -543,6 +620,7 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             out["left_out_classes"] = dict(self.left_out)
             out["dropped_windows"] = dict(self.data["dropped"])
             out["channels"] = list(self.data["channels"])
+            out["train_hop_s"] = self.hparams.get("train_hop_s")
         return out
 
     def predictor_meta(self) -> dict[str, Any]:
