@@ -201,7 +201,9 @@ def test_admissible_windows_against_a_hand_count():
     expected = (starts <= 1.0) | ((starts >= 3.0) & (starts <= 4.0)) | (starts >= 6.0)
     assert ok.tolist() == expected.tolist()
     # another recording's held-out windows do not matter
-    assert admissible_windows(np.ones(3, int), np.zeros(3), np.array([0]), np.array([0.0]), 1.0).all()
+    assert admissible_windows(
+        np.ones(3, int), np.zeros(3), np.array([0]), np.array([0.0]), 1.0
+    ).all()
 
 
 @pytest.mark.parametrize("split", ["runs", "windows"])
