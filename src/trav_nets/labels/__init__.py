@@ -1,5 +1,8 @@
 """Self-supervised labellers: pure functions from the robot's own streams to labels.
 
+``footprint``: where the wheels will cross (future wheel contacts from the pose stream),
+their pixels in a frame (distortion, occlusion), and rectified top-down ground patches
+(seed 000's grid cells, seed 001's wheel-track ROIs) with their crossing intervals.
 ``advancement``: labels along straight segments (Chavez-Garcia et al. 2018);
 ``seed004``: seed 004's runs (reached the goal within the limit), their path squares and
 Table 1's CSV.
@@ -9,6 +12,25 @@ counted) from recordings' samples, and the speed normalisation of a vibration co
 """
 
 from trav_nets.labels.advancement import AdvancementLabels, advancement_labels
+from trav_nets.labels.footprint import (
+    GROUND_MODELS,
+    PROJECTION_REASONS,
+    WHEEL_NAMES,
+    GroundPatches,
+    PointProjection,
+    PoseTrack,
+    RectifiedPatches,
+    RobotGeometry,
+    WheelContacts,
+    camera_pose,
+    concatenate_patches,
+    future_wheel_contacts,
+    ground_cell_patches,
+    patches_along_path,
+    project_points,
+    rectify_patches,
+    wheel_track_patches,
+)
 from trav_nets.labels.seed004 import (
     Seed004Run,
     path_square_patch,
@@ -32,6 +54,23 @@ from trav_nets.labels.vibration import (
 )
 
 __all__ = [
+    "GROUND_MODELS",
+    "PROJECTION_REASONS",
+    "WHEEL_NAMES",
+    "GroundPatches",
+    "PointProjection",
+    "PoseTrack",
+    "RectifiedPatches",
+    "RobotGeometry",
+    "WheelContacts",
+    "camera_pose",
+    "concatenate_patches",
+    "future_wheel_contacts",
+    "ground_cell_patches",
+    "patches_along_path",
+    "project_points",
+    "rectify_patches",
+    "wheel_track_patches",
     "AdvancementLabels",
     "Seed004Run",
     "advancement_labels",
