@@ -623,8 +623,17 @@ def _crossing_intervals(
     keep = np.ones(paths.times.size, dtype=bool)
     keep[1:-1] = moved[:-1] | moved[1:]
     points, times = paths.points[keep], paths.times[keep]
-    rel = points[None] - center[:, None, None, :]  # (P, N, W, 3)
-    q = np.einsum("pnwi,pij->pnwj", rel, R[:, :, :2])  # (P, N, W, 2) in-plane coordinates
+    n = times.size
+    t_lo = np.where(np.isfinite(window[0]), window[0], -np.inf)
+    t_hi = np.where(np.isfinite(window[1]), window[1], np.inf)
+    # Each patch looks only at the samples of its window: a (P, n_max) gather.
+    i_lo = np.clip(np.searchsorted(times, t_lo, side="right") - 1, 0, n - 1)
+    i_hi = np.clip(np.searchsorted(times, t_hi, side="left"), 0, n - 1)
+    n_max = max(int(np.max(i_hi - i_lo)) + 1, 2)
+    idx = np.minimum(i_lo[:, None] + np.arange(n_max), n - 1)  # (P, n_max)
+    p_count, w_count = center.shape[0], points.shape[1]
+    rel = points[idx] - center[:, None, None, :]  # (P, n_max, W, 3)
+    q = np.matmul(rel.reshape(p_count, -1, 3), R[:, :, :2]).reshape(p_count, n_max, w_count, 2)
     a, b = q[:, :-1], q[:, 1:]
     d = b - a
     lo = np.zeros(d.shape[:-1])
@@ -640,16 +649,14 @@ def _crossing_intervals(
                 lo = np.where(~zero & (p < 0), np.maximum(lo, ratio), lo)
                 hi = np.where(~zero & (p > 0), np.minimum(hi, ratio), hi)
     ok &= lo <= hi
-    t_lo = np.where(np.isfinite(window[0]), window[0], -np.inf)[:, None, None]
-    t_hi = np.where(np.isfinite(window[1]), window[1], np.inf)[:, None, None]
-    t0, t1 = times[:-1, None], times[1:, None]
-    ok &= (t1[None] >= t_lo) & (t0[None] <= t_hi)
+    t0, t1 = times[idx[:, :-1], None], times[idx[:, 1:], None]  # (P, n_max - 1, 1)
+    ok &= (t1 >= t_lo[:, None, None]) & (t0 <= t_hi[:, None, None])
     enter = np.where(ok, t0 + lo * (t1 - t0), np.inf).min(axis=(1, 2))
     exit_ = np.where(ok, t0 + hi * (t1 - t0), -np.inf).max(axis=(1, 2))
     t_enter = np.where(np.isfinite(enter), enter, np.nan)
     t_exit = np.where(np.isfinite(exit_), exit_, np.nan)
     if paths.reaches_end:
-        last = q[:, -1]  # (P, W, 2)
+        last = np.matmul(points[-1][None] - center[:, None, :], R[:, :, :2])  # (P, W, 2)
         still_on = np.all(np.abs(last) <= half_m[:, None, :], axis=-1).any(axis=1)
         t_exit = np.where(still_on & ~np.isfinite(window[1]), np.nan, t_exit)
     return t_enter, t_exit
