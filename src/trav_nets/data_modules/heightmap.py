@@ -104,7 +104,8 @@ def ensure_recordings(
         recordings_dir: the data folder.
         source: "sim" (MuJoCo) or "kinematic" (the fast stand-in).
         simulate: recordings, seed, workers, progress and the composed world, robot and
-            driver configs.
+            driver configs; optionally ``camera`` (default False: proprioception and
+            geometry only), ``lighting`` and ``recordings_per_world`` (``simulate.py``'s).
         generate: True, False or "auto" (see above).
         default_dir: the folder "auto" generates into.
         duration_s: simulated time per recording (default: what the straight-segments
@@ -140,11 +141,13 @@ def ensure_recordings(
         "progress": bool(sim.get("progress", True)),
     }
     if source == "sim":
+        extra = {k: sim[k] for k in ("lighting", "recordings_per_world") if k in sim}
         simulate_recordings(
             recordings_dir,
             duration_s=duration_s or _straight_segments_duration_s(common["driver"]),
-            camera=False,
+            camera=bool(sim.get("camera", False)),
             workers=int(sim.get("workers", 2)),
+            **extra,
             **common,
         )
     else:

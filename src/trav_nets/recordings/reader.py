@@ -357,13 +357,9 @@ class Recording:
 
     @property
     def camera(self) -> PinholeCamera:
-        """The camera model (distortion, if any, is in ``calibration['camera']['D']``)."""
-        cam = self._camera_cal()
-        return PinholeCamera(
-            K=np.asarray(cam["K"], dtype=np.float64),
-            width=int(cam["width"]),
-            height=int(cam["height"]),
-        )
+        """The camera model, with the plumb_bob distortion ``calibration['camera']['D']``
+        when it is not all zero."""
+        return PinholeCamera.from_calibration(self._camera_cal())
 
     @property
     def T_base_cam(self) -> np.ndarray:

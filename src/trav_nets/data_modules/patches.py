@@ -1,0 +1,787 @@
+"""Image patches paired with what the wheels felt there: the data of the ``terrain_image`` family.
+
+Pipeline, from configured folder to batches (seeds 000 and 001's self-supervision):
+
+1. **Recordings** with camera frames and a pose (or odometry) stream: simulated (the default
+   data set, a park driven under both lightings, simulated into ``default_recordings_dir``
+   when absent, as the heightmap data is) or imported from a bag.
+2. **Association** (:mod:`trav_nets.labels.footprint`): for every ``frame_stride``-th frame,
+   ground patches along the wheels' future paths over ``lookahead_m`` (seed 000's grid
+   cells, ``patch_kind=cell``, or seed 001's wheel-track ROIs, ``wheel_track``), on the
+   ground model ``ground`` (the recorded pose heights, or seed 000's flat ground), from the
+   robot's own ``pose_stream``, never from ``truth/``. A patch is kept when its whole
+   rectangle is in view, its centre is not occluded in the depth image (where the recording
+   has depth), its camera distance is within ``[min_distance_m, max_distance_m]`` and its
+   crossing ended inside the recording; the others are counted by reason. Of the kept ones,
+   at most ``patches_per_frame`` per frame, spread evenly over distance.
+3. **Rectified top-down patches** of ``patch_px`` x ``patch_px`` pixels over the patch's
+   ``patch_m`` (seed 000's cell: ``patch_m`` x ``patch_m``), so the scale does not change
+   with distance.
+4. **Vibration target** (the previous issue's): the vertical acceleration in a window of
+   ``window_s`` centred on the time the patch's wheel crossed its centre, its cost
+   (:func:`trav_nets.features.vibration_cost`, ``cost``) and that cost normalised for the
+   window's mean speed by the robot's measured power law (``speed_normalisation``:
+   ``auto`` reads ``conf/vibration/<robot>.yaml``; a path; or ``none``). Patches crossed too
+   slowly for the fit are dropped (``slow``).
+5. **Per patch** besides the pixels and the cost: the terrain class of the ground (the
+   ``truth/`` class map at the patch centre in simulation, for evaluation and for
+   ``target=class``; ``meta.terrain`` for imported recordings), the camera distance, the
+   lighting (``meta.lighting.mode``), the speed, the recording and frame.
+6. **Cache** under a fingerprint of every file read and of the settings.
+7. **Split by world** (all recordings of one simulated world, both of its lightings, go to
+   one split; an imported recording is a world of its own), as the heightmap data:
+   ``val_worlds`` and ``test_worlds``.
+
+``target`` selects what the batches carry as ``y``: ``vibration`` (self-supervised: the
+normalised cost, the default) or ``class``. Every batch is ``(patches, cost, class)``:
+``patches (B, 3, S, S)`` uint8 RGB, ``cost (B,)`` float32 (NaN: none), ``class (B,)`` int64
+(-1: none); the task picks what it learns from.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
+from trav_nets.data_modules.heightmap import ensure_recordings, split_worlds, world_of
+from trav_nets.data_modules.loaders import SplitLoaders
+from trav_nets.data_modules.vibration import load_speed_normalisation, recording_samples
+from trav_nets.features.vibration import VIBRATION_COST_KINDS, vibration_cost
+from trav_nets.labels.footprint import (
+    PATCH_KINDS,
+    GroundPatches,
+    PoseTrack,
+    RobotGeometry,
+    camera_pose,
+    ground_cell_patches,
+    project_points,
+    rectify_patches,
+    wheel_track_patches,
+)
+from trav_nets.labels.vibration import (
+    SpeedFit,
+    imu_rate_hz,
+    resolve_rate_hz,
+    speed_normalised_cost,
+)
+from trav_nets.recordings import Recording, RecordingError, open_recording
+from trav_nets.recordings.format import read_json
+
+log = logging.getLogger(__name__)
+
+BUILD_VERSION = 1
+TARGETS = ("vibration", "class")
+SPLITS = ("train", "val", "test")
+POSE_STREAMS = ("pose", "odometry")
+#: why a candidate patch was not kept (counted in ``dropped``)
+DROP_REASONS = (
+    "not_in_view",  # a corner behind the camera or outside the image
+    "occluded",  # the centre is behind something in the depth image
+    "too_near",
+    "too_far",
+    "crossing_unfinished",  # the recording ended with a wheel still on it
+    "window_outside_imu",  # the vibration window leaves the IMU stream
+    "slow",  # crossed slower than the speed normalisation's fit covers
+    "over_per_frame",  # more kept patches than patches_per_frame
+)
+
+
+@dataclass(frozen=True)
+class PatchSettings:
+    """Everything that shapes the built patches (the cache fingerprint holds it)."""
+
+    patch_kind: str = "cell"
+    patch_m: float = 0.3
+    patch_px: int = 64
+    lookahead_m: float = 5.0
+    min_distance_m: float = 1.0
+    max_distance_m: float = 6.0
+    patches_per_frame: int = 6
+    frame_stride: int = 1
+    ground: str = "pose"
+    pose_stream: str = "pose"
+    window_s: float = 1.7
+    rate_hz: float | None = None
+    cost: str = "amplitude_distance"
+    wheels: tuple[str, ...] = ("fl", "fr")
+
+    def __post_init__(self) -> None:
+        if self.patch_kind not in PATCH_KINDS:
+            raise ValueError(f"data.patch_kind={self.patch_kind!r}: expected one of {PATCH_KINDS}")
+        if self.pose_stream not in POSE_STREAMS:
+            raise ValueError(
+                f"data.pose_stream={self.pose_stream!r}: expected one of {POSE_STREAMS}"
+            )
+        if self.cost not in VIBRATION_COST_KINDS:
+            raise ValueError(f"data.cost={self.cost!r}: expected one of {VIBRATION_COST_KINDS}")
+        for name in ("patch_m", "lookahead_m", "window_s", "max_distance_m"):
+            if not float(getattr(self, name)) > 0:
+                raise ValueError(f"data.{name}={getattr(self, name)}: expected a value > 0")
+        if not 0 <= float(self.min_distance_m) < float(self.max_distance_m):
+            raise ValueError(
+                f"data.min_distance_m={self.min_distance_m}: expected 0 <= min_distance_m < "
+                f"max_distance_m={self.max_distance_m}"
+            )
+        for name in ("patch_px", "patches_per_frame", "frame_stride"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"data.{name}={v!r}: expected a whole number >= 1")
+        if self.patch_px < 8:
+            raise ValueError(f"data.patch_px={self.patch_px}: expected at least 8 pixels")
+
+    def to_json(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["wheels"] = list(self.wheels)
+        return d
+
+
+@dataclass
+class _Collected:
+    """Per-patch arrays of one recording, while building."""
+
+    patches: list[np.ndarray] = field(default_factory=list)
+    columns: dict[str, list[np.ndarray]] = field(default_factory=dict)
+
+    def add(self, images: np.ndarray, **cols: np.ndarray) -> None:
+        self.patches.append(images)
+        for k, v in cols.items():
+            self.columns.setdefault(k, []).append(np.asarray(v))
+
+
+def _files_read(path: Path) -> list[str]:
+    """The files of a recording its patches are made from (the cache fingerprint)."""
+    files = ["recording.json", "calibration.json", "frames/frames.csv"]
+    files += ["truth/world.json", "truth/world.npz"]
+    info = read_json(path / "recording.json", f"recording '{path.name}'")
+    for name, stream in sorted(info.get("streams", {}).items()):
+        if isinstance(stream, dict):
+            files.append(str(stream.get("file", f"streams/{name}.csv")))
+    index = path / "frames" / "frames.csv"
+    if index.is_file():
+        for line in index.read_text().splitlines()[1:]:
+            parts = line.split(",")
+            files += [f"frames/{p}" for p in parts[2:4] if p]
+    return files
+
+
+def _pose_track(rec: Recording, stream: str) -> PoseTrack:
+    if not rec.has_stream(stream):
+        raise RecordingError(
+            f"recording '{rec.name}': no '{stream}' stream for the footprint (data.pose_stream; "
+            f"it has {sorted(rec.streams())})"
+        )
+    s = rec.stream(stream)
+    return PoseTrack(
+        t=s.t,
+        positions=np.column_stack([s["x"], s["y"], s["z"]]),
+        quats=np.column_stack([s["qw"], s["qx"], s["qy"], s["qz"]]),
+    )
+
+
+def _lighting(rec: Recording) -> str:
+    light = rec.user_meta.get("lighting")
+    if isinstance(light, dict) and isinstance(light.get("mode"), str):
+        return light["mode"]
+    return str(light) if isinstance(light, str) else "unknown"
+
+
+def _patches_of_frame(
+    poses: PoseTrack, t: float, robot: RobotGeometry, T_base_cam: np.ndarray, s: PatchSettings, i: int
+) -> GroundPatches:
+    if s.patch_kind == "cell":
+        return ground_cell_patches(
+            poses,
+            t,
+            robot,
+            T_base_cam,
+            cell_m=s.patch_m,
+            lookahead_m=s.lookahead_m,
+            wheels=s.wheels,
+            ground=s.ground,
+            frame_index=i,
+        )
+    count = max(1, int(s.lookahead_m // s.patch_m))
+    return wheel_track_patches(
+        poses,
+        t,
+        robot,
+        T_base_cam,
+        start_m=0.0,
+        length_m=s.patch_m,
+        count=count,
+        wheels=s.wheels,
+        ground=s.ground,
+        frame_index=i,
+    )
+
+
+def spread_over_distance(distance_m: np.ndarray, n: int) -> np.ndarray:
+    """Indices of at most ``n`` of the (P,) distances, evenly spread from nearest to farthest
+    (all when P <= n), in increasing distance."""
+    order = np.argsort(distance_m, kind="stable")
+    if order.size <= n:
+        return order
+    picks = np.unique(np.round(np.linspace(0, order.size - 1, n)).astype(int))
+    return order[picks]
+
+
+def _frame_patches(
+    rec: Recording,
+    i: int,
+    poses: PoseTrack,
+    robot: RobotGeometry,
+    s: PatchSettings,
+    dropped: dict[str, int],
+) -> tuple[GroundPatches, np.ndarray] | None:
+    """The kept patches of frame ``i`` and their (P, S, S, 3) uint8 images, or None."""
+    t = float(rec.frame_times[i])
+    if not poses.t[0] <= t <= poses.t[-1]:
+        return None
+    T_base_cam = rec.T_base_cam
+    gp = _patches_of_frame(poses, t, robot, T_base_cam, s, i)
+    if len(gp) == 0:
+        return None
+    frame = rec.frames[i]
+    rgb = frame.rgb()
+    cam = rec.camera
+    T_world_cam = camera_pose(poses, t, T_base_cam)
+    px = (s.patch_px, s.patch_px if s.patch_kind == "cell" else max(8, round(
+        s.patch_px * robot.wheel_width_m / s.patch_m)))
+    rect = rectify_patches(rgb, gp, cam, T_world_cam, size_px=px)
+    keep = rect.valid.copy()
+    dropped["not_in_view"] += int((~keep).sum())
+    depth = frame.depth()
+    if depth is not None:
+        proj = project_points(gp.center_world, cam, T_world_cam, depth)
+        occluded = keep & ~proj.kept
+        dropped["occluded"] += int(occluded.sum())
+        keep &= proj.kept
+    d = gp.camera_distance_m
+    for reason, bad in (("too_near", d < s.min_distance_m), ("too_far", d > s.max_distance_m)):
+        dropped[reason] += int((keep & bad).sum())
+        keep &= ~bad
+    unfinished = ~np.isfinite(gp.t_exit)
+    dropped["crossing_unfinished"] += int((keep & unfinished).sum())
+    keep &= ~unfinished
+    idx = np.flatnonzero(keep)
+    if idx.size == 0:
+        return None
+    chosen = idx[spread_over_distance(d[idx], s.patches_per_frame)]
+    dropped["over_per_frame"] += int(idx.size - chosen.size)
+    return _select(gp, chosen), rect.images[chosen]
+
+
+def _select(gp: GroundPatches, idx: np.ndarray) -> GroundPatches:
+    """The patches ``idx`` of ``gp``."""
+    fields_ = {}
+    for k, v in gp.__dict__.items():
+        fields_[k] = v[idx] if isinstance(v, np.ndarray) else v
+    return GroundPatches(**fields_)
+
+
+def _vibration_targets(
+    rec: Recording,
+    t_center: np.ndarray,
+    s: PatchSettings,
+    rate_hz: float,
+    fit: SpeedFit | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(cost_raw, cost, speed_m_s, inside) of windows of ``window_s`` centred on each time."""
+    samples = recording_samples(rec, rate_hz, ["a_vertical"])
+    times, az = samples.times, samples.values[0]
+    n = int(round(s.window_s * rate_hz))
+    first = np.searchsorted(times, t_center - 0.5 * s.window_s - 0.5 / rate_hz)
+    inside = (first >= 0) & (first + n <= times.size)
+    first = np.where(inside, first, 0)
+    cols = first[:, None] + np.arange(n)[None, :]
+    cols = np.minimum(cols, times.size - 1)
+    win = az[cols]
+    raw = vibration_cost(torch.from_numpy(win), rate_hz, s.cost).numpy()
+    speed = np.nanmean(samples.speed_m_s[cols], axis=1) if cols.size else np.zeros(0)
+    cost = raw if fit is None else speed_normalised_cost(raw, speed, fit)
+    return raw, cost, speed, inside & np.isfinite(win).all(axis=1)
+
+
+def recording_patches(
+    path: Path,
+    s: PatchSettings,
+    rate_hz: float,
+    fit: SpeedFit | None,
+    dropped: dict[str, int],
+    class_names: dict[str, int],
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The patches of one recording: (P, 3, S, S') uint8 and their per-patch columns."""
+    rec = open_recording(path)
+    if not rec.has_camera or len(rec.frames) == 0:
+        raise RecordingError(f"recording '{rec.name}': no camera frames; patches need them")
+    poses = _pose_track(rec, s.pose_stream)
+    robot = RobotGeometry.from_robot(rec.robot)
+    got = _Collected()
+    for i in range(0, len(rec.frames), s.frame_stride):
+        out = _frame_patches(rec, i, poses, robot, s, dropped)
+        if out is None:
+            continue
+        gp, images = out
+        got.add(
+            images,
+            t_center=gp.t_center,
+            center_world=gp.center_world,
+            distance_m=gp.camera_distance_m,
+            frame=gp.frame_index,
+            t_frame=gp.t_frame,
+            heading_rad=gp.heading_rad,
+        )
+    if not got.patches:
+        return np.zeros((0, 3, s.patch_px, s.patch_px), np.uint8), {}
+    cols = {k: np.concatenate(v) for k, v in got.columns.items()}
+    images = np.concatenate(got.patches)
+    raw, cost, speed, inside = _vibration_targets(rec, cols["t_center"], s, rate_hz, fit)
+    dropped["window_outside_imu"] += int((~inside).sum())
+    slow = inside & ~np.isfinite(cost)
+    dropped["slow"] += int(slow.sum())
+    ok = inside & ~slow
+    cols = {k: v[ok] for k, v in cols.items()}
+    cols.update(cost_raw=raw[ok], cost=cost[ok], speed_m_s=speed[ok])
+    cols["terrain_class"] = _terrain_classes(rec, cols["center_world"], class_names)
+    return np.ascontiguousarray(images[ok].transpose(0, 3, 1, 2)), cols
+
+
+def _terrain_classes(rec: Recording, xyz: np.ndarray, names: dict[str, int]) -> np.ndarray:
+    """(P,) ids into ``names`` (grown as classes appear) of the ground's class; -1 unknown."""
+    terrain = rec.user_meta.get("terrain")
+    if isinstance(terrain, str):
+        ids = np.full(xyz.shape[0], names.setdefault(terrain, len(names)), dtype=np.int64)
+        return ids
+    truth = rec.truth
+    if truth is None:
+        return np.full(xyz.shape[0], -1, dtype=np.int64)
+    raw = np.asarray(truth.class_at(xyz[:, 0], xyz[:, 1]), dtype=np.int64)
+    out = np.full(raw.shape, -1, dtype=np.int64)
+    for cid in np.unique(raw[raw >= 0]):
+        out[raw == cid] = names.setdefault(str(truth.classes[int(cid)]), len(names))
+    return out
+
+
+def _resolve_rate(paths: Sequence[Path], rate_hz: float | None) -> float:
+    names, rates = [], []
+    for p in paths:
+        rec = open_recording(p)
+        if not rec.has_stream("imu"):
+            raise RecordingError(f"recording '{rec.name}': no 'imu' stream for vibration targets")
+        names.append(rec.name)
+        rates.append(imu_rate_hz(rec.stream("imu").t))
+    return resolve_rate_hz(names, rates, rate_hz)
+
+
+def build_patch_dataset(
+    paths: Sequence[Path],
+    settings: PatchSettings,
+    fit: SpeedFit | None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Patches and targets of all recordings (what is cached).
+
+    Returns:
+        dict with patches (N, 3, S, S') uint8 RGB; cost, cost_raw, speed_m_s, distance_m,
+        t_frame, t_center, heading_rad (N,) float; center_world (N, 3) float64; frame,
+        recording, terrain_class (-1: unknown), lighting (N,) int64; class_names,
+        recordings, worlds, lighting_names (lists of str); rate_hz, window_s (float);
+        dropped {reason: count}; settings (dict).
+    """
+    rate = _resolve_rate(paths, settings.rate_hz)
+    dropped = dict.fromkeys(DROP_REASONS, 0)
+    class_ids: dict[str, int] = {}
+    lights: dict[str, int] = {}
+    images, columns = [], []
+    for r, path in enumerate(paths):
+        imgs, cols = recording_patches(path, settings, rate, fit, dropped, class_ids)
+        if progress is not None:
+            progress(r + 1, len(paths))
+        if not cols:
+            continue
+        n = imgs.shape[0]
+        light = lights.setdefault(_lighting(open_recording(path)), len(lights))
+        cols["recording"] = np.full(n, r, dtype=np.int64)
+        cols["lighting"] = np.full(n, light, dtype=np.int64)
+        images.append(imgs)
+        columns.append(cols)
+    if not images:
+        raise ValueError(
+            f"no patches in {len(paths)} recording(s) (dropped: {dropped}); check the camera "
+            "calibration, data.min_distance_m / max_distance_m and data.lookahead_m"
+        )
+    # classes sorted by name: ids independent of the order recordings are read
+    order = sorted(class_ids)
+    remap = np.array([order.index(n) for n in sorted(class_ids, key=class_ids.get)] + [-1])
+    out: dict[str, Any] = {"patches": torch.from_numpy(np.concatenate(images))}
+    for key in columns[0]:
+        v = np.concatenate([c[key] for c in columns])
+        if key == "terrain_class":
+            v = remap[v]
+        dtype = torch.int64 if v.dtype.kind in "iu" else torch.float64
+        out[key] = torch.from_numpy(v).to(dtype)
+    for key in ("cost", "cost_raw", "speed_m_s", "distance_m"):
+        out[key] = out[key].float()
+    out.update(
+        class_names=order,
+        recordings=[p.name for p in paths],
+        worlds=[world_of(p) for p in paths],
+        lighting_names=sorted(lights, key=lights.get),
+        rate_hz=float(rate),
+        window_s=float(settings.window_s),
+        dropped=dropped,
+        settings=settings.to_json(),
+    )
+    return out
+
+
+class PatchDataset(Dataset):
+    """(patch (3, S, S') uint8, cost () float32, class () int64) triples, batched by
+    ``__getitems__``; ``transform`` (train only) maps a (B, 3, S, S') uint8 batch."""
+
+    def __init__(
+        self,
+        patches: torch.Tensor,
+        cost: torch.Tensor,
+        classes: torch.Tensor,
+        transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
+    ) -> None:
+        self.patches, self.cost, self.classes = patches, cost, classes
+        self.transform = transform
+
+    def __len__(self) -> int:
+        return int(self.cost.shape[0])
+
+    def __getitems__(self, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        ii = torch.as_tensor(idx)
+        x = self.patches[ii]
+        if self.transform is not None:  # per patch: each draws its own factors
+            x = torch.stack([self.transform(p) for p in x])
+        return x, self.cost[ii], self.classes[ii]
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        x, c, y = self.__getitems__([i])
+        return x[0], c[0], y[0]
+
+
+class PatchDataModule(SplitLoaders, L.LightningDataModule):
+    """Rectified ground patches with vibration and class targets, split by world.
+
+    Args:
+        recordings_dir: folder of recordings with camera frames, IMU and pose.
+        generate, default_recordings_dir, simulate: as the heightmap data (the default:
+            a simulated park with the camera on, both lightings).
+        cache_dir: where built patches are cached; None disables it.
+        target: ``"vibration"`` or ``"class"`` (what ``y`` is; module docstring).
+        patch_kind, patch_m, patch_px, lookahead_m, min_distance_m, max_distance_m,
+            patches_per_frame, frame_stride, ground, pose_stream, window_s, rate_hz, cost,
+            wheels: :class:`PatchSettings` (module docstring).
+        speed_normalisation: ``"auto"`` (``conf/vibration/<robot>.yaml`` of the recordings'
+            robot), a file, or ``"none"`` (raw costs).
+        val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out.
+        split_seed: seed of the world shuffle.
+        test_all_recordings: every patch in the test split (evaluating on a new folder).
+        augment: photometric augmentation of training batches (a callable on (B, 3, S, S)
+            uint8, e.g. :func:`trav_nets.data_modules.augment.photometric_augmentation`
+            via Hydra); None: none.
+        batch_size, num_workers, pin_memory: DataLoader settings.
+    """
+
+    family: ClassVar[str] = "terrain_image"
+    config_name: ClassVar[str] = "patches"
+
+    def __init__(
+        self,
+        recordings_dir: str,
+        generate: bool | str = "auto",
+        default_recordings_dir: str | None = None,
+        simulate: dict[str, Any] | None = None,
+        cache_dir: str | None = None,
+        target: str = "vibration",
+        patch_kind: str = "cell",
+        patch_m: float = 0.3,
+        patch_px: int = 64,
+        lookahead_m: float = 5.0,
+        min_distance_m: float = 1.0,
+        max_distance_m: float = 6.0,
+        patches_per_frame: int = 6,
+        frame_stride: int = 1,
+        ground: str = "pose",
+        pose_stream: str = "pose",
+        window_s: float = 1.7,
+        rate_hz: float | None = None,
+        cost: str = "amplitude_distance",
+        wheels: Sequence[str] = ("fl", "fr"),
+        speed_normalisation: str = "auto",
+        val_worlds: float = 0.15,
+        test_worlds: float = 0.2,
+        split_seed: int = 0,
+        test_all_recordings: bool = False,
+        augment: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        batch_size: int = 128,
+        num_workers: int = 0,
+        pin_memory: bool = False,
+    ) -> None:
+        super().__init__()
+        if target not in TARGETS:
+            raise ValueError(f"data.target={target!r}: expected one of {TARGETS}")
+        self.settings = PatchSettings(
+            patch_kind=patch_kind,
+            patch_m=float(patch_m),
+            patch_px=patch_px,
+            lookahead_m=float(lookahead_m),
+            min_distance_m=float(min_distance_m),
+            max_distance_m=float(max_distance_m),
+            patches_per_frame=patches_per_frame,
+            frame_stride=frame_stride,
+            ground=ground,
+            pose_stream=pose_stream,
+            window_s=float(window_s),
+            rate_hz=None if rate_hz is None else float(rate_hz),
+            cost=cost,
+            wheels=tuple(wheels),
+        )
+        self.save_hyperparameters(logger=False, ignore=["augment"])
+        self.recordings_dir = Path(recordings_dir)
+        self.simulate = dict(simulate or {})
+        self.augment = augment
+        self.data: dict[str, Any] | None = None
+        self.normalisation: dict[str, Any] | None = None
+        self.splits: dict[str, list[int]] = {}
+        self.masks: dict[str, torch.Tensor] = {}
+        self.datasets: dict[str, PatchDataset] = {}
+        self.recording_paths: list[Path] = []
+
+    # ------------------------------------------------------------------ building
+    def _speed_fit(self, paths: Sequence[Path]) -> SpeedFit | None:
+        choice = str(self.hparams.speed_normalisation)
+        if choice == "none":
+            self.normalisation = None
+            return None
+        if choice == "auto":
+            robots = {
+                str(read_json(p / "recording.json", f"recording '{p.name}'")["robot"]["name"])
+                for p in paths
+            }
+            if len(robots) != 1:
+                raise ValueError(
+                    f"data.speed_normalisation=auto: the recordings of {self.recordings_dir} "
+                    f"come from robots {sorted(robots)}; name one file or set 'none'"
+                )
+            choice = robots.pop()
+        norm = load_speed_normalisation(choice)
+        cost = self.settings.cost
+        if cost not in norm.fits:
+            raise ValueError(
+                f"data.speed_normalisation: {norm.path} has no fit for data.cost={cost!r} "
+                f"(it has {sorted(norm.fits)})"
+            )
+        if abs(norm.window_s - self.settings.window_s) > 1e-9:
+            log.warning(
+                "data.window_s=%s but %s was fitted on %s s windows", self.settings.window_s,
+                norm.path, norm.window_s,
+            )  # fmt: skip
+        fit = norm.fits[cost]
+        self.normalisation = {
+            "file": str(norm.path.name),
+            "robot": norm.robot,
+            "terrain_class": norm.terrain_class,
+            "cost": cost,
+            "a": fit.a,
+            "b": fit.b,
+            "reference_speed_m_s": fit.reference_speed_m_s,
+            "min_speed_m_s": fit.min_speed_m_s,
+        }
+        return fit
+
+    def prepare_data(self) -> None:
+        self._load()
+
+    def _load(self) -> dict[str, Any]:
+        if self.data is not None:
+            return self.data
+        sim = dict(self.simulate)
+        paths = ensure_recordings(
+            self.recordings_dir,
+            "sim",
+            sim,
+            self.hparams.generate,
+            self.hparams.default_recordings_dir,
+            float(sim["duration_s"]) if sim.get("duration_s") else None,
+        )
+        self.recording_paths = paths
+        fit = self._speed_fit(paths)
+        config = {"settings": self.settings.to_json(), "normalisation": self.normalisation}
+        fp = fingerprint(paths, _files_read, config, BUILD_VERSION)
+        cache = (
+            DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
+            if self.hparams.cache_dir
+            else None
+        )
+        data = cache.load(fp) if cache is not None else None
+        if data is None:
+            log.info("building patches of %d recordings in %s", len(paths), self.recordings_dir)
+            data = build_patch_dataset(paths, self.settings, fit)
+            if cache is not None:
+                cache.save(fp, data)
+        data["cache_key"] = fingerprint_key(fp)
+        self.data = data
+        return data
+
+    # ------------------------------------------------------------------ splitting
+    def setup(self, stage: str | None = None) -> None:
+        if self.datasets:
+            return
+        data = self._load()
+        n_rec = len(data["recordings"])
+        if self.hparams.test_all_recordings:
+            self.splits = {"train": [], "val": [], "test": list(range(n_rec))}
+        else:
+            self.splits = split_worlds(
+                data["worlds"],
+                self.hparams.val_worlds,
+                self.hparams.test_worlds,
+                int(self.hparams.split_seed),
+            )
+        self._make_datasets(list(data["class_names"]))
+        if not self.hparams.test_all_recordings and len(self.datasets["train"]) == 0:
+            raise ValueError(f"data.recordings_dir={self.recordings_dir}: no training patches")
+        log.info("patch data: %s", json.dumps(self.summary()))
+
+    def _make_datasets(self, classes: list[str]) -> None:
+        """Datasets of the splits, classes labelled by ``classes`` (-1: not among them).
+
+        The training split carries class labels only under ``target=class``: with the
+        default ``vibration`` target nothing but the self-supervised cost is learned, and the
+        classes of val/test (the simulator's truth, where there is one) serve evaluation.
+        """
+        data = self.data
+        names = list(data["class_names"])
+        remap = torch.tensor([classes.index(n) if n in classes else -1 for n in names] + [-1])
+        labels = remap[data["terrain_class"]]  # -1 indexes the trailing -1
+        self.classes_ = list(classes)
+        rec = data["recording"]
+        for name in SPLITS:
+            mask = torch.isin(rec, torch.as_tensor(self.splits[name], dtype=torch.int64))
+            self.masks[name] = mask
+            y = labels[mask]
+            if name == "train" and self.hparams.target != "class":
+                y = torch.full_like(y, -1)
+            self.datasets[name] = PatchDataset(
+                data["patches"][mask],
+                data["cost"][mask],
+                y,
+                self.augment if name == "train" else None,
+            )
+
+    def align_classes(self, classes: Sequence[str]) -> None:
+        """Label the patches by ``classes`` (a model's, in its output order)."""
+        if self.data is None or not self.datasets:
+            raise RuntimeError("align_classes: call setup() first")
+        if list(classes) != self.classes_:
+            self._make_datasets([str(c) for c in classes])
+
+    # ------------------------------------------------------------------ what tasks read
+    @property
+    def class_names(self) -> list[str]:
+        """The classes the datasets' labels index (the data's, or a model's)."""
+        return list(getattr(self, "classes_", None) or self._load()["class_names"])
+
+    def layout(self) -> dict[str, Any]:
+        """What a patch task learns from its data: classes, patch geometry, cost."""
+        data = self._load()
+        s = self.settings
+        return {
+            "classes": list(data["class_names"]),
+            "patch_px": int(s.patch_px),
+            "patch_m": float(s.patch_m),
+            "cost": s.cost,
+            "cost_unit": "m/s^2" if s.cost == "amplitude_distance" else "(m/s^2)^2",
+            "speed_normalisation": self.normalisation,
+        }
+
+    def train_costs(self) -> torch.Tensor:
+        """(N,) finite costs of the training split (the target's standardisation)."""
+        c = self.datasets["train"].cost
+        return c[torch.isfinite(c)]
+
+    def train_patches(self) -> torch.Tensor:
+        """(N, 3, S, S') uint8 patches of the training split (not augmented)."""
+        return self.datasets["train"].patches
+
+    def class_counts(self, split: str = "train") -> list[int]:
+        """Patches per class (in class order) of a split (unknown classes left out)."""
+        y = self.datasets[split].classes
+        if split == "train" and self.hparams.target != "class":
+            y = self.split_field("train", "terrain_class")
+        return torch.bincount(y[y >= 0], minlength=len(self.class_names)).tolist()
+
+    def split_field(self, split: str, key: str) -> torch.Tensor:
+        """A per-patch field of the built data for the patches of ``split``."""
+        if self.data is None or split not in self.masks:
+            raise RuntimeError(f"split_field({split!r}, {key!r}): call setup() first")
+        n = self.data["cost"].shape[0]
+        have = sorted(
+            k
+            for k, v in self.data.items()
+            if isinstance(v, torch.Tensor) and v.shape[:1] == (n,) and k != "patches"
+        )
+        if key not in have:
+            raise KeyError(f"patch data of {self.recordings_dir}: no field {key!r}; has {have}")
+        return self.data[key][self.masks[split]]
+
+    def split_recordings(self, split: str) -> list[str]:
+        return [self.data["recordings"][i] for i in self.splits.get(split, [])]
+
+    def summary(self) -> dict[str, Any]:
+        """Patches, recordings, worlds, classes and lighting per split; drops."""
+        out: dict[str, Any] = {}
+        if self.data is None:
+            return out
+        lights = self.data["lighting_names"]
+        for name, ds in self.datasets.items():
+            light = self.split_field(name, "lighting")
+            out[name] = {
+                "recordings": len(self.splits[name]),
+                "worlds": len({self.data["worlds"][i] for i in self.splits[name]}),
+                "patches": len(ds),
+                "patches_per_class": dict(zip(self.class_names, self.class_counts(name))),
+                "patches_per_lighting": {
+                    n: int((light == i).sum()) for i, n in enumerate(lights)
+                },
+            }
+        out["dropped_patches"] = dict(self.data["dropped"])
+        out["speed_normalisation"] = self.normalisation
+        return out
+
+    def predictor_meta(self) -> dict[str, Any]:
+        """Fields of meta.json that describe the training labels."""
+        s = self.settings
+        return {
+            "labels": {
+                "definition": f"vibration cost ({s.cost}) of the vertical acceleration in "
+                f"{s.window_s} s centred on the wheel crossing the patch, normalised for speed",
+                "patch_kind": s.patch_kind,
+                "ground": s.ground,
+                "pose_stream": s.pose_stream,
+                "target": self.hparams.target,
+            },
+            "recordings_dir": str(self.recordings_dir),
+        }
+
+    def example_inputs(self, split: str = "test", n: int = 4) -> torch.Tensor | None:
+        """Up to ``n`` patches of a split (for the exporter's parity check)."""
+        ds = self.datasets.get(split)
+        if ds is None or len(ds) < 1:
+            return None
+        return ds.patches[: min(n, len(ds))]
