@@ -9,12 +9,21 @@ check every entry (export parity, overfitting a tiny batch).
 from torch import nn
 
 from trav_nets.nets.heightmap_cnn import HeightmapCNN
+from trav_nets.nets.patch_cnn import PatchCNN, normalise_rgb
 from trav_nets.nets.proprio_cnn import HammingSpectrogram, ProprioSpectrogramCNN
 
 #: net name -> class (constructor arguments are primitives)
 NETS: dict[str, type[nn.Module]] = {
     "heightmap_cnn": HeightmapCNN,
+    "patch_cnn": PatchCNN,
     "proprio_cnn": ProprioSpectrogramCNN,
 }
 
-__all__ = ["NETS", "HammingSpectrogram", "HeightmapCNN", "ProprioSpectrogramCNN"]
+__all__ = [
+    "NETS",
+    "HammingSpectrogram",
+    "HeightmapCNN",
+    "PatchCNN",
+    "ProprioSpectrogramCNN",
+    "normalise_rgb",
+]

@@ -1,0 +1,164 @@
+"""Fully convolutional terrain patch CNN: class logits and vibration cost from RGB.
+
+It replaces the hand-made visual features of seeds 000 and 001 (colour/texture features
+of rectified ground patches fed to a classifier of contact-derived terrain classes, or to
+a regressor of the vibration they cause) by one small network with two heads:
+
+* a **terrain-class head**: K logits (the classes the proprioceptive labels name), and
+* a **vibration-cost head**: one number, the normalised vibration cost (the task
+  normalises its targets to zero mean and unit variance; the predictor undoes it).
+
+Input and normalisation. The net takes ``(N, 3, H, W)`` float32 RGB already normalised as
+``(rgb / 255 - input_mean) / input_std`` per channel (:func:`normalise_rgb`; by default
+the ImageNet mean and standard deviation, :data:`RGB_MEAN` and :data:`RGB_STD`). The data
+module (patches) and the exported predictor (whole uint8 frames) both call
+:func:`normalise_rgb`, so the two see the same numbers.
+
+Fully convolutional. Every layer is a padded ("same") convolution, three of them with
+stride 2, so an ``(N, 3, H, W)`` input gives dense maps of ``ceil(H / 8) x ceil(W / 8)``
+cells (:data:`STRIDE` = 8): output cell ``(u, v)`` is centred on input pixel
+``(8 u, 8 v)``. Its receptive field is 71 x 71 px (:data:`RECEPTIVE_FIELD_PX`), a little
+more than the 64 x 64 px (0.3 m) rectified ground patches it is trained on. Training
+averages the dense maps over each patch (:meth:`PatchCNN.patch_outputs`, 8 x 8 cells for
+a 64 px patch); the predictor applies the same weights to a whole frame in one pass
+(about 0.19 GMAC for 320 x 240 at the default width).
+
+Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
+
+    3 -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 | 2w -> 2w |
+    2w -> 2w dilation 2 | dropout | two 1x1 heads: 2w -> K logits, 2w -> 1 cost
+
+Batch norm rather than group norm: the task trains on batches of hundreds of patches, so
+the batch statistics are good; in eval mode batch norm is a per-channel affine map that
+the predictor folds into the preceding convolution (no cost at run time, scripts and
+exports everywhere), while group norm would stay a per-frame reduction at inference and
+would make a cell's output depend on the whole frame it sits in (unlike training
+patches).
+
+Padding. Zero padding of the normalised input is the mean colour. A training patch's
+cells all see some padding (the receptive field is wider than the patch), while the
+cells inside a frame see their real neighbours; the photometric/scale augmentation
+(:mod:`trav_nets.data_modules.augment`) and the spatial mean keep that difference small,
+but a patch cut from a frame is not scored exactly like the same patch alone.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+from torch import nn
+
+#: output cells per input pixel, both axes: the maps have ceil(H / STRIDE) x ceil(W / STRIDE) cells
+STRIDE = 8
+#: side of the square input region one output cell depends on, pixels
+RECEPTIVE_FIELD_PX = 71
+#: per-channel mean and standard deviation of RGB in [0, 1] (ImageNet's): default normalisation
+RGB_MEAN = (0.485, 0.456, 0.406)
+RGB_STD = (0.229, 0.224, 0.225)
+
+
+def normalise_rgb(
+    rgb: torch.Tensor,
+    mean: tuple[float, float, float] = RGB_MEAN,
+    std: tuple[float, float, float] = RGB_STD,
+) -> torch.Tensor:
+    """The net's input from RGB images.
+
+    Args:
+        rgb: (N, 3, H, W) or (3, H, W) RGB; uint8 in [0, 255], or floating point in [0, 1].
+        mean, std: per-channel mean and standard deviation of RGB in [0, 1].
+
+    Returns:
+        Same shape, float32: ``(rgb / 255 - mean) / std`` (uint8) or ``(rgb - mean) / std``.
+    """
+    if rgb.dim() not in (3, 4) or rgb.shape[-3] != 3:
+        raise ValueError(
+            f"normalise_rgb: rgb must be (N, 3, H, W) or (3, H, W), got shape {tuple(rgb.shape)}"
+        )
+    x = rgb.to(torch.float32)
+    if not rgb.is_floating_point():
+        x = x / 255.0
+    m = torch.tensor(mean, dtype=torch.float32, device=x.device).reshape(3, 1, 1)
+    s = torch.tensor(std, dtype=torch.float32, device=x.device).reshape(3, 1, 1)
+    return (x - m) / s
+
+
+def _conv(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Conv2d(
+            c_in,
+            c_out,
+            kernel_size=3,
+            stride=stride,
+            padding=dilation,
+            dilation=dilation,
+            bias=False,
+        ),
+        nn.BatchNorm2d(c_out),
+        nn.ReLU(inplace=True),
+    )
+
+
+class PatchCNN(nn.Module):
+    """Normalised RGB ``(N, 3, H, W)`` -> dense ``(logits, cost)`` maps (module docstring).
+
+    Args:
+        num_classes: K >= 2 terrain classes (both heads always exist; a regression-only
+            task can ignore the logits).
+        width: channels of the middle stage (the first has ``width // 2``, the last
+            ``2 * width``); compute grows as ``width ** 2``.
+        dropout: channel dropout before the heads (training only).
+    """
+
+    family: ClassVar[str] = "terrain_image"
+    stride: ClassVar[int] = STRIDE
+    receptive_field_px: ClassVar[int] = RECEPTIVE_FIELD_PX
+
+    def __init__(self, num_classes: int, width: int = 32, dropout: float = 0.1) -> None:
+        super().__init__()
+        self.num_classes = int(num_classes)
+        self.width = int(width)
+        if self.num_classes < 2:
+            raise ValueError(f"PatchCNN: num_classes must be >= 2, got {num_classes}")
+        if self.width < 2 or self.width % 2:
+            raise ValueError(f"PatchCNN: width must be an even number >= 2, got {width}")
+        w = self.width
+        self.trunk = nn.Sequential(
+            _conv(3, w // 2, stride=2),
+            _conv(w // 2, w, stride=2),
+            _conv(w, w),
+            _conv(w, 2 * w, stride=2),
+            _conv(2 * w, 2 * w),
+            _conv(2 * w, 2 * w, dilation=2),
+        )
+        self.dropout = nn.Dropout2d(float(dropout))
+        self.class_head = nn.Conv2d(2 * w, self.num_classes, kernel_size=1)
+        self.cost_head = nn.Conv2d(2 * w, 1, kernel_size=1)
+
+    @staticmethod
+    def output_size(height: int, width: int) -> tuple[int, int]:
+        """Cells ``(ceil(H / 8), ceil(W / 8))`` of the maps of an (N, 3, H, W) input."""
+        return -(-int(height) // STRIDE), -(-int(width) // STRIDE)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Dense maps of normalised RGB ``x``: (N, 3, H, W) float32 (:func:`normalise_rgb`).
+
+        Returns:
+            logits: (N, K, ceil(H / 8), ceil(W / 8)) class logits.
+            cost: (N, 1, ceil(H / 8), ceil(W / 8)) normalised vibration cost.
+        """
+        h = self.dropout(self.trunk(x))
+        return self.class_head(h), self.cost_head(h)
+
+    def patch_outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One output per patch: the spatial mean of the dense maps.
+
+        Args:
+            x: (N, 3, S, S) normalised RGB patches (S = 64 in training).
+
+        Returns:
+            logits: (N, K); cost: (N,) normalised vibration cost.
+        """
+        logits, cost = self(x)
+        return logits.mean(dim=(2, 3)), cost.mean(dim=(1, 2, 3))

@@ -1,0 +1,143 @@
+"""The fully convolutional terrain patch CNN: shapes, stride, receptive field, training, export."""
+
+import numpy as np
+import pytest
+import torch
+
+from trav_nets.export import quiet_jit, script_quietly
+from trav_nets.nets import NETS, PatchCNN, normalise_rgb
+from trav_nets.nets.patch_cnn import RECEPTIVE_FIELD_PX, RGB_MEAN, RGB_STD, STRIDE
+
+
+def trained_bn_net(k: int = 4, seed: int = 0) -> PatchCNN:
+    """An eval-mode net whose batch-norm statistics are not the identity."""
+    torch.manual_seed(seed)
+    net = PatchCNN(k, width=16)
+    net.train()
+    with torch.no_grad():
+        net(torch.randn(8, 3, 64, 64) * 2 + 0.5)
+    return net.eval()
+
+
+def test_registered_as_patch_cnn():
+    assert NETS["patch_cnn"] is PatchCNN
+    assert PatchCNN.family == "terrain_image"
+
+
+@pytest.mark.parametrize("hw", [(64, 64), (240, 320), (97, 131), (65, 72), (8, 17)])
+def test_dense_maps_have_ceil_of_input_over_stride_cells(hw):
+    h, w = hw
+    net = PatchCNN(5, width=8).eval()
+    with torch.no_grad():
+        logits, cost = net(torch.randn(2, 3, h, w))
+    cells = (int(np.ceil(h / 8)), int(np.ceil(w / 8)))
+    assert STRIDE == 8
+    assert logits.shape == (2, 5, *cells)
+    assert cost.shape == (2, 1, *cells)
+    assert net.output_size(h, w) == cells
+
+
+def _positive_net() -> PatchCNN:
+    """Positive weights, identity batch norm: every ReLU is active on positive inputs, so an
+    output's gradient is non-zero over exactly its receptive field."""
+    net = PatchCNN(2, width=8).eval()
+    with torch.no_grad():
+        for p in net.parameters():
+            p.fill_(0.05)
+    return net
+
+
+def test_cell_is_centred_on_pixel_8u_and_sees_71_px():
+    net = _positive_net()
+    x = torch.rand(1, 3, 160, 176, requires_grad=True)
+    u, v = 9, 11
+    logits, _ = net(x)
+    logits[0, 0, u, v].backward()
+    rows = np.flatnonzero(x.grad[0].abs().sum((0, 2)).numpy())
+    cols = np.flatnonzero(x.grad[0].abs().sum((0, 1)).numpy())
+    half = (RECEPTIVE_FIELD_PX - 1) // 2
+    assert (rows[0], rows[-1]) == (8 * u - half, 8 * u + half)
+    assert (cols[0], cols[-1]) == (8 * v - half, 8 * v + half)
+    assert RECEPTIVE_FIELD_PX == 71 >= 64
+
+
+def test_patch_outputs_are_the_spatial_mean_of_the_dense_maps():
+    net = trained_bn_net()
+    x = torch.randn(3, 3, 64, 64)
+    with torch.no_grad():
+        logits, cost = net(x)
+        patch_logits, patch_cost = net.patch_outputs(x)
+    assert patch_logits.shape == (3, 4) and patch_cost.shape == (3,)
+    ref_logits = logits.numpy().reshape(3, 4, -1).mean(-1)
+    ref_cost = cost.numpy().reshape(3, -1).mean(-1)
+    np.testing.assert_allclose(patch_logits.numpy(), ref_logits, atol=1e-6)
+    np.testing.assert_allclose(patch_cost.numpy(), ref_cost, atol=1e-6)
+
+
+def test_normalise_rgb_matches_numpy():
+    rgb = torch.randint(0, 256, (2, 3, 5, 7), dtype=torch.uint8)
+    ref = (rgb.numpy() / 255.0 - np.array(RGB_MEAN)[:, None, None]) / np.array(RGB_STD)[
+        :, None, None
+    ]
+    np.testing.assert_allclose(normalise_rgb(rgb).numpy(), ref, atol=1e-5)
+    np.testing.assert_allclose(normalise_rgb(rgb.float() / 255).numpy(), ref, atol=1e-5)
+    assert normalise_rgb(rgb[0]).shape == (3, 5, 7)
+    with pytest.raises(ValueError, match="rgb must be"):
+        normalise_rgb(torch.zeros(1, 4, 5, 5))
+
+
+def test_constructor_rejects_bad_sizes():
+    with pytest.raises(ValueError, match="num_classes"):
+        PatchCNN(1)
+    with pytest.raises(ValueError, match="width"):
+        PatchCNN(3, width=7)
+
+
+def test_overfits_one_small_batch():
+    torch.manual_seed(0)
+    net = PatchCNN(3, width=16, dropout=0.0)
+    x = torch.randn(12, 3, 64, 64)
+    y = torch.arange(12) % 3
+    c = torch.randn(12)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+
+    def loss_of() -> torch.Tensor:
+        logits, cost = net.patch_outputs(x)
+        ce = torch.nn.functional.cross_entropy(logits, y)
+        return ce + torch.nn.functional.mse_loss(cost, c)
+
+    net.eval()
+    with torch.no_grad():
+        before = float(loss_of())
+    net.train()
+    for _ in range(60):
+        opt.zero_grad()
+        loss_of().backward()
+        opt.step()
+    net.eval()
+    with torch.no_grad():
+        after = float(loss_of())
+        logits, _ = net.patch_outputs(x)
+    assert after < before / 10, (before, after)
+    assert (logits.argmax(1) == y).all()
+
+
+def test_torchscript_and_export_match_eager_at_several_sizes():
+    net = trained_bn_net()
+    scripted = script_quietly(net)
+    h = torch.export.Dim("h", min=64, max=4096)
+    w = torch.export.Dim("w", min=64, max=4096)
+    n = torch.export.Dim("n", min=1, max=1024)
+    with torch.no_grad():
+        ep = torch.export.export(
+            net, (torch.randn(2, 3, 96, 128),), dynamic_shapes=({0: n, 2: h, 3: w},)
+        )
+    exported = ep.module()
+    for shape in [(1, 3, 64, 64), (3, 3, 97, 131), (2, 3, 240, 320)]:
+        x = torch.randn(shape)
+        with torch.no_grad(), quiet_jit():
+            ref = net(x)
+            for got in (scripted(x), exported(x)):
+                for a, b in zip(got, ref):
+                    assert a.shape == b.shape
+                    assert (a - b).abs().max() <= 1e-5
