@@ -1,0 +1,153 @@
+"""Photometric and scale augmentation of RGB patches (trav_nets.data_modules.augment)."""
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from torchvision.transforms.v2 import functional as TF
+
+from trav_nets.data_modules.augment import (
+    RandomCastShadow,
+    RandomZoom,
+    photometric_augmentation,
+    zoom,
+)
+
+
+def patches(n: int = 2, h: int = 40, w: int = 56, seed: int = 0) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return torch.randint(0, 256, (n, 3, h, w), dtype=torch.uint8, generator=g)
+
+
+def off(**kwargs):
+    """Everything off except ``kwargs``."""
+    args = dict(brightness=0, contrast=0, saturation=0, hue=0, shadow_p=0, scale=None)
+    args["shadow_strength"] = (0.0, 0.0)
+    return photometric_augmentation(**{**args, **kwargs})
+
+
+@pytest.mark.parametrize("layout", ["chw_uint8", "nchw_uint8", "chw_float", "nchw_float"])
+def test_all_strengths_zero_is_the_identity(layout):
+    x = patches(3)
+    x = x if layout.endswith("uint8") else x.float() / 255
+    x = x[0] if layout.startswith("chw") else x
+    t = off(shadow_p=1.0)  # a shadow of strength 0 changes nothing either
+    for seed in range(3):
+        torch.manual_seed(seed)
+        y = t(x)
+        assert y.dtype == x.dtype and torch.equal(y, x)
+
+
+def _numpy_mask(h, w, angle, point, edge):
+    y, x = np.mgrid[0:h, 0:w].astype(np.float64)
+    d = (x - point[0]) * np.cos(angle) + (y - point[1]) * np.sin(angle)
+    return np.clip(0.5 + d / max(edge, 1e-6), 0, 1)
+
+
+def test_shadow_darkens_the_analytic_half_plane_by_a_factor_in_range():
+    torch.manual_seed(0)
+    lo, hi = 0.3, 0.6
+    shadow = RandomCastShadow(p=1.0, strength=(lo, hi))
+    x = 0.2 + 0.8 * torch.rand(6, 3, 48, 64)
+    params = shadow.make_params([x])
+    y = shadow.transform(x, params)
+    strengths = []
+    for i, s in enumerate(params["shadows"]):
+        assert lo <= s["strength"] <= hi
+        strengths.append(s["strength"])
+        mask = _numpy_mask(48, 64, s["angle_rad"], s["point_xy"], s["edge_px"])
+        ref = x[i].numpy() * (1 - s["strength"] * mask)
+        np.testing.assert_allclose(y[i].numpy(), ref, atol=1e-6)
+    assert len(set(strengths)) == 6, "each image draws its own shadow"
+
+
+def test_shadow_with_hard_edge_leaves_part_of_the_image_unchanged():
+    lo, hi = 0.4, 0.5
+    shadow = RandomCastShadow(p=1.0, strength=(lo, hi), edge_fraction=0.0)
+    x = torch.full((3, 40, 40), 200, dtype=torch.uint8)
+    for seed in range(10):
+        torch.manual_seed(seed)
+        ratio = shadow(x).float() / 200.0
+        lit = ratio == 1.0
+        dark = ratio < 1.0
+        assert lit.any() and dark.any()
+        # fully shadowed pixels: 200 (1 - s) rounded, s in [lo, hi]
+        assert 1 - hi - 0.5 / 200 <= float(ratio.min()) <= 1 - lo + 0.5 / 200
+
+
+def test_shadow_probability_zero_changes_nothing():
+    torch.manual_seed(0)
+    x = patches(4)
+    assert torch.equal(RandomCastShadow(p=0.0, strength=(0.5, 0.9))(x), x)
+
+
+def test_brightness_matches_torchvision_adjust_brightness():
+    t = off(brightness=0.5)
+    x = 0.6 * torch.rand(3, 32, 32) + 0.01  # no clipping at 1.5 x
+    u8 = patches(1)[0]
+    factors = []
+    for seed in range(5):
+        torch.manual_seed(seed)
+        y = t(x)
+        f = float(np.median((y / x).numpy()))
+        factors.append(f)
+        assert 0.5 <= f <= 1.5
+        np.testing.assert_allclose(y.numpy(), np.clip(x.numpy() * f, 0, 1), atol=1e-5)
+        np.testing.assert_allclose(y.numpy(), TF.adjust_brightness(x, f).numpy(), atol=1e-5)
+        jitter = t.transforms[0]
+        params = jitter.make_params([u8])
+        got = jitter.transform(u8, params)
+        assert torch.equal(got, TF.adjust_brightness(u8, params["brightness_factor"]))
+    assert max(factors) - min(factors) > 0.05
+
+
+def test_deterministic_under_manual_seed():
+    t = photometric_augmentation()
+    x = patches(1)[0]
+    torch.manual_seed(7)
+    a = [t(x) for _ in range(3)]
+    torch.manual_seed(7)
+    b = [t(x) for _ in range(3)]
+    assert all(torch.equal(p, q) for p, q in zip(a, b))
+    assert not torch.equal(a[0], a[1])
+    assert a[0].shape == x.shape and a[0].dtype == torch.uint8
+
+
+def test_zoom_in_matches_opencv_resize_and_centre_crop():
+    x = patches(1, 40, 40, seed=3)[0]
+    y = zoom(x, 1.5)
+    big = cv2.resize(x.permute(1, 2, 0).numpy(), (60, 60), interpolation=cv2.INTER_LINEAR)
+    ref = big[10:50, 10:50].transpose(2, 0, 1).astype(int)
+    assert y.shape == x.shape
+    assert np.abs(y.numpy().astype(int) - ref).max() <= 1
+
+
+def test_zoom_out_pads_by_reflection_not_black():
+    x = torch.full((3, 64, 64), 120, dtype=torch.uint8)
+    y = zoom(x, 0.7)
+    assert y.shape == x.shape and torch.equal(y, x)
+    ramp = torch.arange(64, dtype=torch.float32).expand(3, 64, 64).contiguous()
+    z = zoom(ramp, 0.75)  # columns shrink towards the centre
+    centre = z[0, 32].numpy()
+    np.testing.assert_allclose(centre[24:40], (np.arange(24, 40) - 31.5) / 0.75 + 31.5, atol=0.6)
+
+
+def test_random_zoom_draws_per_image():
+    torch.manual_seed(0)
+    ramp = torch.arange(64, dtype=torch.float32).expand(4, 3, 64, 64).contiguous()
+    out = RandomZoom((0.7, 1.4))(ramp)
+    slopes = (out[:, 0, 32, 40] - out[:, 0, 32, 24]) / 16
+    assert out.shape == ramp.shape and len(set(np.round(slopes.numpy(), 4))) == 4
+
+
+def test_bad_arguments_name_themselves():
+    with pytest.raises(ValueError, match="strength"):
+        RandomCastShadow(strength=(0.5, 0.2))
+    with pytest.raises(ValueError, match="scale"):
+        RandomZoom((0.1, 1.0))
+    with pytest.raises(ValueError, match="hue"):
+        photometric_augmentation(hue=0.7)
+    with pytest.raises(ValueError, match="brightness"):
+        photometric_augmentation(brightness=-1)
+    with pytest.raises(ValueError, match="RGB images"):
+        RandomCastShadow(p=1.0)(torch.zeros(1, 4, 8, 8))
