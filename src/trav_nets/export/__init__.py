@@ -1,7 +1,8 @@
 """Predictors (the modules that leave a training run) and the exporter that checks them.
 
 One module per model family holds its predictor (``heightmap``: heightmap patches;
-``proprio``: proprioceptive windows -> terrain-class probabilities);
+``proprio``: proprioceptive windows -> terrain-class probabilities; ``terrain_image``: RGB
+frames -> per-pixel terrain-class probabilities and vibration cost);
 :data:`PREDICTORS` maps each meta.json ``kind`` to its class, so that loading a file can
 say what it holds. :mod:`trav_nets.export.exporter` writes any of them as TorchScript and
 ``torch.export`` programs with parity checks.
@@ -21,6 +22,7 @@ from trav_nets.export.exporter import (
 )
 from trav_nets.export.heightmap import HeightmapPatchPredictor, example_patches
 from trav_nets.export.proprio import ProprioWindowPredictor, example_windows
+from trav_nets.export.terrain_image import TerrainImagePredictor, example_frames, fold_batch_norm
 
 __all__ = [
     "META_FORMAT_VERSION",
@@ -29,9 +31,12 @@ __all__ = [
     "HeightmapPatchPredictor",
     "PredictorFormatError",
     "ProprioWindowPredictor",
+    "TerrainImagePredictor",
+    "example_frames",
     "example_patches",
     "example_windows",
     "export_predictor",
+    "fold_batch_norm",
     "load_predictor",
     "predictor_meta",
     "quiet_jit",

@@ -3,7 +3,11 @@
 The exporter works on any predictor of :data:`trav_nets.export.PREDICTORS`: it asks the
 predictor for its example inputs and for the inputs of each scripted method to compare
 (``example_inputs()``, ``parity_inputs(examples)``), and for the names of its input and
-output (ONNX). Both artifacts carry ``meta.json`` (``torch.jit.load(path, _extra_files={"meta.json": ""})``
+output (ONNX). Optional attributes widen this for a predictor that needs it: ``input_dtype``
+(the dtype examples are cast to; float32 otherwise), ``dynamic_shapes()`` (the
+``torch.export`` dimensions of the input; a dynamic batch otherwise), ``output_names`` and
+``onnx_dynamic_axes()`` (a predictor returning a tuple of tensors). Outputs may be tuples
+of tensors; parity is the largest difference over all of them. Both artifacts carry ``meta.json`` (``torch.jit.load(path, _extra_files={"meta.json": ""})``
 and ``torch.export.load(path, extra_files={"meta.json": ""})``). After writing, each file
 is loaded back and compared with the eager predictor on example inputs; the largest
 absolute difference is reported and an export whose difference exceeds ``tolerance``
@@ -33,6 +37,7 @@ from torch import nn
 from trav_nets import __version__
 from trav_nets.export.heightmap import HeightmapPatchPredictor
 from trav_nets.export.proprio import ProprioWindowPredictor
+from trav_nets.export.terrain_image import TerrainImagePredictor
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +45,7 @@ log = logging.getLogger(__name__)
 PREDICTORS: dict[str, type[nn.Module]] = {
     HeightmapPatchPredictor.kind: HeightmapPatchPredictor,
     ProprioWindowPredictor.kind: ProprioWindowPredictor,
+    TerrainImagePredictor.kind: TerrainImagePredictor,
 }
 
 #: version of the meta.json layout (the fields common to every kind)
@@ -134,8 +140,22 @@ def load_predictor(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
     return module, meta
 
 
-def _max_abs(a: torch.Tensor, b: torch.Tensor) -> float:
+def _max_abs(a: Any, b: Any) -> float:
+    """Largest absolute difference of two outputs: tensors or tuples/lists of tensors."""
+    if isinstance(a, (tuple, list)):
+        if not isinstance(b, (tuple, list)) or len(a) != len(b):
+            return float("inf")
+        return max((_max_abs(x, y) for x, y in zip(a, b)), default=0.0)
+    if a.shape != b.shape:
+        return float("inf")
     return float((a.double() - b.double()).abs().max()) if a.numel() else 0.0
+
+
+def _dynamic_shapes(predictor: nn.Module) -> dict[int, Any]:
+    """torch.export dimensions of the input: the predictor's own, or a dynamic batch."""
+    if hasattr(predictor, "dynamic_shapes"):
+        return predictor.dynamic_shapes()
+    return {0: torch.export.Dim("batch", min=1, max=1 << 20)}
 
 
 def _holds_torchscript(predictor: nn.Module) -> bool:
@@ -155,11 +175,11 @@ def _write_ts(
         return max(_max_abs(getattr(loaded, m)(x), refs[m]) for m, x in checks.items())
 
 
-def _write_pt2(predictor: nn.Module, path: Path, x: torch.Tensor, ref: torch.Tensor) -> float:
-    """torch.export ``forward`` with a dynamic batch dimension; its largest difference."""
-    batch = torch.export.Dim("batch", min=1, max=1 << 20)
+def _write_pt2(predictor: nn.Module, path: Path, x: torch.Tensor, ref: Any) -> float:
+    """torch.export ``forward`` with dynamic dimensions (at least the batch); its largest
+    difference."""
     with torch.no_grad():
-        ep = torch.export.export(predictor, (x,), dynamic_shapes=({0: batch},))
+        ep = torch.export.export(predictor, (x,), dynamic_shapes=(_dynamic_shapes(predictor),))
     torch.export.save(ep, str(path), extra_files={"meta.json": predictor.meta_json})
     loaded = torch.export.load(str(path)).module()
     with torch.no_grad():
@@ -167,13 +187,18 @@ def _write_pt2(predictor: nn.Module, path: Path, x: torch.Tensor, ref: torch.Ten
 
 
 def _write_onnx(predictor: nn.Module, path: Path, x: torch.Tensor) -> None:
+    outputs = list(getattr(predictor, "output_names", [predictor.output_name]))
+    if hasattr(predictor, "onnx_dynamic_axes"):
+        axes = predictor.onnx_dynamic_axes()
+    else:
+        axes = {predictor.input_name: {0: "N"}}
     torch.onnx.export(
         predictor,
         (x,),
         str(path),
         input_names=[predictor.input_name],
-        output_names=[predictor.output_name],
-        dynamic_axes={predictor.input_name: {0: "N"}},
+        output_names=outputs,
+        dynamic_axes=axes,
     )
 
 
@@ -223,7 +248,8 @@ def export_predictor(
     Args:
         predictor: an eager predictor of :data:`PREDICTORS` (its ``meta_json`` is stored).
         out_dir: folder for ``<name>.ts`` / ``<name>.pt2``.
-        examples: a batch of inputs for the parity check (N >= 2); default: the
+        examples: a batch of inputs for the parity check (N >= 2), cast to the
+            predictor's ``input_dtype`` (float32 unless it says otherwise); default: the
             predictor's ``example_inputs()``.
         formats: any of "ts", "pt2", "onnx".
         tolerance: largest allowed absolute difference of outputs.
@@ -234,7 +260,8 @@ def export_predictor(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     predictor = predictor.eval().cpu()
-    x = predictor.example_inputs() if examples is None else examples.detach().float().cpu()
+    dtype = getattr(predictor, "input_dtype", torch.float32)
+    x = predictor.example_inputs() if examples is None else examples.detach().to(dtype).cpu()
     # Each file is written under a temporary name, loaded back and checked; only predictors
     # within tolerance are renamed into place, so a failed export never leaves a wrong file.
     report = _write_formats(predictor, out_dir, name, x, tuple(formats))

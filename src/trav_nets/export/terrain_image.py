@@ -1,0 +1,295 @@
+"""The dense terrain-image predictor: class probabilities and vibration cost per pixel.
+
+Contract (docs/predictors.md, ``kind: "terrain_image"``)::
+
+    frames:  (N, 3, H, W) uint8 RGB camera frames (or rectified top-down images),
+             channel-first, any H, W >= 64. Pixels above the horizon may hold any value
+             (their outputs mean nothing).
+    returns: (probs, cost)
+             probs: (N, K, H, W) float32 class probabilities, summing to 1 over K at every
+                    pixel, classes in the order of meta.json ``classes``.
+             cost:  (N, 1, H, W) float32 predicted vibration cost per pixel, in meta.json
+                    ``cost_unit`` (the training targets' units, de-normalised with the
+                    training mean and standard deviation).
+
+The net (:class:`trav_nets.nets.PatchCNN`) was trained on rectified top-down ground
+patches of ``patch_size_px`` pixels covering ``patch_size_m`` metres (meta.json); applied
+to a raw perspective frame it sees the ground at other scales, which the training-time
+zoom augmentation only partly covers. Inside: uint8 -> float in [0, 1], the net's
+per-channel normalisation (``input_mean``, ``input_std``), the fully convolutional net
+(batch norm folded into the convolutions) giving maps at stride 8, then bilinear
+upsampling of the logits to the input resolution, aligned so that map cell ``(u, v)``
+lands on its centre pixel ``(8 u, 8 v)`` (edge-replicated beyond the last cell), and a
+softmax over classes (upsampling the logits and then taking the softmax keeps every
+pixel's probabilities summing to 1).
+
+The same module is scripted (``.ts``) and exported (``.pt2``, with dynamic batch, height
+and width, height and width >= 64). It checks its input and fails with a message naming
+``frames`` and what was expected: rank other than 4, channels other than 3, dtype other
+than uint8, height or width below 64.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE
+
+KIND = "terrain_image"
+
+#: smallest frame side the predictor accepts, pixels (one training patch)
+MIN_SIDE_PX = 64
+
+
+def fold_batch_norm(net: nn.Module) -> nn.Module:
+    """An eval-mode copy of ``net`` with every ``Conv2d`` followed by a ``BatchNorm2d`` (inside
+    an ``nn.Sequential``) replaced by one convolution with the norm's affine map folded in;
+    the same outputs up to float rounding."""
+    net = copy.deepcopy(net).eval()
+    for module in net.modules():
+        if not isinstance(module, nn.Sequential):
+            continue
+        names = list(module._modules)
+        for a, b in zip(names, names[1:]):
+            conv, norm = module._modules[a], module._modules[b]
+            if isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d):
+                module._modules[a] = fuse_conv_bn_eval(conv, norm)
+                module._modules[b] = nn.Identity()
+    return net
+
+
+def example_frames(n: int = 4, height: int = 96, width: int = 128, seed: int = 0) -> torch.Tensor:
+    """(n, 3, H, W) uint8 synthetic frames (for parity checks): a sky band over ground made
+    of a few terrain regions of different colours and textures, with sensor noise."""
+    g = torch.Generator().manual_seed(seed)
+    y = torch.arange(height, dtype=torch.float32)[:, None] / height
+    x = torch.arange(width, dtype=torch.float32)[None, :] / width
+    frames = torch.empty(n, 3, height, width)
+    for i in range(n):
+        colours = 40 + 180 * torch.rand(3, 3, generator=g)  # three regions, RGB
+        split = 0.3 + 0.4 * torch.rand(2, generator=g)
+        region = (x > split[0]).long() + ((y > split[1]) & (x > split[0])).long()
+        texture = 25 * torch.rand(height, width, generator=g) ** 2
+        ground = colours[:, region] + texture
+        sky = torch.tensor([150.0, 190.0, 235.0])[:, None, None] * (1 - 0.3 * y)
+        horizon = 0.15 + 0.2 * float(torch.rand(1, generator=g))
+        frames[i] = torch.where(y < horizon, sky, ground)
+    frames += 6 * torch.randn(frames.shape, generator=g)
+    return frames.round().clamp(0, 255).to(torch.uint8)
+
+
+class TerrainImagePredictor(nn.Module):
+    """Input checks + normalisation + the net + upsampling; the contract is the module
+    docstring.
+
+    Args:
+        net: a :class:`trav_nets.nets.PatchCNN` (or any net with ``num_classes`` whose
+            forward gives ``(logits (N, K, h, w), cost (N, 1, h, w))`` at stride 8 with
+            cell ``(u, v)`` centred on pixel ``(8 u, 8 v)``); copied, in eval mode, batch
+            norm folded.
+        classes: K class names, in output order.
+        cost_mean, cost_std: the training targets' mean and standard deviation (cost_unit);
+            the cost head's output ``c`` becomes ``cost_mean + cost_std * c``.
+        cost_unit: unit of the vibration cost (e.g. "m/s^2").
+        speed_normalisation: how the cost was normalised by driving speed (a JSON-able
+            dict stored in meta.json), or None.
+        patch_size_px, patch_size_m: side of the training patches, pixels and metres.
+        input_mean, input_std: per-channel RGB normalisation the net was trained with.
+        meta_json: the meta.json text stored in the artifact.
+    """
+
+    kind = KIND
+    family = "terrain_image"
+    input_name = "frames"
+    output_name = "probs"
+    output_names = ("probs", "cost")
+    input_dtype = torch.uint8
+
+    def __init__(
+        self,
+        net: nn.Module,
+        classes: Sequence[str],
+        cost_mean: float,
+        cost_std: float,
+        cost_unit: str,
+        speed_normalisation: dict[str, Any] | None,
+        patch_size_px: int,
+        patch_size_m: float,
+        input_mean: Sequence[float] = RGB_MEAN,
+        input_std: Sequence[float] = RGB_STD,
+        meta_json: str = "{}",
+    ) -> None:
+        super().__init__()
+        self.classes = [str(c) for c in classes]
+        k = int(getattr(net, "num_classes", len(self.classes)))
+        if len(self.classes) != k:
+            raise ValueError(
+                f"TerrainImagePredictor: classes names {len(self.classes)} classes "
+                f"{self.classes} but the net has {k} outputs"
+            )
+        if not float(cost_std) > 0:
+            raise ValueError(f"TerrainImagePredictor: cost_std must be > 0, got {cost_std}")
+        if len(input_mean) != 3 or len(input_std) != 3 or min(input_std) <= 0:
+            raise ValueError(
+                "TerrainImagePredictor: input_mean and input_std must hold 3 values (RGB), "
+                f"input_std > 0; got {list(input_mean)}, {list(input_std)}"
+            )
+        if speed_normalisation is not None and not isinstance(speed_normalisation, dict):
+            raise ValueError(
+                "TerrainImagePredictor: speed_normalisation must be a dict or None, got "
+                f"{type(speed_normalisation).__name__}"
+            )
+        json.dumps(speed_normalisation)  # fails now, not at export, if not JSON-able
+        self.net = fold_batch_norm(net)
+        self.num_classes = k
+        self.cost_mean = float(cost_mean)
+        self.cost_std = float(cost_std)
+        self.cost_unit = str(cost_unit)
+        self.speed_normalisation = (
+            None if speed_normalisation is None else dict(speed_normalisation)
+        )
+        self.patch_size_px = int(patch_size_px)
+        self.patch_size_m = float(patch_size_m)
+        self.stride = int(getattr(net, "stride", STRIDE))
+        self.min_side_px = int(MIN_SIDE_PX)
+        self.input_mean = [float(v) for v in input_mean]
+        self.input_std = [float(v) for v in input_std]
+        # x / 255 then (x - mean) / std, as one multiply-add: x * scale + shift
+        std = torch.tensor(self.input_std, dtype=torch.float32)
+        mean = torch.tensor(self.input_mean, dtype=torch.float32)
+        self.register_buffer("scale", (1.0 / (255.0 * std)).reshape(1, 3, 1, 1))
+        self.register_buffer("shift", (-mean / std).reshape(1, 3, 1, 1))
+        self.meta_json = str(meta_json)
+        # a deployed predictor is inference only: outputs carry no autograd graph
+        self.requires_grad_(False)
+
+    def _check(self, frames: torch.Tensor) -> None:
+        if frames.dim() != 4:
+            raise ValueError(
+                "frames: expected a rank-4 tensor (N, 3, H, W) of uint8 RGB, got rank "
+                + str(frames.dim())
+            )
+        if frames.shape[1] != 3:
+            raise ValueError(
+                "frames: expected 3 channels (RGB, channel-first (N, 3, H, W)), got "
+                + str(frames.shape[1])
+                + " channels"
+            )
+        if frames.dtype != torch.uint8:
+            # TorchScript prints a dtype as its enum number; say how to fix it instead.
+            raise ValueError(
+                "frames: expected uint8 RGB in [0, 255], got another dtype; pass "
+                "frames.to(torch.uint8) (not floats in [0, 1])"
+            )
+        h, w = frames.shape[2], frames.shape[3]
+        if h < self.min_side_px or w < self.min_side_px:
+            raise ValueError(
+                "frames: expected height and width >= "
+                + str(self.min_side_px)
+                + " pixels (one training patch), got "
+                + str(h)
+                + "x"
+                + str(w)
+            )
+
+    def _grid(self, maps: torch.Tensor, height: int, width: int) -> torch.Tensor:
+        """(N, H, W, 2) ``grid_sample`` grid putting cell (u, v) at pixel (s u, s v)."""
+        h, w = maps.shape[2], maps.shape[3]
+        s = float(self.stride)
+        # align_corners=True: -1 and 1 are the centres of the first and last cells
+        gy = torch.arange(height, dtype=maps.dtype, device=maps.device) * (2.0 / (s * (h - 1)))
+        gx = torch.arange(width, dtype=maps.dtype, device=maps.device) * (2.0 / (s * (w - 1)))
+        grid = torch.stack(
+            [gx[None, :].expand(height, width), gy[:, None].expand(height, width)], dim=-1
+        )
+        return (grid - 1.0)[None].expand(maps.shape[0], height, width, 2)
+
+    def _upsample(self, maps: torch.Tensor, grid: torch.Tensor) -> torch.Tensor:
+        """(N, C, h, w) cell maps -> (N, C, H, W), bilinear, edge cells replicated outwards
+        (slicing an upsampled map instead would tie torch.export to sizes divisible by 8)."""
+        return F.grid_sample(maps, grid, mode="bilinear", padding_mode="border", align_corners=True)
+
+    def forward(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        self._check(frames)
+        if not torch.jit.is_scripting() and torch.compiler.is_compiling():
+            # torch.export drops the dtype test above (decided while tracing); an explicit
+            # cast makes the program check the dtype at run time instead
+            frames = frames.to(torch.uint8, copy=True)
+        height, width = frames.shape[2], frames.shape[3]
+        x = frames.to(torch.float32) * self.scale + self.shift
+        logits, cost = self.net(x)
+        grid = self._grid(logits, height, width)
+        probs = torch.softmax(self._upsample(logits, grid), dim=1)
+        cost = self.cost_mean + self.cost_std * self._upsample(cost, grid)
+        return probs, cost
+
+    @torch.jit.export
+    def meta(self) -> str:
+        return self.meta_json
+
+    # Plain Python below: not reachable from the scripted methods, so not compiled.
+    def contract(self) -> dict[str, Any]:
+        """The family-specific fields of meta.json (docs/predictors.md)."""
+        k = self.num_classes
+        return {
+            "kind": KIND,
+            "classes": list(self.classes),
+            "cost_unit": self.cost_unit,
+            "cost_mean": self.cost_mean,
+            "cost_std": self.cost_std,
+            "speed_normalisation": self.speed_normalisation,
+            "patch_size_px": self.patch_size_px,
+            "patch_size_m": self.patch_size_m,
+            "dense_stride": self.stride,
+            "receptive_field_px": int(getattr(self.net, "receptive_field_px", 0)) or None,
+            "input": {
+                "name": self.input_name,
+                "shape": ["N", 3, "H", "W"],
+                "dtype": "uint8",
+                "min_size_px": self.min_side_px,
+                "layout": "RGB, channel-first (N, 3, H, W), values 0-255; H, W >= "
+                f"{self.min_side_px}; normalised inside as (rgb / 255 - input_mean) / "
+                "input_std",
+                "input_mean": list(self.input_mean),
+                "input_std": list(self.input_std),
+            },
+            "output": {
+                "names": list(self.output_names),
+                "shape": [["N", k, "H", "W"], ["N", 1, "H", "W"]],
+                "dtype": "float32",
+                "meaning": "probs: probability of each terrain class per pixel (channels in "
+                "the order of classes, summing to 1); cost: predicted vibration cost per "
+                "pixel in cost_unit; both at the input resolution, meaningless above the "
+                "horizon",
+            },
+        }
+
+    def example_inputs(self, n: int = 4, seed: int = 0) -> torch.Tensor:
+        """(n, 3, 96, 128) uint8 synthetic frames for the exporter's parity check."""
+        return example_frames(n, 96, 128, seed)
+
+    def parity_inputs(self, examples: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Inputs per scripted method that an exported copy must reproduce."""
+        return {"forward": examples}
+
+    def onnx_dynamic_axes(self) -> dict[str, dict[int, str]]:
+        """ONNX dynamic axes of the input and both outputs."""
+        axes = {0: "N", 2: "H", 3: "W"}
+        return {name: dict(axes) for name in (self.input_name, *self.output_names)}
+
+    def dynamic_shapes(self) -> dict[int, Any]:
+        """torch.export dimensions of ``frames``: batch, height and width (>= 64)."""
+        side = {"min": self.min_side_px, "max": 1 << 14}
+        return {
+            0: torch.export.Dim("batch", min=1, max=1 << 16),
+            2: torch.export.Dim("height", **side),
+            3: torch.export.Dim("width", **side),
+        }
