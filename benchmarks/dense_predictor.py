@@ -1,0 +1,183 @@
+"""Dense terrain-image predictor: frames per second on the CPU, against references, one run.
+
+    PYTHONPATH=src .venv/bin/python benchmarks/dense_predictor.py [--height 240] [--width 320]
+        [--threads 2,1] [--seconds 3] [--classes 5] [--net-width 32] [--no-sliding]
+
+One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`` entry
+(``torch.set_num_threads``):
+
+* **predictor** ``eager``, ``.ts`` and ``.pt2``: the whole ``TerrainImagePredictor`` call
+  (input checks, normalisation, the net with batch norm folded, upsampling of the maps to
+  the frame and softmax), a freshly initialised :class:`PatchCNN` (timings do not depend
+  on the weights), exported by ``export_predictor`` into a temporary folder;
+* **net only** (eager): the net's dense maps, without the predictor's upsampling;
+* reference **resnet18 to layer2**: torchvision's ResNet-18 (random weights, nothing is
+  downloaded) truncated after ``layer2``, the usual stride-8 trunk of a segmentation net,
+  on the same normalised frame;
+* reference **sliding window**: the naive design the fully convolutional net replaces:
+  every 64 x 64 px patch of the frame at stride 8 cut out and classified on its own
+  (``PatchCNN.patch_outputs``, batches of 256 patches).
+
+Each row gives the median, best and 95th-percentile latency of the calls made within
+``--seconds`` (after a warm-up), frames per second (1 / median and 1 / best), the FLOPs of
+one frame (``torch.utils.flop_counter.FlopCounterMode``: convolutions and matrix products;
+the upsampling and softmax are not counted), the achieved FLOP/s at the best latency and
+their ratio to the machine's float32 GEMM throughput measured in the same run
+(``torch.mm`` of 1024 x 1024 matrices at the same thread count, best call), and the median
+latency relative to the eager predictor's. The goal is 30 frames/s at 320 x 240 on 2
+threads. On a machine shared with other work, 2-thread medians suffer most (a parallel
+region waits for its slowest thread): compare the best column, and rerun at niceness 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from trav_nets.export import (
+    TerrainImagePredictor,
+    example_frames,
+    export_predictor,
+    load_predictor,
+    predictor_meta,
+    quiet_jit,
+)
+from trav_nets.nets import PatchCNN, normalise_rgb
+
+PATCH_PX = 64
+GOAL_FPS = 30.0
+
+
+def latencies_s(fn: Callable[[], object], seconds: float, warmup: int = 3) -> list[float]:
+    """Wall times of the calls of ``fn`` made within ``seconds`` (at least 3)."""
+    with torch.no_grad():
+        for _ in range(warmup):
+            fn()
+        times: list[float] = []
+        start = time.perf_counter()
+        while len(times) < 3 or time.perf_counter() - start < seconds:
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+    return times
+
+
+def flops_of(fn: Callable[[], object]) -> int:
+    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+        fn()
+    return int(counter.get_total_flops())
+
+
+def gemm_flops_per_s(seconds: float, n: int = 1024) -> float:
+    """Best float32 ``torch.mm`` throughput (FLOP/s) of n x n matrices."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    best = min(latencies_s(lambda: torch.mm(a, b), seconds))
+    return 2.0 * n**3 / best
+
+
+def build(classes: int, width: int, out: Path) -> tuple[PatchCNN, dict[str, Callable]]:
+    """The net and the predictor's three forms (eager, .ts, .pt2), exported into ``out``."""
+    torch.manual_seed(0)
+    net = PatchCNN(classes, width=width).eval()
+    args = dict(
+        classes=[f"class{i}" for i in range(classes)],
+        cost_mean=0.0,
+        cost_std=1.0,
+        cost_unit="m/s^2",
+        speed_normalisation=None,
+        patch_size_px=PATCH_PX,
+        patch_size_m=0.3,
+    )
+    meta = predictor_meta(TerrainImagePredictor(net, **args))
+    predictor = TerrainImagePredictor(net, **args, meta_json=json.dumps(meta))
+    report = export_predictor(predictor, out)
+    forms: dict[str, Callable] = {"predictor eager": predictor}
+    for fmt, path in report["paths"].items():
+        forms[f"predictor .{fmt}"] = load_predictor(path)[0]
+    return net, forms
+
+
+def resnet18_layer2() -> torch.nn.Module:
+    from torchvision.models import resnet18
+
+    m = resnet18(weights=None).eval()
+    return torch.nn.Sequential(m.conv1, m.bn1, m.relu, m.maxpool, m.layer1, m.layer2)
+
+
+def sliding_window(net: PatchCNN, x: torch.Tensor, batch: int = 256) -> torch.Tensor:
+    """(1, 3, H, W) normalised frame -> (u, v, K) logits of every 64 px patch at stride 8."""
+    patches = x.unfold(2, PATCH_PX, 8).unfold(3, PATCH_PX, 8)  # (1, 3, u, v, 64, 64)
+    u, v = patches.shape[2], patches.shape[3]
+    patches = patches.permute(0, 2, 3, 1, 4, 5).reshape(u * v, 3, PATCH_PX, PATCH_PX)
+    out = [net.patch_outputs(patches[i : i + batch])[0] for i in range(0, u * v, batch)]
+    return torch.cat(out).reshape(u, v, -1)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--height", type=int, default=240)
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--threads", default="2,1")
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--classes", type=int, default=5)
+    ap.add_argument("--net-width", type=int, default=32)
+    ap.add_argument("--no-sliding", action="store_true", help="skip the sliding-window row")
+    args = ap.parse_args()
+
+    frame = example_frames(1, args.height, args.width, seed=0)
+    x = normalise_rgb(frame)
+    with tempfile.TemporaryDirectory() as tmp, quiet_jit():
+        net, forms = build(args.classes, args.net_width, Path(tmp))
+        trunk = resnet18_layer2()
+        cases: dict[str, Callable[[], object]] = {
+            name: (lambda m=m: m(frame)) for name, m in forms.items()
+        }
+        cases["net only (eager)"] = lambda: net(x)
+        cases["ref: resnet18 to layer2"] = lambda: trunk(x)
+        if not args.no_sliding:
+            cases["ref: sliding window 64/8"] = lambda: sliding_window(net, x)
+        flops = {name: flops_of(fn) for name, fn in cases.items() if ".ts" not in name}
+        flops["predictor .ts"] = flops["predictor eager"]  # the counter does not see inside
+        flops["predictor .pt2"] = flops["predictor eager"]
+        print(
+            f"# frame {args.width} x {args.height} uint8, batch 1; PatchCNN(width="
+            f"{args.net_width}, K={args.classes}); torch {torch.__version__}; niceness "
+            f"{os.nice(0)}; {os.cpu_count()} CPUs seen; goal {GOAL_FPS:g} frames/s on 2 threads"
+        )
+        header = (
+            f"{'threads':>7}  {'case':<26} {'median ms':>9} {'best ms':>8} {'p95 ms':>8} "
+            f"{'fps med':>8} {'fps best':>8} {'GFLOP/frame':>11} {'GFLOP/s':>8} {'/ GEMM':>7} "
+            f"{'vs pred':>8}"
+        )
+        for threads in (int(t) for t in args.threads.split(",")):
+            torch.set_num_threads(threads)
+            gemm = gemm_flops_per_s(min(args.seconds, 1.0))
+            print(f"\n# {threads} thread(s): torch.mm 1024^2 float32 {gemm / 1e9:.1f} GFLOP/s")
+            print(header)
+            reference_s = None
+            for name, fn in cases.items():
+                seconds = args.seconds if "sliding" not in name else 0.0
+                times = latencies_s(fn, seconds, warmup=1 if "sliding" in name else 3)
+                med, best = statistics.median(times), min(times)
+                p95 = sorted(times)[min(len(times) - 1, int(0.95 * len(times)))]
+                reference_s = med if name == "predictor eager" else reference_s
+                rate = flops[name] / best
+                print(
+                    f"{threads:>7}  {name:<26} {1e3 * med:>9.2f} {1e3 * best:>8.2f} "
+                    f"{1e3 * p95:>8.2f} {1 / med:>8.1f} {1 / best:>8.1f} "
+                    f"{flops[name] / 1e9:>11.3f} {rate / 1e9:>8.1f} {rate / gemm:>7.2f} "
+                    f"{med / reference_s:>7.2f}x"
+                )
+
+
+if __name__ == "__main__":
+    main()
