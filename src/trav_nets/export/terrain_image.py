@@ -57,12 +57,11 @@ def fold_batch_norm(net: nn.Module) -> nn.Module:
     for module in net.modules():
         if not isinstance(module, nn.Sequential):
             continue
-        names = list(module._modules)
-        for a, b in zip(names, names[1:]):
-            conv, norm = module._modules[a], module._modules[b]
+        children = list(module.named_children())
+        for (a, conv), (b, norm) in zip(children, children[1:]):
             if isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d):
-                module._modules[a] = fuse_conv_bn_eval(conv, norm)
-                module._modules[b] = nn.Identity()
+                setattr(module, a, fuse_conv_bn_eval(conv, norm))
+                setattr(module, b, nn.Identity())
     return net
 
 
