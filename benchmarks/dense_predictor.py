@@ -18,8 +18,9 @@ One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`
   every 64 x 64 px patch of the frame at stride 8 cut out and classified on its own
   (``PatchCNN.patch_outputs``, batches of 256 patches).
 
-Each row gives the median, best and 95th-percentile latency of the calls made within
-``--seconds`` (after a warm-up), frames per second (1 / median and 1 / best), the FLOPs of
+The cases are called in turn, one call each per round, for about ``--seconds`` per case
+(after a warm-up call each; the sliding window stops after 3 calls), so that load from other
+processes hits them alike. Each row gives the median, best and 95th-percentile latency, frames per second (1 / median and 1 / best), the FLOPs of
 one frame (``torch.utils.flop_counter.FlopCounterMode``: convolutions and matrix products;
 the upsampling and softmax are not counted), the achieved FLOP/s at the best latency and
 their ratio to the machine's float32 GEMM throughput measured in the same run
@@ -68,6 +69,27 @@ def latencies_s(fn: Callable[[], object], seconds: float, warmup: int = 3) -> li
             t0 = time.perf_counter()
             fn()
             times.append(time.perf_counter() - t0)
+    return times
+
+
+def interleaved_latencies_s(
+    cases: dict[str, Callable[[], object]], seconds: float, max_slow_calls: int = 3
+) -> dict[str, list[float]]:
+    """Wall times per case, the cases called in turn (one call each per round) for about
+    ``seconds``, so that load from other processes hits every case alike; cases slower
+    than 0.1 s stop after ``max_slow_calls`` calls."""
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    with torch.no_grad():
+        for fn in cases.values():
+            fn()  # warm-up
+        start = time.perf_counter()
+        while min(len(t) for t in times.values()) < 3 or time.perf_counter() - start < seconds:
+            for name, fn in cases.items():
+                if len(times[name]) >= max_slow_calls and min(times[name]) > 0.1:
+                    continue
+                t0 = time.perf_counter()
+                fn()
+                times[name].append(time.perf_counter() - t0)
     return times
 
 
@@ -163,12 +185,11 @@ def main() -> None:
             gemm = gemm_flops_per_s(min(args.seconds, 1.0))
             print(f"\n# {threads} thread(s): torch.mm 1024^2 float32 {gemm / 1e9:.1f} GFLOP/s")
             print(header)
+            times = interleaved_latencies_s(cases, args.seconds * len(cases))
             reference_s = None
-            for name, fn in cases.items():
-                seconds = args.seconds if "sliding" not in name else 0.0
-                times = latencies_s(fn, seconds, warmup=1 if "sliding" in name else 3)
-                med, best = statistics.median(times), min(times)
-                p95 = sorted(times)[min(len(times) - 1, int(0.95 * len(times)))]
+            for name in cases:
+                med, best = statistics.median(times[name]), min(times[name])
+                p95 = sorted(times[name])[int(0.95 * (len(times[name]) - 1))]
                 reference_s = med if name == "predictor eager" else reference_s
                 rate = flops[name] / best
                 print(
