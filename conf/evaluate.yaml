@@ -22,6 +22,8 @@ compare_scaling: standard   # standard: statistics standardised per method | non
 compare_resubstitution: false  # true: also each method tested on its own training split (a diagnostic)
 compare_cv_folds: 0         # K > 0: also the thesis's cross-validation, K random folds over all samples (worlds ignored)
 headings: 8
+# terrain_image models: whole test frames drawn with the predicted classes and cost over them
+frames: 4
 # evaluate on test patches as a real elevation map gives them (0: clean)
 perturb:
   quantise_m: 0.0       # height step, e.g. 0.012 for an 8-bit map of a 3 m range

@@ -6,10 +6,12 @@ A data module provides, besides Lightning's hooks: ``summary()`` (samples per sp
 ``predictor_meta()`` (what its labels mean, for meta.json) and ``example_inputs()``
 (inputs for the exporter's parity check). ``heightmap``/``seed004``: oriented heightmap
 patches labelled by traversal; ``proprio``: windows of the IMU (and motors) labelled by
-terrain class.
+terrain class; ``patches``: rectified ground patches of camera frames labelled by the
+vibration the wheels felt there (and the terrain class).
 """
 
 from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule
+from trav_nets.data_modules.patches import PatchDataModule
 from trav_nets.data_modules.proprio import ProprioDataModule
 from trav_nets.data_modules.seed004 import Seed004RunsDataModule
 
@@ -18,11 +20,13 @@ DATA_MODULES = {
     "heightmap": HeightmapTraversalDataModule,
     "seed004": Seed004RunsDataModule,
     "proprio": ProprioDataModule,
+    "patches": PatchDataModule,
 }
 
 __all__ = [
     "DATA_MODULES",
     "HeightmapTraversalDataModule",
+    "PatchDataModule",
     "ProprioDataModule",
     "Seed004RunsDataModule",
 ]

@@ -21,8 +21,10 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
    ``window_s`` centred on the time the patch's wheel crossed its centre, its cost
    (:func:`trav_nets.features.vibration_cost`, ``cost``) and that cost normalised for the
    window's mean speed by the robot's measured power law (``speed_normalisation``:
-   ``auto`` reads ``conf/vibration/<robot>.yaml``; a path; or ``none``). Patches crossed too
-   slowly for the fit are dropped (``slow``).
+   ``auto`` reads ``conf/vibration/<robot>.yaml``; a path; or ``none``). Patches crossed
+   slower than ``min_speed_m_s`` (default 0.2 m/s: the simulator's normalised cost is flat
+   within 15 % from 0.18 m/s up, and starts and stops shake more than the power law says)
+   are dropped (``slow``).
 5. **Per patch** besides the pixels and the cost: the terrain class of the ground (the
    ``truth/`` class map at the patch centre in simulation, for evaluation and for
    ``target=class``; ``meta.terrain`` for imported recordings), the camera distance, the
@@ -91,7 +93,7 @@ DROP_REASONS = (
     "too_far",
     "crossing_unfinished",  # the recording ended with a wheel still on it
     "window_outside_imu",  # the vibration window leaves the IMU stream
-    "slow",  # crossed slower than the speed normalisation's fit covers
+    "slow",  # crossed slower than min_speed_m_s (or than the speed fit covers)
     "over_per_frame",  # more kept patches than patches_per_frame
 )
 
@@ -113,6 +115,7 @@ class PatchSettings:
     window_s: float = 1.7
     rate_hz: float | None = None
     cost: str = "amplitude_distance"
+    min_speed_m_s: float = 0.2
     wheels: tuple[str, ...] = ("fl", "fr")
 
     def __post_init__(self) -> None:
@@ -127,6 +130,8 @@ class PatchSettings:
         for name in ("patch_m", "lookahead_m", "window_s", "max_distance_m"):
             if not float(getattr(self, name)) > 0:
                 raise ValueError(f"data.{name}={getattr(self, name)}: expected a value > 0")
+        if not float(self.min_speed_m_s) >= 0:
+            raise ValueError(f"data.min_speed_m_s={self.min_speed_m_s}: expected a speed >= 0")
         if not 0 <= float(self.min_distance_m) < float(self.max_distance_m):
             raise ValueError(
                 f"data.min_distance_m={self.min_distance_m}: expected 0 <= min_distance_m < "
@@ -309,6 +314,7 @@ def _vibration_targets(
     raw = vibration_cost(torch.from_numpy(win), rate_hz, s.cost).numpy()
     speed = np.nanmean(samples.speed_m_s[cols], axis=1) if cols.size else np.zeros(0)
     cost = raw if fit is None else speed_normalised_cost(raw, speed, fit)
+    cost = np.where(speed >= s.min_speed_m_s, cost, np.nan)
     return raw, cost, speed, inside & np.isfinite(win).all(axis=1)
 
 
@@ -445,6 +451,30 @@ def build_patch_dataset(
     return out
 
 
+def _frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any]:
+    """``rgb``, ``truth_class`` and ``ground`` of frame ``i`` (:meth:`PatchDataModule.example_frames`)."""
+    frame = rec.frames[i]
+    rgb = frame.rgb()
+    depth = frame.depth()
+    truth = rec.truth
+    h, w = rgb.shape[:2]
+    if depth is None or truth is None:
+        return {"rgb": rgb, "truth_class": np.full((h, w), -1, np.int64), "ground": None}
+    cam = rec.camera
+    p_cam = cam.rays() * depth[..., None]
+    T = rec.T_world_cam(float(rec.frame_times[i]))
+    p = p_cam.reshape(-1, 3) @ T[:3, :3].T + T[:3, 3]
+    seen = np.isfinite(p).all(axis=1)
+    x, y = np.where(seen, p[:, 0], 0.0), np.where(seen, p[:, 1], 0.0)
+    ground = seen & (np.abs(p[:, 2] - truth.height_at(x, y)) < 0.15)
+    raw = np.where(ground, truth.class_at(x, y), -1)
+    ids = np.full(raw.shape, -1, dtype=np.int64)
+    for cid, name in truth.classes.items():
+        if name in classes:
+            ids[raw == cid] = list(classes).index(name)
+    return {"rgb": rgb, "truth_class": ids.reshape(h, w), "ground": ground.reshape(h, w)}
+
+
 class PatchDataset(Dataset):
     """(patch (3, S, S') uint8, cost () float32, class () int64) triples, batched by
     ``__getitems__``; ``transform`` (train only) maps a (B, 3, S, S') uint8 batch."""
@@ -485,7 +515,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         target: ``"vibration"`` or ``"class"`` (what ``y`` is; module docstring).
         patch_kind, patch_m, patch_px, lookahead_m, min_distance_m, max_distance_m,
             patches_per_frame, frame_stride, ground, pose_stream, window_s, rate_hz, cost,
-            wheels: :class:`PatchSettings` (module docstring).
+            min_speed_m_s, wheels: :class:`PatchSettings` (module docstring).
         speed_normalisation: ``"auto"`` (``conf/vibration/<robot>.yaml`` of the recordings'
             robot), a file, or ``"none"`` (raw costs).
         val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out.
@@ -521,6 +551,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         window_s: float = 1.7,
         rate_hz: float | None = None,
         cost: str = "amplitude_distance",
+        min_speed_m_s: float = 0.2,
         wheels: Sequence[str] = ("fl", "fr"),
         speed_normalisation: str = "auto",
         val_worlds: float = 0.15,
@@ -549,6 +580,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             window_s=float(window_s),
             rate_hz=None if rate_hz is None else float(rate_hz),
             cost=cost,
+            min_speed_m_s=float(min_speed_m_s),
             wheels=tuple(wheels),
         )
         self.save_hyperparameters(logger=False, ignore=["augment"])
@@ -778,6 +810,33 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             },
             "recordings_dir": str(self.recordings_dir),
         }
+
+    def example_frames(self, split: str = "test", n: int = 4) -> list[dict[str, Any]]:
+        """Up to ``n`` whole frames of a split's recordings, spread over them, with the
+        ground truth a figure shows beside the predictions.
+
+        Returns:
+            dicts with ``rgb`` (H, W, 3) uint8; ``truth_class`` (H, W) int64 class ids
+            (the split's classes) of the ground each pixel sees (from depth and the
+            simulator's class map; -1 where unknown); ``ground`` (H, W) bool, pixels whose
+            depth point lies within 0.15 m of the true terrain (None without depth or
+            truth); ``recording`` and ``frame`` (its index).
+        """
+        if self.data is None or split not in self.splits:
+            raise RuntimeError(f"example_frames({split!r}): call setup() first")
+        recs = [self.recording_paths[i] for i in self.splits[split]]
+        out: list[dict[str, Any]] = []
+        if not recs or n < 1:
+            return out
+        picks = [(recs[j % len(recs)], j // len(recs)) for j in range(n)]
+        for path, k in picks:
+            rec = open_recording(path)
+            count = len(rec.frames)
+            if count == 0:
+                continue
+            i = int(round((k + 1) * count / (n // len(recs) + 2))) % count
+            out.append({"recording": rec.name, "frame": i, **_frame_truth(rec, i, self.class_names)})
+        return out
 
     def example_inputs(self, split: str = "test", n: int = 4) -> torch.Tensor | None:
         """Up to ``n`` patches of a split (for the exporter's parity check)."""

@@ -2,7 +2,9 @@
 
 :data:`EVALUATIONS` maps a family to the function ``evaluate.py`` runs for its models
 (``heightmap``: Table 5, ROC / confusion / patch figures and oriented maps; ``proprio``:
-accuracy, per-class figures, seed 000's confusion matrices and an SVC reference row).
+accuracy, per-class figures, seed 000's confusion matrices and an SVC reference row;
+``terrain_image``: the vibration cost and classes of ground patches, frames with the
+predictions over them).
 """
 
 from trav_nets.eval.heightmap import evaluate_heightmap
@@ -17,9 +19,14 @@ from trav_nets.eval.metrics import (
     multiclass_metrics,
 )
 from trav_nets.eval.proprio import evaluate_proprio
+from trav_nets.eval.terrain_image import evaluate_terrain_image
 
 #: family -> evaluation(predict, datamodule | None, options, out, name, results, meta) -> results
-EVALUATIONS = {"heightmap": evaluate_heightmap, "proprio": evaluate_proprio}
+EVALUATIONS = {
+    "heightmap": evaluate_heightmap,
+    "proprio": evaluate_proprio,
+    "terrain_image": evaluate_terrain_image,
+}
 
 __all__ = [
     "EVALUATIONS",
@@ -32,5 +39,6 @@ __all__ = [
     "decide",
     "evaluate_heightmap",
     "evaluate_proprio",
+    "evaluate_terrain_image",
     "multiclass_metrics",
 ]

@@ -160,3 +160,95 @@ def spectrogram_grid_figure(
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+#: colours of terrain classes in overlays (RGB in [0, 1]); classes beyond wrap around
+CLASS_COLOURS = np.array(
+    [
+        [0.20, 0.70, 0.20],
+        [0.85, 0.60, 0.20],
+        [0.45, 0.45, 0.50],
+        [0.80, 0.80, 0.75],
+        [0.60, 0.35, 0.15],
+        [0.90, 0.85, 0.40],
+        [0.30, 0.50, 0.90],
+        [0.80, 0.30, 0.60],
+    ]
+)
+
+
+def class_overlay(rgb: np.ndarray, classes: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """(H, W, 3) float image: ``rgb`` (uint8) blended with the colour of each pixel's class
+    ((H, W) int; -1 leaves the pixel as it is)."""
+    img = np.asarray(rgb, dtype=np.float64) / 255.0
+    c = np.asarray(classes)
+    known = c >= 0
+    colours = CLASS_COLOURS[np.where(known, c, 0) % len(CLASS_COLOURS)]
+    out = img.copy()
+    out[known] = (1 - alpha) * img[known] + alpha * colours[known]
+    return out
+
+
+def terrain_frame_figure(
+    rgb: np.ndarray,
+    probs: np.ndarray,
+    cost: np.ndarray,
+    classes: list[str] | tuple[str, ...],
+    truth_class: np.ndarray | None = None,
+    ground: np.ndarray | None = None,
+    cost_range: tuple[float, float] | None = None,
+    cost_unit: str = "",
+    title: str = "",
+    show_classes: bool = True,
+) -> plt.Figure:
+    """A frame, the predicted classes and cost over it, and the truth classes beside them.
+
+    Args:
+        rgb: (H, W, 3) uint8 frame.
+        probs: (K, H, W) class probabilities; cost: (H, W) predicted cost.
+        classes: K class names (the legend).
+        truth_class: (H, W) int class ids of the ground under each pixel (-1: unknown), or None.
+        ground: (H, W) bool, the pixels that see ground (others are not drawn over); None: all.
+        cost_range: colour scale of the cost; None: its 2nd-98th percentiles over ground.
+        cost_unit: the cost's unit (colour bar label).
+        title: figure title.
+        show_classes: draw the predicted-class panel (False for a model without class labels).
+    """
+    ground = np.ones(cost.shape, bool) if ground is None else np.asarray(ground, bool)
+    pred = np.where(ground, np.asarray(probs).argmax(0), -1)
+    panels = [("frame", np.asarray(rgb))]
+    if show_classes:
+        panels.append(("predicted class", class_overlay(rgb, pred)))
+    if truth_class is not None:
+        panels.append(("true class", class_overlay(rgb, np.where(ground, truth_class, -1))))
+    n = len(panels) + 1
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 2.9))
+    for ax, (name, img) in zip(axes, panels):
+        ax.imshow(img)
+        ax.set_title(name, fontsize=9)
+    values = np.where(ground, cost, np.nan)
+    if cost_range is None:
+        finite = values[np.isfinite(values)]
+        cost_range = (
+            (float(np.percentile(finite, 2)), float(np.percentile(finite, 98)))
+            if finite.size
+            else (0.0, 1.0)
+        )
+    ax = axes[-1]
+    ax.imshow(np.asarray(rgb))
+    im = ax.imshow(values, cmap="inferno", vmin=cost_range[0], vmax=cost_range[1], alpha=0.65)
+    ax.set_title("predicted cost", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.035, pad=0.02, label=cost_unit)
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if show_classes or truth_class is not None:
+        handles = [
+            plt.Rectangle((0, 0), 1, 1, color=CLASS_COLOURS[i % len(CLASS_COLOURS)])
+            for i in range(len(classes))
+        ]
+        fig.legend(handles, list(classes), loc="lower center", ncol=len(classes), fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    return fig

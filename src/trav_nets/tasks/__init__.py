@@ -13,9 +13,14 @@ from trav_nets.tasks.checkpoint_io import AtomicCheckpointIO
 from trav_nets.tasks.classification import TerrainClassificationTask
 from trav_nets.tasks.heightmap import HeightmapTraversabilityTask
 from trav_nets.tasks.proprio import ProprioBaselineTask, ProprioClassificationTask
+from trav_nets.tasks.terrain_image import TerrainImageTask
 
 #: family -> the task that trains that family's nets (trav_nets.nets.NETS)
-NET_TASKS = {"heightmap": HeightmapTraversabilityTask, "proprio": ProprioClassificationTask}
+NET_TASKS = {
+    "heightmap": HeightmapTraversabilityTask,
+    "proprio": ProprioClassificationTask,
+    "terrain_image": TerrainImageTask,
+}
 #: family -> the task that fits that family's baselines (trav_nets.baselines)
 BASELINE_TASKS = {"heightmap": BaselineTask, "proprio": ProprioBaselineTask}
 
@@ -31,4 +36,5 @@ __all__ = [
     "ProprioClassificationTask",
     "TaskBase",
     "TerrainClassificationTask",
+    "TerrainImageTask",
 ]

@@ -1,0 +1,22 @@
+# The terrain_image family: best checkpoint by the lowest val/rmse of the vibration cost.
+model_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: "best_epoch{epoch:03d}"
+  monitor: val/rmse
+  mode: min
+  save_top_k: 1
+  save_last: false
+  auto_insert_metric_name: false
+last_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: last
+  monitor: null
+  save_top_k: 1
+  every_n_epochs: 1
+  enable_version_counter: false
+lr_monitor:
+  _target_: lightning.pytorch.callbacks.LearningRateMonitor
+  logging_interval: epoch
+figures: null

@@ -1,0 +1,61 @@
+# Image patches with what the wheels felt there (seeds 000 and 001's self-supervision):
+# rectified top-down ground patches along the wheels' future paths, each paired with the
+# speed-normalised vibration cost of the IMU window in which its wheel crossed it.
+# Default data set: a simulated park (Pioneer 3-AT, random goals, camera on, uniform and
+# non-uniform lighting alternating on each world), simulated into default_recordings_dir
+# when absent. Real data: data.recordings_dir=<recordings with frames, imu and pose>.
+# Split by world: both lightings of a world are in one split. docs/vision.md.
+defaults:
+  - /world@simulate.world: park
+  - /robot@simulate.robot: pioneer3at
+  - /driver@simulate.driver: random_goals
+  - _self_
+
+_target_: trav_nets.data_modules.PatchDataModule
+_convert_: all
+default_recordings_dir: ${paths.data_dir}/patches_park
+recordings_dir: ${.default_recordings_dir}
+generate: auto
+simulate:
+  recordings: 24
+  seed: 0
+  duration_s: 40.0
+  camera: true
+  lighting: alternate          # uniform and non-uniform in turn: each world under both
+  recordings_per_world: 2
+  workers: 2
+  progress: true
+cache_dir: ${paths.cache_dir}
+target: vibration              # vibration (self-supervised) | class (labels: meta.terrain / sim class map)
+patch_kind: cell               # cell (seed 000's grid cells) | wheel_track (seed 001's ROIs)
+patch_m: 0.3                   # patch side on the ground, m
+patch_px: 64                   # rectified patch side, pixels
+lookahead_m: 5.0               # how far along the future path patches are cut
+min_distance_m: 1.0            # camera distance of the patch centre, m
+max_distance_m: 6.0
+patches_per_frame: 6           # at most, spread over distance
+frame_stride: 1
+ground: pose                   # pose (recorded heights) | flat (seed 000)
+pose_stream: pose              # pose | odometry: the robot's own, never truth/
+window_s: 1.7                  # the vibration window centred on the crossing (the speed fit's)
+rate_hz: null
+cost: amplitude_distance       # amplitude_distance (seed 001 eq. 10) | band_power (1-30 Hz)
+min_speed_m_s: 0.2             # patches crossed slower are dropped (the speed normalisation is flat from 0.18 m/s)
+wheels: [fl, fr]               # the tracks the patches follow
+speed_normalisation: auto      # auto: conf/vibration/<robot>.yaml | a file | none
+val_worlds: 0.15
+test_worlds: 0.2
+split_seed: 0
+test_all_recordings: false
+augment:                       # training patches only, per patch (lighting robustness)
+  _target_: trav_nets.data_modules.augment.photometric_augmentation
+  brightness: 0.4
+  contrast: 0.4
+  saturation: 0.4
+  hue: 0.05
+  shadow_p: 0.5
+  shadow_strength: [0.3, 0.7]
+  scale: [0.7, 1.4]
+batch_size: 128
+num_workers: 0
+pin_memory: false

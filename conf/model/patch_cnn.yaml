@@ -1,0 +1,21 @@
+# The patch CNN (trav_nets.nets.PatchCNN): fully convolutional, stride 8, a vibration-cost
+# head and a terrain-class head (the latter learned with data.target=class). Trained on
+# 64 px rectified patches; exported as a dense whole-frame predictor (kind terrain_image).
+# The family's callbacks (conf/callbacks/terrain_image.yaml: best by val/rmse) and
+# schedule (conf/schedule/patch_cnn.yaml).
+defaults:
+  - /schedule@_global_.trainer: patch_cnn
+  - override /callbacks@_global_.callbacks: terrain_image
+
+_target_: trav_nets.tasks.TerrainImageTask
+_convert_: all
+net: patch_cnn
+net_kwargs:
+  width: 32
+  dropout: 0.1
+cost_weight: 1.0
+class_weight: 1.0
+huber_delta: 1.0
+class_weights: auto
+lr: 2.0e-3
+weight_decay: 1.0e-4

@@ -1,0 +1,301 @@
+"""The terrain_image family's evaluation: vibration cost and terrain class of ground patches,
+and whole frames with the predictions over them.
+
+:func:`evaluate_terrain_image` is what ``evaluate.py`` runs for a terrain_image model
+(registered in :data:`trav_nets.eval.EVALUATIONS`). The model is a dense predictor
+(``(N, 3, H, W)`` uint8 frames -> ``(probs (N, K, H, W), cost (N, 1, H, W))``); a patch's
+prediction is the mean over its pixels. On the test split of the set-up patch data module:
+
+- the cost's RMSE, MAE and Pearson r, overall and per terrain class, per lighting and per
+  camera-distance bin (:data:`DISTANCE_BINS_M`);
+- with classes learned (meta.json ``classes_learned``): accuracy, balanced accuracy, macro
+  F1 and the confusion matrix in seed 000's form (rows = true class, percent);
+- reference rows (``compare``): the training split's mean cost (what a model that sees
+  nothing scores) and :func:`reference_rows` (the papers' learners on their features);
+- ``frames/<recording>_<frame>.png``: test frames with the predicted classes and cost over
+  them beside the true classes (``frames``: how many).
+
+Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, the frames.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from trav_nets.atomic import write_json, write_text
+from trav_nets.eval.figures import class_confusion_figure, terrain_frame_figure
+from trav_nets.eval.metrics import confusion_percent, multiclass_metrics
+
+log = logging.getLogger(__name__)
+
+#: camera-distance bins of the per-distance figures, m
+DISTANCE_BINS_M = (1.0, 2.0, 3.0, 4.0, 6.0)
+
+Predict = Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]]
+
+
+def patch_predictions(
+    predict: Predict, patches: torch.Tensor, batch: int = 256
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(probs (N, K), cost (N,)) of (N, 3, S, S') uint8 patches: the dense outputs' mean
+    over each patch's pixels."""
+    probs, costs = [], []
+    with torch.no_grad():
+        for i in range(0, patches.shape[0], batch):
+            p, c = predict(patches[i : i + batch])
+            probs.append(p.mean(dim=(2, 3)).float())
+            costs.append(c.mean(dim=(1, 2, 3)).float())
+    if not probs:
+        return torch.zeros(0, 0), torch.zeros(0)
+    return torch.cat(probs), torch.cat(costs)
+
+
+def cost_figures(pred: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+    """``rmse``, ``mae``, ``r`` (Pearson) and ``n`` of (N,) predicted against true costs."""
+    ok = torch.isfinite(target)
+    p, t = pred[ok].double(), target[ok].double()
+    n = int(p.numel())
+    if n == 0:
+        return {"rmse": float("nan"), "mae": float("nan"), "r": float("nan"), "n": 0}
+    r = (
+        float(torch.corrcoef(torch.stack([p, t]))[0, 1])
+        if n >= 2 and float(p.std()) > 0 and float(t.std()) > 0
+        else float("nan")
+    )
+    return {
+        "rmse": float(torch.sqrt(torch.mean((p - t) ** 2))),
+        "mae": float(torch.mean(torch.abs(p - t))),
+        "r": r,
+        "n": n,
+    }
+
+
+def grouped_cost_figures(
+    pred: torch.Tensor, target: torch.Tensor, groups: torch.Tensor, names: Sequence[str]
+) -> dict[str, dict[str, float]]:
+    """:func:`cost_figures` of each group ``g`` (``groups == g``, named ``names[g]``)."""
+    return {
+        str(name): cost_figures(pred[groups == g], target[groups == g])
+        for g, name in enumerate(names)
+        if bool((groups == g).any())
+    }
+
+
+def distance_groups(distance_m: torch.Tensor) -> tuple[torch.Tensor, list[str]]:
+    """Bin index (-1 outside) of each distance, and the bins' names."""
+    edges = torch.as_tensor(DISTANCE_BINS_M, dtype=torch.float64)
+    idx = torch.bucketize(distance_m.double(), edges, right=True) - 1
+    idx = torch.where((idx >= 0) & (idx < len(edges) - 1), idx, torch.full_like(idx, -1))
+    names = [f"{a:g}-{b:g} m" for a, b in zip(DISTANCE_BINS_M[:-1], DISTANCE_BINS_M[1:])]
+    return idx, names
+
+
+def reference_rows(
+    datamodule: Any, options: Mapping[str, Any]
+) -> dict[str, tuple[torch.Tensor | None, torch.Tensor | None]]:
+    """Test predictions of the reference methods fitted on the training split:
+    ``{name: (probs (N, K) or None, cost (N,) or None)}``.
+
+    The training split's mean cost (every test patch predicted at it).
+    """
+    train_cost = datamodule.train_costs()
+    test = datamodule.datasets["test"]
+    mean = float(train_cost.mean()) if train_cost.numel() else float("nan")
+    return {"training mean cost": (None, torch.full((len(test),), mean))}
+
+
+def _fmt(v: float) -> str:
+    return "-" if v is None or not np.isfinite(v) else f"{v:.4g}"
+
+
+def _cost_table(rows: Mapping[str, Mapping[str, float]], unit: str) -> str:
+    lines = [f"| method | RMSE ({unit}) | MAE | r | patches |", "|---|---|---|---|---|"]
+    for name, f in rows.items():
+        lines.append(
+            f"| {name} | {_fmt(f['rmse'])} | {_fmt(f['mae'])} | {_fmt(f['r'])} | {f['n']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _grouped_table(rows: Mapping[str, Mapping[str, Mapping[str, float]]], what: str) -> str:
+    groups = list(dict.fromkeys(g for r in rows.values() for g in r))
+    lines = [f"| method | " + " | ".join(f"{what} {g}" for g in groups) + " |"]
+    lines.append("|---|" + "---|" * len(groups))
+    for name, r in rows.items():
+        cells = [_fmt(r[g]["rmse"]) if g in r else "-" for g in groups]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _class_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str]) -> str:
+    lines = ["| method | acc | bacc | F1 | " + " | ".join(f"recall {c}" for c in classes) + " |"]
+    lines.append("|---|---|---|---|" + "---|" * len(classes))
+    for name, f in rows.items():
+        rec = [_fmt(f.get(f"recall/{c}", float("nan"))) for c in classes]
+        lines.append(
+            f"| {name} | {_fmt(f['acc'])} | {_fmt(f['bacc'])} | {_fmt(f['f1'])} | "
+            + " | ".join(rec)
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _confusion_markdown(cm: torch.Tensor, classes: Sequence[str], name: str) -> str:
+    pct = confusion_percent(cm)
+    lines = [f"**{name}** (rows = true class, % of the row)", ""]
+    lines.append("| true \\ predicted | " + " | ".join(classes) + " |")
+    lines.append("|---|" + "---|" * len(classes))
+    for i, c in enumerate(classes):
+        lines.append(f"| {c} | " + " | ".join(f"{float(v):.1f}" for v in pct[i]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def frame_figures(
+    predict: Predict,
+    datamodule: Any,
+    classes: Sequence[str],
+    n: int,
+    out: Path | None,
+    name: str,
+    show_classes: bool,
+    cost_unit: str,
+) -> list[tuple[str, plt.Figure]]:
+    """Test frames with the predictions over them (saved in ``out/frames`` when given)."""
+    figs = []
+    for ex in datamodule.example_frames("test", n):
+        x = torch.from_numpy(np.ascontiguousarray(ex["rgb"].transpose(2, 0, 1)))[None]
+        with torch.no_grad():
+            probs, cost = predict(x)
+        fig = terrain_frame_figure(
+            ex["rgb"],
+            probs[0].numpy(),
+            cost[0, 0].numpy(),
+            list(classes),
+            truth_class=ex["truth_class"],
+            ground=ex["ground"],
+            cost_unit=cost_unit,
+            title=f"{name}: {ex['recording']} frame {ex['frame']}",
+            show_classes=show_classes,
+        )
+        tag = f"{ex['recording']}_{ex['frame']:06d}"
+        if out is not None:
+            (out / "frames").mkdir(parents=True, exist_ok=True)
+            fig.savefig(out / "frames" / f"{tag}.png", dpi=100)
+        figs.append((tag, fig))
+    return figs
+
+
+def evaluate_terrain_image(
+    predict: Predict,
+    datamodule: Any,
+    options: Mapping[str, Any],
+    out: Path,
+    name: str,
+    results: dict[str, Any],
+    meta: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Figures of ``predict`` on the test split's patches, reference rows, tables and frame
+    figures in ``out`` (module docstring). Returns ``results`` with ``test/*`` added.
+
+    Args:
+        predict: the dense predictor (module docstring).
+        datamodule: the set-up patch data module (its test split is evaluated).
+        options: the evaluate config (``compare``; ``frames``: frame figures to draw).
+        out: the output folder.
+        name: the model's name in the tables.
+        results: metrics so far (a checkpoint's own test metrics).
+        meta: the predictor's meta.json (None: the predictor's own ``meta()``).
+    """
+    if datamodule is None:
+        raise ValueError(
+            "evaluate.py: a terrain_image model is evaluated on recordings: give "
+            "recordings_dir= or the training run's data config"
+        )
+    meta = dict(meta) if meta else dict(getattr(predict, "meta", lambda: {})())
+    classes = list(meta.get("classes") or getattr(predict, "classes", []))
+    learned = bool(meta.get("classes_learned", True))
+    unit = str(meta.get("cost_unit", ""))
+    datamodule.align_classes(classes)
+    test = datamodule.datasets["test"]
+    if len(test) == 0:
+        raise ValueError(
+            f"data.recordings_dir={datamodule.recordings_dir}: the test split holds no patches"
+        )
+    probs, cost = patch_predictions(predict, test.patches)
+    target, y = test.cost, test.classes
+    rows = {name: cost_figures(cost, target)}
+    classes_rows: dict[str, dict[str, float]] = {}
+    if learned and bool((y >= 0).any()):
+        known = y >= 0
+        classes_rows[name] = multiclass_metrics(probs[known], y[known], classes)
+    refs = reference_rows(datamodule, options) if options.get("compare", True) else {}
+    ref_costs = {n: c for n, (_, c) in refs.items() if c is not None}
+    for n, c in ref_costs.items():
+        rows[n] = cost_figures(c, target)
+    for n, (p, _) in refs.items():
+        if p is not None and bool((y >= 0).any()):
+            classes_rows[n] = multiclass_metrics(p[y >= 0], y[y >= 0], classes)
+    lights = datamodule.data["lighting_names"]
+    light = datamodule.split_field("test", "lighting")
+    dist_idx, dist_names = distance_groups(datamodule.split_field("test", "distance_m"))
+    per = {"class": {}, "lighting": {}, "distance": {}}
+    for n, c in {name: cost, **ref_costs}.items():
+        per["class"][n] = grouped_cost_figures(c, target, y, classes)
+        per["lighting"][n] = grouped_cost_figures(c, target, light, lights)
+        per["distance"][n] = grouped_cost_figures(c, target, dist_idx, dist_names)
+    results.update({f"test/{k}": v for k, v in rows[name].items()})
+    for group, figs in per["class"][name].items():
+        results[f"test/rmse/{group}"] = figs["rmse"]
+    for group, figs in per["lighting"][name].items():
+        results[f"test/rmse/lighting/{group}"] = figs["rmse"]
+    if name in classes_rows:
+        results.update({f"test/class/{k}": v for k, v in classes_rows[name].items()})
+    text = (
+        f"# {name}: vibration cost of ground patches on the test split ({len(test)} patches "
+        f"of {len(datamodule.splits['test'])} recordings)\n\n"
+        + _cost_table(rows, unit)
+        + "\n## RMSE per terrain class\n\n"
+        + _grouped_table(per["class"], "")
+        + "\n## RMSE per lighting\n\n"
+        + _grouped_table(per["lighting"], "")
+        + "\n## RMSE per camera distance\n\n"
+        + _grouped_table(per["distance"], "")
+    )
+    matrices = {}
+    if classes_rows:
+        text += "\n## Terrain classes\n\n" + _class_table(classes_rows, classes)
+        known = y >= 0
+        for n, f in classes_rows.items():
+            p = probs if n == name else refs[n][0]
+            k = len(classes)
+            pred = p[known].argmax(1)
+            matrices[n] = torch.bincount(y[known] * k + pred, minlength=k * k).reshape(k, k)
+            text += "\n" + _confusion_markdown(matrices[n], classes, n)
+    print(text)
+    write_text(out / "table.md", text)
+    write_json(
+        out / "table.json",
+        {
+            "cost": rows,
+            "per": per,
+            "classes": classes_rows,
+            "confusion_counts": {n: m.tolist() for n, m in matrices.items()},
+            "class_names": classes,
+            "cost_unit": unit,
+        },
+    )
+    if name in matrices:
+        fig = class_confusion_figure(matrices[name], classes, f"{name}, test")
+        fig.savefig(out / "confusion.png", dpi=120)
+        plt.close(fig)
+    n_frames = int(options.get("frames", 4))
+    for _, fig in frame_figures(predict, datamodule, classes, n_frames, out, name, learned, unit):
+        plt.close(fig)
+    return results
