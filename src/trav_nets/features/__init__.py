@@ -5,7 +5,12 @@
 
 ``heightmap``: seed 004's patch statistics; ``vibration``: features of proprioceptive
 windows (N, C, T) (seed 000's Fourier features, seed 001's amplitude distance, statistics,
-band power, spectrograms) and the scalar vibration cost.
+band power, spectrograms) and the scalar vibration cost; ``visual`` (with
+``visual_colour``, ``visual_texture``, ``visual_contrast``, ``visual_sfta``): image patches
+(N, 3, H, W) uint8 or float RGB in [0, 1] -> seed 000's colour (v1-v4, k-means) and DOOG
+features (``seed000_visual_features``), seed 001's multiscale CIELAB contrast distance maps
+and TNUD uniform / non-uniform decision, and SFTA fractal texture vectors. The visual
+functions take no resolution, so they are not in :data:`FEATURES`.
 """
 
 from trav_nets.features.heightmap import (
@@ -34,6 +39,52 @@ from trav_nets.features.vibration import (
     vibration_cost,
     vibration_stats,
     welch_psd,
+)
+from trav_nets.features.visual import SEED000_VISUAL_FEATURE_NAMES, seed000_visual_features
+from trav_nets.features.visual_colour import (
+    SEED000_KMEANS_K,
+    V1_V4_NAMES,
+    batched_kmeans,
+    histogram_features,
+    kmeans_colour_features,
+    normalised_colour,
+    rgb_to_hsi,
+    rgb_to_hsv,
+)
+from trav_nets.features.visual_contrast import (
+    TNUD_BLOCK_SIZE_PX,
+    TNUD_CONTRAST_DISTANCE_THRESHOLD,
+    TNUD_SCALES,
+    block_contrast,
+    contrast_distance_map,
+    contrast_distance_maps,
+    fused_contrast_distance,
+    global_contrast,
+    resize_bicubic,
+    srgb_to_lightness,
+    tnud_decision,
+    tnud_is_uniform,
+)
+from trav_nets.features.visual_sfta import (
+    SFTA_MEASURES,
+    SFTA_N_THRESHOLDS,
+    border_image,
+    box_counting_dimension,
+    box_counts,
+    grey_levels,
+    multilevel_otsu_thresholds,
+    sfta_binary_images,
+    sfta_feature_names,
+    sfta_features,
+)
+from trav_nets.features.visual_texture import (
+    DOOG_N_ORIENTATIONS,
+    DOOG_SIGMAS_PX,
+    doog_bank,
+    doog_feature_names,
+    doog_features,
+    doog_kernel,
+    doog_responses,
 )
 
 #: feature name -> function(inputs, resolution_m) -> (N, D) features
@@ -64,4 +115,43 @@ __all__ = [
     "vibration_cost",
     "vibration_stats",
     "welch_psd",
+    "SEED000_VISUAL_FEATURE_NAMES",
+    "seed000_visual_features",
+    "SEED000_KMEANS_K",
+    "V1_V4_NAMES",
+    "batched_kmeans",
+    "histogram_features",
+    "kmeans_colour_features",
+    "normalised_colour",
+    "rgb_to_hsi",
+    "rgb_to_hsv",
+    "TNUD_BLOCK_SIZE_PX",
+    "TNUD_CONTRAST_DISTANCE_THRESHOLD",
+    "TNUD_SCALES",
+    "block_contrast",
+    "contrast_distance_map",
+    "contrast_distance_maps",
+    "fused_contrast_distance",
+    "global_contrast",
+    "resize_bicubic",
+    "srgb_to_lightness",
+    "tnud_decision",
+    "tnud_is_uniform",
+    "SFTA_MEASURES",
+    "SFTA_N_THRESHOLDS",
+    "border_image",
+    "box_counting_dimension",
+    "box_counts",
+    "grey_levels",
+    "multilevel_otsu_thresholds",
+    "sfta_binary_images",
+    "sfta_feature_names",
+    "sfta_features",
+    "DOOG_N_ORIENTATIONS",
+    "DOOG_SIGMAS_PX",
+    "doog_bank",
+    "doog_feature_names",
+    "doog_features",
+    "doog_kernel",
+    "doog_responses",
 ]
