@@ -38,6 +38,7 @@ from trav_nets.features import (
     kmeans_colour_features,
     multilevel_otsu_thresholds,
     normalised_colour,
+    resize_bicubic,
     rgb_to_hsi,
     rgb_to_hsv,
     seed000_visual_features,
@@ -364,7 +365,7 @@ def test_contrast_distance_map_at_scale_one_matches_explicit_blocks(w):
 
 def test_multiscale_maps_and_fusion_match_pil_resize_reference():
     im = photo_patches("coffee", 64, 1)[0][:, :56]
-    maps = contrast_distance_maps(to_torch(im[None]), block_size_px=5)
+    maps = contrast_distance_maps(to_torch(im[None]).double() / 255, block_size_px=5)
     assert maps.shape == (1, 3, 64, 56)
     ref = []
     for s in (1.0, 0.5, 0.25):
@@ -382,6 +383,23 @@ def test_multiscale_maps_and_fusion_match_pil_resize_reference():
     ref = np.stack(ref)
     np.testing.assert_allclose(maps[0].numpy(), ref, atol=2e-4)
     np.testing.assert_allclose(fused_contrast_distance(maps)[0].numpy(), ref.max(0), atol=2e-4)
+
+
+def test_resize_bicubic_matches_pil_for_float_and_8_bit_images():
+    im = photo_patches("rocket", 64, 1)[0][:, :50]
+    x = to_torch(im[None])
+    for s in (0.5, 0.25):
+        h, w = round(64 * s), round(50 * s)
+        ref8 = np.asarray(Image.fromarray(im).resize((w, h), Image.BICUBIC)).astype(int)
+        ours8 = resize_bicubic(x, s)[0].numpy().transpose(1, 2, 0)
+        assert ours8.dtype == np.uint8 and np.abs(ours8 - ref8).max() <= 1  # rounding
+        f = im.astype(np.float32) / 255.0
+        ref = [
+            np.asarray(Image.fromarray(f[..., c], mode="F").resize((w, h), Image.BICUBIC))
+            for c in range(3)
+        ]
+        ours = resize_bicubic(x.float() / 255, s)[0].numpy()
+        np.testing.assert_allclose(ours, np.clip(np.stack(ref), 0, 1), atol=1e-6)
 
 
 def test_tnud_marks_a_dark_stone_on_even_ground_non_uniform():

@@ -67,6 +67,15 @@ def as_float_rgb(patches: torch.Tensor, fn: str, channels: tuple[int, ...] = (3,
     Raises a ValueError naming ``fn`` when ``patches`` is not a 4-D tensor with one of
     ``channels`` channels, of dtype uint8 or floating point.
     """
+    check_patches(patches, fn, channels)
+    if patches.dtype == torch.uint8:
+        return patches.to(torch.float32) / 255.0
+    return patches if patches.dtype == torch.float64 else patches.to(torch.float32)
+
+
+def check_patches(patches: torch.Tensor, fn: str, channels: tuple[int, ...] = (3,)) -> None:
+    """Raise a ValueError naming ``fn`` unless ``patches`` is a uint8 or floating
+    (N, C, H, W) tensor with C in ``channels`` and H, W >= 1."""
     if not isinstance(patches, torch.Tensor) or patches.ndim != 4:
         raise ValueError(f"{fn}: patches must be a (N, C, H, W) tensor, got {_describe(patches)}")
     if patches.shape[1] not in channels:
@@ -76,11 +85,8 @@ def as_float_rgb(patches: torch.Tensor, fn: str, channels: tuple[int, ...] = (3,
         )
     if patches.shape[2] < 1 or patches.shape[3] < 1:
         raise ValueError(f"{fn}: patches must have H, W >= 1, got {_describe(patches)}")
-    if patches.dtype == torch.uint8:
-        return patches.to(torch.float32) / 255.0
-    if not patches.is_floating_point():
+    if patches.dtype != torch.uint8 and not patches.is_floating_point():
         raise ValueError(f"{fn}: patches must be uint8 or floating point, got {_describe(patches)}")
-    return patches if patches.dtype == torch.float64 else patches.to(torch.float32)
 
 
 def rgb_to_hsi(patches: torch.Tensor) -> torch.Tensor:

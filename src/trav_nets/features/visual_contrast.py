@@ -16,8 +16,8 @@ taken as sRGB. How the paper (section 3.2, eq. 2-4) is read here:
 - **Contrast distance** (eq. 4): ``CD(x) = |C(I) - C(x)|``.
 - **Scales**: the frame itself, and the frame resized to a half and a quarter "by bicubic
   interpolation" (here torch's antialiased bicubic, the filter of PIL's ``BICUBIC`` and
-  of MATLAB's ``imresize``; the result is clipped to [0, 1]) before the RGB -> L*
-  conversion. ``C(I)`` is each scale's own image. Each scale's map is brought back to the
+  of MATLAB's ``imresize``; 8-bit frames are resized as 8-bit, rounded, like both of
+  those; float frames are clipped to [0, 1]) before the RGB -> L* conversion. ``C(I)`` is each scale's own image. Each scale's map is brought back to the
   frame's size bilinearly (:func:`contrast_distance_maps` returns (N, S, H, W)).
 - **Fusion** (:func:`fused_contrast_distance`): the pixelwise maximum over the scales
   (the "refined contrast distance map").
@@ -35,7 +35,7 @@ from collections.abc import Sequence
 import torch
 import torch.nn.functional as F
 
-from trav_nets.features.visual_colour import as_float_rgb
+from trav_nets.features.visual_colour import as_float_rgb, check_patches
 
 #: seed 001's contrast-distance threshold (section 4.1)
 TNUD_CONTRAST_DISTANCE_THRESHOLD = 0.5
@@ -51,13 +51,15 @@ _Y_FROM_LINEAR_RGB = (0.212671, 0.715160, 0.072169)
 _DELTA = 6.0 / 29.0
 
 
-def _linear_lut() -> torch.Tensor:
-    c = torch.arange(256, dtype=torch.float64) / 255.0
-    return _srgb_linear(c).to(torch.float32)
-
-
 def _srgb_linear(c: torch.Tensor) -> torch.Tensor:
     return torch.where(c <= 0.04045, c / 12.92, ((c.clamp_min(0.0) + 0.055) / 1.055) ** 2.4)
+
+
+def _luminance_luts(device: torch.device) -> torch.Tensor:
+    """(3, 256, 1) float32: channel c's share of Y for each 8-bit value."""
+    lin = _srgb_linear(torch.arange(256, dtype=torch.float64) / 255.0)
+    w = torch.tensor(_Y_FROM_LINEAR_RGB, dtype=torch.float64)
+    return (w[:, None] * lin[None, :])[..., None].to(torch.float32).to(device)
 
 
 def srgb_to_lightness(patches: torch.Tensor) -> torch.Tensor:
@@ -69,13 +71,16 @@ def srgb_to_lightness(patches: torch.Tensor) -> torch.Tensor:
     Returns:
         (N, 1, H, W) float32 (float64 for float64 input), L* in [0, 100].
     """
-    if isinstance(patches, torch.Tensor) and patches.dtype == torch.uint8:
-        as_float_rgb(patches, "srgb_to_lightness")  # shape checks
-        lin = _linear_lut().to(patches.device)[patches.long()]
+    check_patches(patches, "srgb_to_lightness")
+    if patches.dtype == torch.uint8:
+        luts = _luminance_luts(patches.device)
+        idx = patches.long()
+        # three table look-ups: cheaper than linearising 3 floats per pixel
+        y = sum(F.embedding(idx[:, c], luts[c])[..., 0] for c in range(3))[:, None]
     else:
-        lin = _srgb_linear(as_float_rgb(patches, "srgb_to_lightness"))
-    w = torch.tensor(_Y_FROM_LINEAR_RGB, dtype=lin.dtype, device=lin.device)
-    y = (lin * w[:, None, None]).sum(1, keepdim=True)
+        rgb = as_float_rgb(patches, "srgb_to_lightness")
+        w = torch.tensor(_Y_FROM_LINEAR_RGB, dtype=rgb.dtype, device=rgb.device)
+        y = (_srgb_linear(rgb) * w[:, None, None]).sum(1, keepdim=True)
     f = torch.where(
         y > _DELTA**3,
         y.clamp_min(_DELTA**3) ** (1.0 / 3.0),
@@ -99,12 +104,29 @@ def global_contrast(lightness: torch.Tensor) -> torch.Tensor:
     return std / mean.clamp_min(1.0)
 
 
+def _window_sum(x: torch.Tensor, w: int, dim: int) -> torch.Tensor:
+    """Sums of w consecutive entries along ``dim`` (length n -> n - w + 1), by adding
+    shifted copies for the binary digits of w: about 2 log2(w) additions."""
+    n = x.shape[dim] - w + 1
+    out, offset, run, span, bits = None, 0, x, 1, w
+    while bits:
+        if bits & 1:
+            piece = run.narrow(dim, offset, n)
+            out = piece.clone() if out is None else out.add_(piece)
+            offset += span
+        bits >>= 1
+        if bits:
+            m = run.shape[dim] - span
+            run = run.narrow(dim, 0, m) + run.narrow(dim, span, m)  # sums of 2 span entries
+            span *= 2
+    return out
+
+
 def _box_mean(x: torch.Tensor, w: int) -> torch.Tensor:
     """(N, 1, H, W) mean over the w x w block at each pixel, image edges replicated."""
     lo, hi = (w - 1) // 2, w // 2
     x = F.pad(x, (lo, hi, lo, hi), mode="replicate")
-    x = F.avg_pool2d(x, (w, 1), stride=1)
-    return F.avg_pool2d(x, (1, w), stride=1)
+    return _window_sum(_window_sum(x, w, 2), w, 3) / (w * w)
 
 
 def block_contrast(
@@ -142,20 +164,24 @@ def _check_scale(scale: float, fn: str) -> float:
 def resize_bicubic(patches: torch.Tensor, scale: float) -> torch.Tensor:
     """Antialiased bicubic resize of RGB images by ``scale`` (as PIL's ``BICUBIC``), clipped.
 
+    uint8 images stay uint8 (rounded and saturated, as PIL and MATLAB's ``imresize`` do
+    for 8-bit images; torch's fast path); float images are clipped to [0, 1].
+
     Args:
         patches: (N, 3, H, W) uint8 or float RGB in [0, 1].
         scale: factor in (0, 1]; the size is ``round(H scale) x round(W scale)`` (>= 1).
 
     Returns:
-        (N, 3, h, w) float in [0, 1] (the input itself, as float, for scale 1).
+        (N, 3, h, w) of the input's dtype (float32 for float16), the input for scale 1.
     """
-    rgb = as_float_rgb(patches, "resize_bicubic")
+    check_patches(patches, "resize_bicubic")
+    rgb = patches if patches.dtype == torch.uint8 else as_float_rgb(patches, "resize_bicubic")
     s = _check_scale(scale, "resize_bicubic")
     if s == 1.0:
         return rgb
     size = (max(1, round(rgb.shape[2] * s)), max(1, round(rgb.shape[3] * s)))
     out = F.interpolate(rgb, size=size, mode="bicubic", antialias=True, align_corners=False)
-    return out.clamp(0.0, 1.0)
+    return out if out.dtype == torch.uint8 else out.clamp(0.0, 1.0)
 
 
 def contrast_distance_map(
