@@ -446,6 +446,19 @@ def test_multilevel_otsu_with_many_thresholds_matches_skimage_on_few_levels():
         )
 
 
+def test_sfta_of_flat_and_two_level_patches_has_sorted_thresholds_and_empty_images():
+    g = torch.full((2, 16, 16), 90, dtype=torch.long)
+    g[1, :, 8:] = 200
+    t = multilevel_otsu_thresholds(g, 3)
+    assert (t.diff(dim=1) >= 0).all()
+    assert t[1, 0].item() == 90 and t[1, -1].item() == 200
+    f = sfta_features(g[:, None].to(torch.uint8), n_thresholds=3).view(2, 6, 3)
+    assert torch.isfinite(f).all()
+    assert f[0, :, 2].sum() == 0  # a flat patch: nothing above any threshold
+    assert f[1, 0, 1:].tolist() == [200.0, 128.0]  # (90, 200]: the right half
+    assert f[1, 0, 0].item() == pytest.approx(1.0, abs=0.15)  # its border: one straight line
+
+
 def test_grey_levels_are_bt601_luma():
     p = photo_patches("astronaut", 16, 2)
     ref = np.round(p.astype(np.float64) @ np.array([0.299, 0.587, 0.114]))

@@ -88,52 +88,67 @@ def _check_grey(grey: torch.Tensor, fn: str) -> None:
         )
 
 
-def _class_scores(hist: torch.Tensor) -> torch.Tensor:
-    """(B, L+1, L+1) float64: ``m^2 / w`` of the class of bins [i, j) (0 if empty, -inf if i >= j)."""
-    p = hist / hist.sum(-1, keepdim=True)
-    levels = torch.arange(p.shape[-1], dtype=p.dtype, device=p.device)
+def _class_scores(p: torch.Tensor, levels: torch.Tensor) -> torch.Tensor:
+    """(B, K+1, K+1) float64: ``m^2 / w`` of the class of bins [i, j) (0 if empty, -inf if
+    i >= j), for bin weights p (B, K) at grey levels ``levels`` (B, K)."""
     zero = p.new_zeros(p.shape[0], 1)
     w = torch.cat([zero, p.cumsum(-1)], -1)
     m = torch.cat([zero, (p * levels).cumsum(-1)], -1)
     dw = w[:, None, :] - w[:, :, None]
-    dm = m[:, None, :] - m[:, :, None]
-    s = torch.where(
-        dw > 0, dm.square() / torch.where(dw > 0, dw, torch.ones_like(dw)), torch.zeros_like(dw)
-    )
+    s = (m[:, None, :] - m[:, :, None]).square_().div_(dw).nan_to_num_(0.0, 0.0, 0.0)  # 0/0: empty
     n = w.shape[-1]
-    upper = torch.ones(n, n, dtype=torch.bool, device=p.device).triu(1)
-    return torch.where(upper, s, torch.full_like(s, -math.inf))
+    lower = torch.ones(n, n, dtype=torch.bool, device=p.device).tril()
+    return s.masked_fill_(lower, -math.inf)
 
 
 def _otsu_dp(hist: torch.Tensor, n_thresholds: int) -> torch.Tensor:
-    """(B, n_t) int64 thresholds maximising the between-class variance of a (B, L) histogram."""
-    s = _class_scores(hist)
+    """(B, n_t) int64 thresholds maximising the between-class variance of a (B, L) histogram.
+
+    The dynamic programme runs over each histogram's occupied levels only (padded to the
+    batch's largest count with empty bins at the end): a threshold anywhere in a run of
+    empty bins gives the same classes, and the lowest, the occupied level below the run,
+    is the one returned.
+    """
+    occupied = hist > 0
+    # at least n_t + 1 bins so that every class can have one (empty ones past the data)
+    k = min(hist.shape[-1], max(int(occupied.sum(-1).max()), n_thresholds + 1))
+    order = torch.sort((~occupied).to(torch.uint8), dim=-1, stable=True).indices[:, :k]
+    p = hist.gather(1, order)
+    p = p / p.sum(-1, keepdim=True)
+    s = _class_scores(p, order.to(p.dtype))
     best = s[:, 0, :]  # one class: bins [0, j)
     back = []
     for _ in range(n_thresholds):
         best, arg = (best[:, :, None] + s).max(dim=1)
         back.append(arg)
-    end = torch.full((hist.shape[0], 1), hist.shape[-1], dtype=torch.long, device=hist.device)
+    end = torch.full((hist.shape[0], 1), k, dtype=torch.long, device=hist.device)
     starts = []
     for arg in reversed(back):
         end = arg.gather(1, end)
         starts.append(end)
-    return torch.cat(starts[::-1], dim=1) - 1  # last bin of the lower class
+    last_below = torch.cat(starts[::-1], dim=1) - 1  # last compressed bin of the lower class
+    n_occupied = occupied.sum(-1, keepdim=True)
+    top = order.gather(1, (n_occupied - 1).clamp_min(0))
+    t = order.gather(1, last_below.clamp_min(0))
+    return torch.where(last_below < n_occupied, t, top)  # past the data: an empty class
 
 
 def multilevel_otsu_thresholds(
-    grey: torch.Tensor, n_thresholds: int = SFTA_N_THRESHOLDS, chunk: int = 64
+    grey: torch.Tensor, n_thresholds: int = SFTA_N_THRESHOLDS, chunk: int = 1
 ) -> torch.Tensor:
     """Exact multi-level Otsu thresholds of each grey patch (module docstring).
 
     Args:
         grey: (N, H, W) integer grey levels 0 .. 255 (:func:`grey_levels`).
         n_thresholds: n_t (1 .. 255).
-        chunk: patches per dynamic-programming batch (memory: about 4 MiB per patch).
+        chunk: patches per dynamic-programming batch (each holds a few (K+1)^2 float64
+            tables, K <= 256 the batch's largest number of distinct grey levels). On a CPU
+            one patch at a time is fastest (its tables fit the cache and K is its own).
 
     Returns:
-        (N, n_t) int64 increasing thresholds; class k holds ``t_k < I <= t_{k+1}``. With
-        fewer than ``n_t + 1`` distinct levels some classes are empty.
+        (N, n_t) int64 non-decreasing thresholds; class k holds ``t_k < I <= t_{k+1}``. A
+        patch with fewer than ``n_t + 1`` distinct levels gets empty classes (repeated
+        thresholds, or thresholds at its top level).
     """
     _check_grey(grey, "multilevel_otsu_thresholds")
     if not 1 <= n_thresholds < _LEVELS:
@@ -176,10 +191,11 @@ def border_image(binary: torch.Tensor) -> torch.Tensor:
     """
     if not isinstance(binary, torch.Tensor) or binary.ndim != 4 or binary.dtype != torch.bool:
         raise ValueError("border_image: binary must be a (N, K, H, W) bool tensor")
-    x = binary.to(torch.float32)
-    # max_pool2d pads with -inf: a neighbour outside the patch never counts as background
-    holes = F.max_pool2d(1.0 - x, 3, stride=1, padding=1)
-    return binary & (holes > 0)
+    # 3 x 3 erosion as two 3-wide ANDs; the pad of True keeps the patch's cut edges inside
+    e = F.pad(binary, (1, 1, 1, 1), value=True)
+    e = e[..., :-2] & e[..., 1:-1] & e[..., 2:]
+    e = e[..., :-2, :] & e[..., 1:-1, :] & e[..., 2:, :]
+    return binary & ~e
 
 
 def box_counts(binary: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -196,11 +212,12 @@ def box_counts(binary: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     h, w = binary.shape[-2:]
     m = math.ceil(math.log2(max(h, w, 1)))
     side = 2**m
-    x = F.pad(binary.to(torch.float32), (0, side - w, 0, side - h))
-    counts = [x.sum(dim=(2, 3))]
+    x = F.pad(binary, (0, side - w, 0, side - h))
+    counts = [x.flatten(2).sum(-1)]
     for _ in range(m):
-        x = F.max_pool2d(x, 2)
-        counts.append(x.sum(dim=(2, 3)))
+        x = x[..., 0::2, :] | x[..., 1::2, :]  # a box of side 2s: any of its four s-boxes
+        x = x[..., 0::2] | x[..., 1::2]
+        counts.append(x.flatten(2).sum(-1))
     sizes = 2.0 ** torch.arange(m + 1, dtype=torch.float64)
     return torch.stack(counts, -1).to(torch.float64), sizes
 
