@@ -56,10 +56,10 @@ def _srgb_linear(c: torch.Tensor) -> torch.Tensor:
 
 
 def _luminance_luts(device: torch.device) -> torch.Tensor:
-    """(3, 256, 1) float32: channel c's share of Y for each 8-bit value."""
+    """(3, 256) float32: channel c's share of Y for each 8-bit value."""
     lin = _srgb_linear(torch.arange(256, dtype=torch.float64) / 255.0)
     w = torch.tensor(_Y_FROM_LINEAR_RGB, dtype=torch.float64)
-    return (w[:, None] * lin[None, :])[..., None].to(torch.float32).to(device)
+    return (w[:, None] * lin[None, :]).to(torch.float32).to(device)
 
 
 def srgb_to_lightness(patches: torch.Tensor) -> torch.Tensor:
@@ -74,19 +74,19 @@ def srgb_to_lightness(patches: torch.Tensor) -> torch.Tensor:
     check_patches(patches, "srgb_to_lightness")
     if patches.dtype == torch.uint8:
         luts = _luminance_luts(patches.device)
-        idx = patches.long()
+        idx = patches.int()
         # three table look-ups: cheaper than linearising 3 floats per pixel
-        y = sum(F.embedding(idx[:, c], luts[c])[..., 0] for c in range(3))[:, None]
+        y = luts[0].index_select(0, idx[:, 0].reshape(-1))
+        y += luts[1].index_select(0, idx[:, 1].reshape(-1))
+        y += luts[2].index_select(0, idx[:, 2].reshape(-1))
+        y = y.view(patches.shape[0], 1, *patches.shape[2:])
     else:
         rgb = as_float_rgb(patches, "srgb_to_lightness")
         w = torch.tensor(_Y_FROM_LINEAR_RGB, dtype=rgb.dtype, device=rgb.device)
         y = (_srgb_linear(rgb) * w[:, None, None]).sum(1, keepdim=True)
-    f = torch.where(
-        y > _DELTA**3,
-        y.clamp_min(_DELTA**3) ** (1.0 / 3.0),
-        y / (3.0 * _DELTA**2) + 4.0 / 29.0,
-    )
-    return 116.0 * f - 16.0
+    f = y.clamp_min(_DELTA**3).pow_(1.0 / 3.0)
+    toe = y.mul(1.0 / (3.0 * _DELTA**2)).add_(4.0 / 29.0)
+    return torch.where(y > _DELTA**3, f, toe).mul_(116.0).sub_(16.0)
 
 
 def global_contrast(lightness: torch.Tensor) -> torch.Tensor:
@@ -123,7 +123,7 @@ def _window_sum(x: torch.Tensor, w: int, dim: int) -> torch.Tensor:
 
 
 def _box_mean(x: torch.Tensor, w: int) -> torch.Tensor:
-    """(N, 1, H, W) mean over the w x w block at each pixel, image edges replicated."""
+    """(N, C, H, W) mean over the w x w block at each pixel, image edges replicated."""
     lo, hi = (w - 1) // 2, w // 2
     x = F.pad(x, (lo, hi, lo, hi), mode="replicate")
     return _window_sum(_window_sum(x, w, 2), w, 3) / (w * w)
@@ -149,9 +149,10 @@ def block_contrast(
     # centred on the image mean: E[x^2] - E[x]^2 then loses less to rounding
     centre = lightness.mean(dim=(1, 2, 3), keepdim=True)
     d = lightness - centre
-    m = _box_mean(d, w)
-    var = (_box_mean(d * d, w) - m * m).clamp_min(0.0)
-    return var.sqrt() / (m + centre).clamp_min(1.0)
+    m = _box_mean(torch.cat([d, d * d], dim=1), w)
+    mean, mean_sq = m[:, :1], m[:, 1:]
+    std = mean_sq.sub_(mean * mean).clamp_min_(0.0).sqrt_()
+    return std.div_(mean.add_(centre).clamp_min_(1.0))
 
 
 def _check_scale(scale: float, fn: str) -> float:
@@ -200,7 +201,7 @@ def contrast_distance_map(
     small = resize_bicubic(frames, scale)
     lightness = srgb_to_lightness(small)
     c_img = global_contrast(lightness)
-    return (c_img[:, None, None, None] - block_contrast(lightness, block_size_px)).abs()
+    return block_contrast(lightness, block_size_px).sub_(c_img[:, None, None, None]).abs_()
 
 
 def contrast_distance_maps(
