@@ -299,9 +299,7 @@ def bench_contrast(threads: list[int], repeats: int, w: int) -> None:
         cells = " ".join(f"{1e3 * t:13.1f}" for t in times[1:])
         ratios = " ".join(f"{paper / (1e3 * t):12.1f}x {times[0] / t:10.1f}x" for t in times[1:])
         print(f"{name:10s} {paper:9.1f} {1e3 * times[0]:8.1f} {cells}  {ratios}")
-    print(
-        f"(max |torch - reference| of the fused map: {max(diffs):.2e}; OpenCV's bicubic has no antialiasing)"
-    )
+    print(f"(max |torch - reference| of the fused map: {max(diffs):.1e}; 8-bit resizes round)")
 
 
 def bench_sfta(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> None:

@@ -351,7 +351,7 @@ def contrast_distance_reference(rgb: np.ndarray, w: int) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("w", [7, 6])
+@pytest.mark.parametrize("w", [1, 6, 7, 16])
 def test_contrast_distance_map_at_scale_one_matches_explicit_blocks(w):
     im = photo_patches("astronaut", 40, 1)[0][:, :33]
     ref = contrast_distance_reference(im, w)
