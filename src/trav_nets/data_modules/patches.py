@@ -28,7 +28,8 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
 5. **Per patch** besides the pixels and the cost: the terrain class of the ground (the
    ``truth/`` class map at the patch centre in simulation, for evaluation and for
    ``target=class``; ``meta.terrain`` for imported recordings), the camera distance, the
-   lighting (``meta.lighting.mode``), the speed, the recording and frame.
+   lighting (``meta.lighting.mode``), the speed, the recording and frame, and the three
+   accelerometer axes in the same window (``accel``: seed 000's accelerometric features).
 6. **Cache** under a fingerprint of every file read and of the settings.
 7. **Split by world** (all recordings of one simulated world, both of its lightings, go to
    one split; an imported recording is a world of its own), as the heightmap data:
@@ -81,7 +82,7 @@ from trav_nets.recordings.format import read_json
 
 log = logging.getLogger(__name__)
 
-BUILD_VERSION = 1
+BUILD_VERSION = 2  # 2: accel windows per patch
 TARGETS = ("vibration", "class")
 SPLITS = ("train", "val", "test")
 POSE_STREAMS = ("pose", "odometry")
@@ -294,16 +295,21 @@ def _select(gp: GroundPatches, idx: np.ndarray) -> GroundPatches:
     return GroundPatches(**fields_)
 
 
+#: the IMU channels kept per patch (seed 000's accelerometric classifier reads them)
+ACCEL_CHANNELS = ("imu.ax", "imu.ay", "imu.az")
+
+
 def _vibration_targets(
     rec: Recording,
     t_center: np.ndarray,
     s: PatchSettings,
     rate_hz: float,
     fit: SpeedFit | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(cost_raw, cost, speed_m_s, inside) of windows of ``window_s`` centred on each time."""
-    samples = recording_samples(rec, rate_hz, ["a_vertical"])
-    times, az = samples.times, samples.values[0]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(cost_raw, cost, speed_m_s, inside, accel (P, 3, T) float32) of windows of
+    ``window_s`` centred on each time."""
+    samples = recording_samples(rec, rate_hz, [*ACCEL_CHANNELS, "a_vertical"])
+    times, az = samples.times, samples.values[3]
     n = int(round(s.window_s * rate_hz))
     first = np.searchsorted(times, t_center - 0.5 * s.window_s - 0.5 / rate_hz)
     inside = (first >= 0) & (first + n <= times.size)
@@ -315,7 +321,8 @@ def _vibration_targets(
     speed = np.nanmean(samples.speed_m_s[cols], axis=1) if cols.size else np.zeros(0)
     cost = raw if fit is None else speed_normalised_cost(raw, speed, fit)
     cost = np.where(speed >= s.min_speed_m_s, cost, np.nan)
-    return raw, cost, speed, inside & np.isfinite(win).all(axis=1)
+    accel = samples.values[:3][:, cols].transpose(1, 0, 2).astype(np.float32)
+    return raw, cost, speed, inside & np.isfinite(win).all(axis=1), accel
 
 
 def recording_patches(
@@ -351,13 +358,13 @@ def recording_patches(
         return np.zeros((0, 3, s.patch_px, s.patch_px), np.uint8), {}
     cols = {k: np.concatenate(v) for k, v in got.columns.items()}
     images = np.concatenate(got.patches)
-    raw, cost, speed, inside = _vibration_targets(rec, cols["t_center"], s, rate_hz, fit)
+    raw, cost, speed, inside, accel = _vibration_targets(rec, cols["t_center"], s, rate_hz, fit)
     dropped["window_outside_imu"] += int((~inside).sum())
     slow = inside & ~np.isfinite(cost)
     dropped["slow"] += int(slow.sum())
     ok = inside & ~slow
     cols = {k: v[ok] for k, v in cols.items()}
-    cols.update(cost_raw=raw[ok], cost=cost[ok], speed_m_s=speed[ok])
+    cols.update(cost_raw=raw[ok], cost=cost[ok], speed_m_s=speed[ok], accel=accel[ok])
     cols["terrain_class"] = _terrain_classes(rec, cols["center_world"], class_names)
     return np.ascontiguousarray(images[ok].transpose(0, 3, 1, 2)), cols
 
@@ -398,7 +405,9 @@ def build_patch_dataset(
     """Patches and targets of all recordings (what is cached).
 
     Returns:
-        dict with patches (N, 3, S, S') uint8 RGB; cost, cost_raw, speed_m_s, distance_m,
+        dict with patches (N, 3, S, S') uint8 RGB; accel (N, 3, T) float32, m/s^2, the
+        accelerometer (:data:`ACCEL_CHANNELS`, imu frame) in the cost's window at rate_hz;
+        cost, cost_raw, speed_m_s, distance_m,
         t_frame, t_center, heading_rad (N,) float; center_world (N, 3) float64; frame,
         recording, terrain_class (-1: unknown), lighting (N,) int64; class_names,
         recordings, worlds, lighting_names (lists of str); rate_hz, window_s (float);
@@ -435,7 +444,7 @@ def build_patch_dataset(
         if key == "terrain_class":
             v = remap[v]
         dtype = torch.int64 if v.dtype.kind in "iu" else torch.float64
-        out[key] = torch.from_numpy(v).to(dtype)
+        out[key] = torch.from_numpy(v).to(torch.float32 if key == "accel" else dtype)
     for key in ("cost", "cost_raw", "speed_m_s", "distance_m"):
         out[key] = out[key].float()
     out.update(

@@ -207,7 +207,10 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     results["best_checkpoint"] = best
     results["data"] = datamodule.summary()
 
-    if (cfg.get("export") or {}).get("enabled", True) and trainer.is_global_zero:
+    if not getattr(task, "exportable", True):
+        results["export"] = {"skipped": f"{task.model_name} is not exported (see its task)"}
+        log.info("export: %s", results["export"]["skipped"])
+    elif (cfg.get("export") or {}).get("enabled", True) and trainer.is_global_zero:
         results["export"] = _export(cfg, task, datamodule, results)
     _log_hparams(cfg, trainer, results)
     if trainer.is_global_zero:

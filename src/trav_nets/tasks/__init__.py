@@ -13,7 +13,7 @@ from trav_nets.tasks.checkpoint_io import AtomicCheckpointIO
 from trav_nets.tasks.classification import TerrainClassificationTask
 from trav_nets.tasks.heightmap import HeightmapTraversabilityTask
 from trav_nets.tasks.proprio import ProprioBaselineTask, ProprioClassificationTask
-from trav_nets.tasks.terrain_image import TerrainImageTask
+from trav_nets.tasks.terrain_image import TerrainImageBaselineTask, TerrainImageTask
 
 #: family -> the task that trains that family's nets (trav_nets.nets.NETS)
 NET_TASKS = {
@@ -22,7 +22,11 @@ NET_TASKS = {
     "terrain_image": TerrainImageTask,
 }
 #: family -> the task that fits that family's baselines (trav_nets.baselines)
-BASELINE_TASKS = {"heightmap": BaselineTask, "proprio": ProprioBaselineTask}
+BASELINE_TASKS = {
+    "heightmap": BaselineTask,
+    "proprio": ProprioBaselineTask,
+    "terrain_image": TerrainImageBaselineTask,
+}
 
 __all__ = [
     "BASELINE_TASKS",
@@ -36,5 +40,6 @@ __all__ = [
     "ProprioClassificationTask",
     "TaskBase",
     "TerrainClassificationTask",
+    "TerrainImageBaselineTask",
     "TerrainImageTask",
 ]

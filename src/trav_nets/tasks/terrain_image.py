@@ -1,4 +1,4 @@
-"""The terrain_image family's net task: what the wheels will feel, from a ground patch.
+"""The terrain_image family's tasks: what the wheels will feel, from a ground patch.
 
 :class:`TerrainImageTask` trains a :data:`trav_nets.nets.NETS` net of the family (the fully
 convolutional patch CNN) on rectified ground patches (``data=patches``,
@@ -16,6 +16,13 @@ Every split logs ``<split>/rmse``, ``mae`` and ``r`` (Pearson) of the cost in it
 ``rmse/<class>`` per terrain class, ``loss``; with classes learned also ``acc``, ``bacc``,
 ``f1`` and the per-class figures of :func:`trav_nets.eval.metrics.confusion_metrics`.
 
+:class:`TerrainImageBaselineTask` fits the papers' learners on their hand-made features of
+the same patches, once (not by gradient steps): seed 000's one-vs-all AdaBoost (eq. 6-8) on
+its colour and texture features for the terrain class, and seed 001's Gaussian-process
+regression on SFTA features for the cost, one GP per TNUD uniformity class or one for all.
+They are evaluated like the net (same metrics, same batches) but not exported: their
+features (k-means, multi-level Otsu) do not run as a dense frame predictor.
+
 The layout (classes, patch size in pixels and metres, cost kind and unit, speed
 normalisation, whether classes are learned) comes from the data module before fitting and
 is part of the hyper-parameters: checkpoints restore it and meta.json states it.
@@ -27,13 +34,18 @@ import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torchmetrics import MetricCollection
 from torchmetrics.classification import MulticlassAccuracy, MulticlassConfusionMatrix
 
+from trav_nets import baselines
 from trav_nets.eval.metrics import confusion_metrics
 from trav_nets.export.terrain_image import TerrainImagePredictor
+from trav_nets.features.visual import seed000_visual_features
+from trav_nets.features.visual_contrast import tnud_is_uniform
+from trav_nets.features.visual_sfta import sfta_features
 from trav_nets.nets import NETS
 from trav_nets.nets.patch_cnn import normalise_rgb
 from trav_nets.tasks.base import GradientTrained, TaskBase
@@ -66,60 +78,23 @@ def regression_metrics(pred: torch.Tensor, target: torch.Tensor, prefix: str) ->
     return out
 
 
-class TerrainImageTask(GradientTrained, TaskBase):
-    """A terrain_image net trained on ground patches (module docstring).
+class _TerrainImageBase(TaskBase):
+    """Layout, evaluation and predictions shared by the family's tasks (module docstring).
 
-    Args:
-        net: name in :data:`trav_nets.nets.NETS` (a net of the terrain_image family).
-        net_kwargs: arguments of the net besides ``num_classes``.
-        classes, patch_px, patch_m, cost, cost_unit, speed_normalisation, learn_classes: the
-            layout; None: taken from the data module.
-        cost_mean, cost_std: the standardisation of the cost; None: from the training split.
-        cost_weight, class_weight: weights of the two losses.
-        huber_delta: the Huber loss's delta, in standard deviations of the cost.
-        class_weights: cross-entropy weights: "auto" (N / (K n_k) of the training split) or
-            None (uniform).
-        lr, weight_decay: AdamW; warm-up, then cosine.
+    Subclasses provide ``_build_model()`` (called once the layout is known),
+    ``patch_outputs(patches) -> (probs (N, K), cost (N,) in the cost's units; NaN: the
+    model predicts none)`` and ``_eval_loss(batch, probs, cost)``.
     """
 
     family: ClassVar[str] = "terrain_image"
 
-    def __init__(
-        self,
-        net: str = "patch_cnn",
-        net_kwargs: dict[str, Any] | None = None,
-        classes: Sequence[str] | None = None,
-        patch_px: int | None = None,
-        patch_m: float | None = None,
-        cost: str | None = None,
-        cost_unit: str | None = None,
-        speed_normalisation: dict[str, Any] | None = None,
-        learn_classes: bool | None = None,
-        cost_mean: float | None = None,
-        cost_std: float | None = None,
-        cost_weight: float = 1.0,
-        class_weight: float = 1.0,
-        huber_delta: float = 1.0,
-        class_weights: str | None = "auto",
-        lr: float = 2e-3,
-        weight_decay: float = 1e-4,
-    ) -> None:
-        super().__init__()
-        self.save_hyperparameters()
-        nets = sorted(k for k, v in NETS.items() if getattr(v, "family", "") == self.family)
-        if net not in nets:
-            raise ValueError(f"model.net={net!r}: expected a terrain_image net, one of {nets}")
-        if class_weights not in ("auto", None):
-            raise ValueError(f"model.class_weights={class_weights!r}: expected 'auto' or null")
-        self.net: torch.nn.Module | None = None
+    def _init_state(self) -> None:
         self.class_names: tuple[str, ...] = ()
         self.cost_outputs: dict[str, list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]] = {
             "val": [],
             "test": [],
         }
         self.last_confusion: dict[str, torch.Tensor] = {}
-        if self.has_layout():
-            self._build()
 
     # ------------------------------------------------------------------ layout
     def has_layout(self) -> bool:
@@ -131,22 +106,17 @@ class TerrainImageTask(GradientTrained, TaskBase):
     def n_classes(self) -> int:
         return len(self.class_names)
 
-    def _make_net(self) -> torch.nn.Module:
-        hp = self.hparams
-        return NETS[hp.net](num_classes=len(hp.classes), **dict(hp.net_kwargs or {}))
-
     def _build(self) -> None:
         names = tuple(str(c) for c in self.hparams.classes)
         self.class_names = names
-        k = len(names)
-        self.net = self._make_net()
-        self.register_buffer("class_weight_", torch.ones(k))
-        self.train_metrics = MetricCollection(
-            {"acc": MulticlassAccuracy(num_classes=max(k, 2), average="micro")}, prefix="train/"
-        )
+        k = max(len(names), 2)
         self.eval_cm = torch.nn.ModuleDict(
-            {s: MulticlassConfusionMatrix(num_classes=max(k, 2)) for s in ("val", "test")}
+            {s: MulticlassConfusionMatrix(num_classes=k) for s in ("val", "test")}
         )
+        self._build_model()
+
+    def _build_model(self) -> None:
+        raise NotImplementedError
 
     def adopt_layout(self, datamodule: Any) -> bool:
         """Take the data module's layout (True), or check it against the task's (False)."""
@@ -180,9 +150,12 @@ class TerrainImageTask(GradientTrained, TaskBase):
             datamodule.align_classes(self.class_names)
         return False
 
-    def setup(self, stage: str) -> None:
+    def _datamodule(self) -> Any:
         trainer = getattr(self, "_trainer", None)
-        dm = getattr(trainer, "datamodule", None) if trainer is not None else None
+        return getattr(trainer, "datamodule", None) if trainer is not None else None
+
+    def setup(self, stage: str) -> None:
+        dm = self._datamodule()
         if dm is not None and hasattr(dm, "layout"):
             self.adopt_layout(dm)
         elif not self.has_layout():
@@ -190,77 +163,16 @@ class TerrainImageTask(GradientTrained, TaskBase):
                 f"{type(self).__name__}: no layout (classes, patch geometry, cost): train it "
                 "with a terrain_image data module or pass them"
             )
-        if stage != "fit" or dm is None or not hasattr(dm, "train_costs"):
-            return
-        if self.hparams.cost_mean is None or self.hparams.cost_std is None:
-            c = dm.train_costs().double()
-            if c.numel() < 2:
-                raise ValueError(f"{type(self).__name__}: fewer than 2 training costs")
-            self.hparams.cost_mean = float(c.mean())
-            self.hparams.cost_std = float(c.std().clamp_min(1e-6))
-        if self.hparams.learn_classes and self.hparams.class_weights == "auto":
-            counts = torch.as_tensor(dm.class_counts("train"), dtype=torch.float32)
-            w = counts.sum() / (len(counts) * counts.clamp_min(1))
-            self.class_weight_.copy_(w)
 
-    # ------------------------------------------------------------------ model
-    @property
-    def model_name(self) -> str:
-        return str(self.hparams.net)
-
-    def forward(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(logits (N, K), cost (N,) in the cost's units) of (N, 3, S, S) uint8 patches."""
-        if self.net is None:
-            raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
-        logits, z = self.net.patch_outputs(normalise_rgb(patches))
-        return logits, self._cost_units(z)
-
-    def _cost_units(self, z: torch.Tensor) -> torch.Tensor:
-        mean, std = self.hparams.cost_mean, self.hparams.cost_std
-        if mean is None or std is None:
-            raise RuntimeError(f"{type(self).__name__}: the cost standardisation is not set")
-        return z * std + mean
+    def patch_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
 
     def predict_proba(self, patches: torch.Tensor) -> torch.Tensor:
-        return torch.softmax(self(patches)[0], dim=1)
+        """(N, K) class probabilities of (N, 3, S, S) uint8 patches."""
+        return self.patch_outputs(patches)[0]
 
-    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
-        x, cost, y = batch
-        logits, z = self.net.patch_outputs(normalise_rgb(x))
-        hp = self.hparams
-        has_cost = torch.isfinite(cost)
-        target = (cost - hp.cost_mean) / hp.cost_std
-        loss = z.sum() * 0.0
-        parts: dict[str, torch.Tensor] = {}
-        if bool(has_cost.any()):
-            parts["cost"] = F.huber_loss(
-                z[has_cost], target[has_cost].to(z.dtype), delta=hp.huber_delta
-            )
-            loss = loss + hp.cost_weight * parts["cost"]
-        has_class = y >= 0
-        if hp.learn_classes and bool(has_class.any()):
-            parts["class"] = F.cross_entropy(
-                logits[has_class], y[has_class], weight=self.class_weight_
-            )
-            loss = loss + hp.class_weight * parts["class"]
-        return loss, logits, self._cost_units(z), parts
-
-    def training_step(self, batch: Any, batch_idx: int) -> torch.Tensor:
-        loss, logits, _, parts = self._losses(batch)
-        y = batch[2]
-        n = len(y)
-        if self.hparams.learn_classes and bool((y >= 0).any()):
-            self.train_metrics.update(logits.detach()[y >= 0], y[y >= 0])
-        for k, v in parts.items():
-            self.log(f"train/loss_{k}", v, on_step=False, on_epoch=True, batch_size=n)
-        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=n)
-        return loss
-
-    def on_train_epoch_end(self) -> None:
-        if self.hparams.learn_classes:
-            super().on_train_epoch_end()
-        else:
-            self.train_metrics.reset()
+    def _eval_loss(self, batch: Any, probs: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
 
     # ------------------------------------------------------------------ evaluation
     def on_validation_epoch_start(self) -> None:
@@ -272,14 +184,14 @@ class TerrainImageTask(GradientTrained, TaskBase):
         self.cost_outputs["test"] = []
 
     def _eval_step(self, batch: Any, split: str) -> None:
-        loss, logits, pred, _ = self._losses(batch)
         _, cost, y = batch
-        p = torch.softmax(logits, dim=1)
+        probs, pred = self.patch_outputs(batch[0])
+        loss = self._eval_loss(batch, probs, pred)
         self.log(f"{split}/loss", loss, on_epoch=True, prog_bar=split == "val", batch_size=len(y))
         known = y >= 0
         if bool(known.any()):
-            self.eval_cm[split].update(p[known], y[known])
-        self.outputs[split].append((p.detach().cpu(), y.detach().cpu()))
+            self.eval_cm[split].update(probs[known], y[known])
+        self.outputs[split].append((probs.detach().cpu(), y.detach().cpu()))
         self.cost_outputs[split].append(
             (pred.detach().cpu(), cost.detach().cpu(), y.detach().cpu())
         )
@@ -293,7 +205,7 @@ class TerrainImageTask(GradientTrained, TaskBase):
 
     def _eval_epoch_end(self, split: str) -> None:
         pred, cost, y = self.cost_predictions(split)
-        ok = torch.isfinite(cost)
+        ok = torch.isfinite(cost) & torch.isfinite(pred)
         figures: dict[str, float] = {}
         if bool(ok.any()):
             figures.update(regression_metrics(pred[ok], cost[ok], f"{split}/"))
@@ -309,9 +221,10 @@ class TerrainImageTask(GradientTrained, TaskBase):
         if self.hparams.learn_classes and int(cm.sum()) > 0:
             figs = confusion_metrics(cm, self.class_names, f"{split}/")
             figures.update({k: v for k, v in figs.items() if "/support/" not in k})
+        rmse = figures.pop(f"{split}/rmse", None)
         if figures:
-            rmse = figures.pop(f"{split}/rmse", math.nan)
             self.log_dict(figures)
+        if rmse is not None:
             self.log(f"{split}/rmse", rmse, prog_bar=split == "val")
 
     def _no_predictions(self) -> tuple[torch.Tensor, torch.Tensor]:
@@ -321,7 +234,154 @@ class TerrainImageTask(GradientTrained, TaskBase):
         """(K, K) counts of the last epoch of ``split`` (rows = true class), or None."""
         return self.last_confusion.get(split)
 
-    # ------------------------------------------------------------------ export
+    def predictor_meta(self) -> dict[str, Any]:
+        meta = super().predictor_meta()
+        meta["classes_learned"] = bool(self.hparams.learn_classes)
+        return meta
+
+
+class TerrainImageTask(GradientTrained, _TerrainImageBase):
+    """A terrain_image net trained on ground patches (module docstring).
+
+    Args:
+        net: name in :data:`trav_nets.nets.NETS` (a net of the terrain_image family).
+        net_kwargs: arguments of the net besides ``num_classes``.
+        classes, patch_px, patch_m, cost, cost_unit, speed_normalisation, learn_classes: the
+            layout; None: taken from the data module.
+        cost_mean, cost_std: the standardisation of the cost; None: from the training split.
+        cost_weight, class_weight: weights of the two losses.
+        huber_delta: the Huber loss's delta, in standard deviations of the cost.
+        class_weights: cross-entropy weights: "auto" (N / (K n_k) of the training split) or
+            None (uniform).
+        lr, weight_decay: AdamW; warm-up, then cosine.
+    """
+
+    def __init__(
+        self,
+        net: str = "patch_cnn",
+        net_kwargs: dict[str, Any] | None = None,
+        classes: Sequence[str] | None = None,
+        patch_px: int | None = None,
+        patch_m: float | None = None,
+        cost: str | None = None,
+        cost_unit: str | None = None,
+        speed_normalisation: dict[str, Any] | None = None,
+        learn_classes: bool | None = None,
+        cost_mean: float | None = None,
+        cost_std: float | None = None,
+        cost_weight: float = 1.0,
+        class_weight: float = 1.0,
+        huber_delta: float = 1.0,
+        class_weights: str | None = "auto",
+        lr: float = 2e-3,
+        weight_decay: float = 1e-4,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        nets = sorted(k for k, v in NETS.items() if getattr(v, "family", "") == self.family)
+        if net not in nets:
+            raise ValueError(f"model.net={net!r}: expected a terrain_image net, one of {nets}")
+        if class_weights not in ("auto", None):
+            raise ValueError(f"model.class_weights={class_weights!r}: expected 'auto' or null")
+        self.net: torch.nn.Module | None = None
+        self._init_state()
+        if self.has_layout():
+            self._build()
+
+    def _make_net(self) -> torch.nn.Module:
+        hp = self.hparams
+        return NETS[hp.net](num_classes=max(len(hp.classes), 2), **dict(hp.net_kwargs or {}))
+
+    def _build_model(self) -> None:
+        k = max(self.n_classes, 2)
+        self.net = self._make_net()
+        self.register_buffer("class_weight_", torch.ones(k))
+        self.train_metrics = MetricCollection(
+            {"acc": MulticlassAccuracy(num_classes=k, average="micro")}, prefix="train/"
+        )
+
+    def setup(self, stage: str) -> None:
+        super().setup(stage)
+        dm = self._datamodule()
+        if stage != "fit" or dm is None or not hasattr(dm, "train_costs"):
+            return
+        if self.hparams.cost_mean is None or self.hparams.cost_std is None:
+            c = dm.train_costs().double()
+            if c.numel() < 2:
+                raise ValueError(f"{type(self).__name__}: fewer than 2 training costs")
+            self.hparams.cost_mean = float(c.mean())
+            self.hparams.cost_std = float(c.std().clamp_min(1e-6))
+        if self.hparams.learn_classes and self.hparams.class_weights == "auto":
+            counts = torch.as_tensor(dm.class_counts("train"), dtype=torch.float32)
+            w = counts.sum() / (len(counts) * counts.clamp_min(1))
+            self.class_weight_[: len(w)].copy_(w)
+
+    @property
+    def model_name(self) -> str:
+        return str(self.hparams.net)
+
+    def _net_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.net is None:
+            raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
+        logits, z = self.net.patch_outputs(normalise_rgb(patches))
+        return logits[:, : self.n_classes], z
+
+    def forward(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(logits (N, K), cost (N,) in the cost's units) of (N, 3, S, S) uint8 patches."""
+        logits, z = self._net_outputs(patches)
+        return logits, self._cost_units(z)
+
+    def patch_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        logits, cost = self(patches)
+        return torch.softmax(logits, dim=1), cost
+
+    def _cost_units(self, z: torch.Tensor) -> torch.Tensor:
+        mean, std = self.hparams.cost_mean, self.hparams.cost_std
+        if mean is None or std is None:
+            raise RuntimeError(f"{type(self).__name__}: the cost standardisation is not set")
+        return z * std + mean
+
+    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        x, cost, y = batch
+        logits, z = self._net_outputs(x)
+        hp = self.hparams
+        has_cost = torch.isfinite(cost)
+        target = (cost - hp.cost_mean) / hp.cost_std
+        loss = z.sum() * 0.0
+        parts: dict[str, torch.Tensor] = {}
+        if bool(has_cost.any()):
+            parts["cost"] = F.huber_loss(
+                z[has_cost], target[has_cost].to(z.dtype), delta=hp.huber_delta
+            )
+            loss = loss + hp.cost_weight * parts["cost"]
+        has_class = y >= 0
+        if hp.learn_classes and bool(has_class.any()):
+            parts["class"] = F.cross_entropy(
+                logits[has_class], y[has_class], weight=self.class_weight_[: self.n_classes]
+            )
+            loss = loss + hp.class_weight * parts["class"]
+        return loss, logits, parts
+
+    def _eval_loss(self, batch: Any, probs: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
+        return self._losses(batch)[0]
+
+    def training_step(self, batch: Any, batch_idx: int) -> torch.Tensor:
+        loss, logits, parts = self._losses(batch)
+        y = batch[2]
+        n = len(y)
+        if self.hparams.learn_classes and bool((y >= 0).any()):
+            self.train_metrics.update(logits.detach()[y >= 0], y[y >= 0])
+        for k, v in parts.items():
+            self.log(f"train/loss_{k}", v, on_step=False, on_epoch=True, batch_size=n)
+        self.log("train/loss", loss, on_step=True, on_epoch=True, prog_bar=True, batch_size=n)
+        return loss
+
+    def on_train_epoch_end(self) -> None:
+        if self.hparams.learn_classes:
+            super().on_train_epoch_end()
+        else:
+            self.train_metrics.reset()
+
     def build_predictor(self, meta_json: str = "{}") -> TerrainImagePredictor:
         """Eager dense predictor (the module that is scripted and exported), CPU, eval mode."""
         if self.net is None:
@@ -329,9 +389,12 @@ class TerrainImageTask(GradientTrained, TaskBase):
         net = self._make_net()
         net.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
         hp = self.hparams
+        classes = list(self.class_names)
+        if len(classes) < 2:  # the net has two class outputs at least
+            classes = classes + [f"unused_{i}" for i in range(2 - len(classes))]
         return TerrainImagePredictor(
             net.eval(),
-            list(self.class_names),
+            classes,
             float(hp.cost_mean),
             float(hp.cost_std),
             str(hp.cost_unit),
@@ -341,7 +404,207 @@ class TerrainImageTask(GradientTrained, TaskBase):
             meta_json=meta_json,
         ).eval()
 
-    def predictor_meta(self) -> dict[str, Any]:
-        meta = super().predictor_meta()
-        meta["classes_learned"] = bool(self.hparams.learn_classes)
-        return meta
+
+#: feature name -> function of (N, 3, S, S) uint8 patches -> (N, D) (the baselines' inputs)
+PATCH_FEATURES = {
+    "seed000": lambda p: seed000_visual_features(p).double(),
+    "sfta": lambda p: sfta_features(p).double(),
+    "sfta_fractal": lambda p: sfta_features(p, fractal_only=True).double(),
+}
+#: what each baseline learns from a patch
+BASELINE_TARGETS = {"AdaBoost": "class", "GaussianProcess": "cost"}
+
+
+class TerrainImageBaselineTask(_TerrainImageBase):
+    """A :mod:`trav_nets.baselines` learner fitted once on patch features (module docstring).
+
+    Args:
+        baseline: ``"AdaBoost"`` (terrain classes; needs ``data.target=class``) or
+            ``"GaussianProcess"`` (the vibration cost).
+        baseline_kwargs: the learner's arguments.
+        features: name in :data:`PATCH_FEATURES` (seed 000's colour/texture vector; SFTA).
+        tnud: one learner per TNUD uniformity class of the patch (seed 001), falling back to
+            the learner of all patches for a class with fewer than ``min_per_class``.
+        tnud_threshold: seed 001's contrast-distance threshold (0.5).
+        min_per_class: training patches a TNUD class needs for a learner of its own.
+        max_train: at most this many training patches (a seeded random subset); None: all.
+        seed: seed of that subset.
+        classes, patch_px, patch_m, cost, cost_unit, speed_normalisation, learn_classes: the
+            layout; None: taken from the data module.
+    """
+
+    fitted_by_trainer: ClassVar[bool] = False
+    #: not exported: the features do not run as a dense frame predictor (module docstring)
+    exportable: ClassVar[bool] = False
+
+    def __init__(
+        self,
+        baseline: str = "GaussianProcess",
+        baseline_kwargs: dict[str, Any] | None = None,
+        features: str = "sfta",
+        tnud: bool = False,
+        tnud_threshold: float = 0.5,
+        min_per_class: int = 20,
+        max_train: int | None = None,
+        seed: int = 0,
+        classes: Sequence[str] | None = None,
+        patch_px: int | None = None,
+        patch_m: float | None = None,
+        cost: str | None = None,
+        cost_unit: str | None = None,
+        speed_normalisation: dict[str, Any] | None = None,
+        learn_classes: bool | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        if baseline not in BASELINE_TARGETS:
+            raise ValueError(
+                f"model.baseline={baseline!r}: expected one of {sorted(BASELINE_TARGETS)}"
+            )
+        if features not in PATCH_FEATURES:
+            raise ValueError(f"model.features={features!r}: expected one of {sorted(PATCH_FEATURES)}")
+        self.learners: dict[str, baselines.BaselineModel] = {}
+        self.register_buffer("feature_mean", torch.zeros(0, dtype=torch.float64))
+        self.register_buffer("feature_std", torch.zeros(0, dtype=torch.float64))
+        self._init_state()
+        if self.has_layout():
+            self._build()
+
+    def _build_model(self) -> None:
+        pass
+
+    @property
+    def target(self) -> str:
+        return BASELINE_TARGETS[self.hparams.baseline]
+
+    @property
+    def model_name(self) -> str:
+        hp = self.hparams
+        tnud = " per TNUD class" if hp.tnud else ""
+        return f"{hp.baseline} ({hp.features}{tnud})"
+
+    def features(self, patches: torch.Tensor) -> torch.Tensor:
+        """(N, D) float64 standardised features of (N, 3, S, S) uint8 patches."""
+        f = PATCH_FEATURES[self.hparams.features](patches.cpu())
+        if self.feature_mean.numel():
+            f = (f - self.feature_mean) / self.feature_std
+        return f
+
+    def _groups(self, patches: torch.Tensor) -> list[str]:
+        if not self.hparams.tnud:
+            return ["all"] * patches.shape[0]
+        uniform = tnud_is_uniform(patches.cpu(), float(self.hparams.tnud_threshold))
+        return ["uniform" if bool(u) else "non_uniform" for u in uniform]
+
+    def fit_baseline(self, batches: Any, datamodule: Any = None) -> dict[str, float]:
+        """Fit on the training batches ``(patches, cost, class)``; the training metrics."""
+        if datamodule is not None and hasattr(datamodule, "layout"):
+            self.adopt_layout(datamodule)
+        elif not self.has_layout():
+            raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a patch data module")
+        xs, cs, ys = [], [], []
+        for x, c, y in batches:
+            xs.append(x.cpu())
+            cs.append(c.cpu())
+            ys.append(y.cpu())
+        if not xs:
+            raise ValueError(f"{self.model_name}: the training split holds no patches")
+        x, c, y = torch.cat(xs), torch.cat(cs).double(), torch.cat(ys)
+        keep = torch.isfinite(c) if self.target == "cost" else y >= 0
+        if self.target == "class" and not self.hparams.learn_classes:
+            raise ValueError(
+                f"{self.model_name} learns terrain classes: train it with data.target=class"
+            )
+        idx = torch.nonzero(keep).flatten()
+        if self.hparams.max_train is not None and idx.numel() > int(self.hparams.max_train):
+            g = torch.Generator().manual_seed(int(self.hparams.seed))
+            idx = idx[torch.randperm(idx.numel(), generator=g)[: int(self.hparams.max_train)]]
+        if idx.numel() < 2:
+            raise ValueError(f"{self.model_name}: fewer than 2 training patches with a target")
+        x, c, y = x[idx], c[idx], y[idx]
+        raw = PATCH_FEATURES[self.hparams.features](x)
+        self.feature_mean = raw.mean(0)
+        self.feature_std = raw.std(0).clamp_min(1e-9)
+        f = (raw - self.feature_mean) / self.feature_std
+        groups = self._groups(x)
+        target = c if self.target == "cost" else y
+        self.learners = {"all": self._fit_one(f, target)}
+        if self.hparams.tnud:
+            for name in ("uniform", "non_uniform"):
+                m = torch.tensor([g == name for g in groups])
+                if int(m.sum()) >= int(self.hparams.min_per_class):
+                    self.learners[name] = self._fit_one(f[m], target[m])
+        probs, pred = self._predict_features(f, groups)
+        out = {"train/samples": int(idx.numel())}
+        if self.target == "cost":
+            out["train/rmse"] = float(torch.sqrt(torch.mean((pred.double() - c) ** 2)))
+            if self.hparams.tnud:
+                out["train/uniform_fraction"] = float(np.mean([g == "uniform" for g in groups]))
+        else:
+            out["train/acc"] = float((probs.argmax(1) == y).float().mean())
+        return out
+
+    def _fit_one(self, f: torch.Tensor, target: torch.Tensor) -> baselines.BaselineModel:
+        learner = baselines.create(self.hparams.baseline, **dict(self.hparams.baseline_kwargs or {}))
+        if self.target == "class" and int(target.unique().numel()) < 2:
+            raise ValueError(f"{self.model_name}: the training patches hold one class only")
+        learner.fit(f, target)
+        return learner
+
+    def _predict_features(
+        self, f: torch.Tensor, groups: Sequence[str]
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        n, k = f.shape[0], max(self.n_classes, 1)
+        probs = torch.full((n, k), 1.0 / k)
+        cost = torch.full((n,), float("nan"))
+        if n == 0:
+            return probs, cost
+        for name in dict.fromkeys(groups):
+            m = torch.tensor([g == name for g in groups])
+            learner = self.learners.get(name, self.learners["all"])
+            if self.target == "cost":
+                mean = learner.predict(f[m])
+                mean = mean[0] if isinstance(mean, tuple) else mean
+                cost[m] = torch.as_tensor(mean).float()
+            else:
+                p = torch.as_tensor(learner.predict_proba(f[m])).float()
+                full = torch.zeros(int(m.sum()), k)
+                present = torch.as_tensor(learner.classes_, dtype=torch.int64)
+                full[:, present] = p
+                probs[m] = full
+        return probs, cost
+
+    def patch_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if not self.learners:
+            raise RuntimeError(f"{type(self).__name__}({self.model_name}): predict before fit")
+        probs, cost = self._predict_features(self.features(patches), self._groups(patches))
+        return probs.to(patches.device), cost.to(patches.device)
+
+    def _eval_loss(self, batch: Any, probs: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
+        _, target, y = batch
+        if self.target == "cost":
+            ok = torch.isfinite(target) & torch.isfinite(cost)
+            return torch.mean((cost[ok] - target[ok]) ** 2) if bool(ok.any()) else cost.new_zeros(())
+        known = y >= 0
+        if not bool(known.any()):
+            return probs.new_zeros(())
+        return F.nll_loss(torch.log(probs[known].clamp_min(1e-7)), y[known])
+
+    # the fitted learners travel in state_dict() (and so in every checkpoint)
+    def get_extra_state(self) -> dict[str, Any] | None:
+        if not self.learners:
+            return None
+        return {name: m.state_dict() for name, m in self.learners.items()}
+
+    def set_extra_state(self, state: dict[str, Any] | None) -> None:
+        if state:
+            self.learners = {
+                name: baselines.from_state_dict(s, f"{type(self).__name__}[{name}]")
+                for name, s in state.items()
+            }
+
+    def build_predictor(self, meta_json: str = "{}") -> Any:
+        raise NotImplementedError(
+            f"{self.model_name}: the patch baselines are not exported (their features do not "
+            "run as a dense frame predictor); evaluate them with evaluate.py ckpt_path=<run>"
+        )
