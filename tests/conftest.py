@@ -12,6 +12,7 @@ import pytest
 import torch
 from omegaconf import DictConfig
 
+from _patch_factory import write_patch_recordings
 from _proprio_factory import write_terrain_recordings
 from helpers import (
     SHARED,
@@ -99,17 +100,40 @@ def tiny_proprio_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 TINY_PROPRIO_OVERRIDES = ["data.window_s=1.0", "data.batch_size=32", *TINY_TRAINER]
 
+TINY_PATCH_OVERRIDES = [
+    "data.speed_normalisation=none",  # the hand-built robot has no measured normalisation
+    "data.val_worlds=1",
+    "data.test_worlds=1",
+    "data.batch_size=64",
+    *TINY_TRAINER,
+]
+
+
+@pytest.fixture(scope="session")
+def tiny_patch_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Hand-built camera recordings: 4 two-class worlds x 2 lightings, 12 s each."""
+    out = tmp_path_factory.mktemp("tiny_patches")
+    write_patch_recordings(out, worlds=4)
+    return out
+
 
 @pytest.fixture
 def tiny_overrides_for(
     tiny_data_overrides: list[str],
     tiny_seed004_recordings: Path,
     tiny_proprio_recordings: Path,
+    tiny_patch_recordings: Path,
     tmp_path: Path,
 ) -> Callable[[str], list[str]]:
     """``tiny_overrides_for(data_target)``: the tiny data overrides of a data module class."""
 
     def _for(target: str) -> list[str]:
+        if target.endswith("PatchDataModule"):
+            return [
+                f"data.recordings_dir={tiny_patch_recordings}",
+                f"data.cache_dir={tmp_path / 'cache'}",
+                *TINY_PATCH_OVERRIDES,
+            ]
         if target.endswith("ProprioDataModule"):
             return [
                 f"data.recordings_dir={tiny_proprio_recordings}",

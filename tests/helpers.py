@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -78,14 +79,59 @@ TINY_DATA_OVERRIDES = [
 
 #: per family: a function (inputs (N, ...)) -> random targets the family's task trains on.
 #: A new family adds its entry here; the registry tests fail until it does.
+#: A family whose batches carry several targets returns a tuple, the class labels last.
 FAMILY_TARGETS = {
     "heightmap": lambda x, g: (torch.rand(x.shape[0], generator=g) < 0.5).float(),
     "proprio": lambda x, g: torch.randint(0, 3, (x.shape[0],), generator=g),
+    # (vibration cost, terrain class): the patch tasks' batches are (patches, cost, class)
+    "terrain_image": lambda x, g: (
+        torch.randn(x.shape[0], generator=g),
+        torch.randint(0, 3, (x.shape[0],), generator=g),
+    ),
+}
+
+#: per family: metrics one of which every train.py run writes to metrics.json (a patch
+#: classifier has no cost, a cost regressor without class labels no accuracy)
+FAMILY_TEST_METRIC = {
+    "heightmap": ("test/auc",),
+    "proprio": ("test/auc",),
+    "terrain_image": ("test/rmse", "test/acc"),
+}
+
+
+def _terrain_image_reference(task: Any, frames: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """The patch net's own dense outputs at its cells: softmax of the logits and the cost in
+    its units (N, K | 1, ceil(H / 8), ceil(W / 8)), computed without the predictor."""
+    from trav_nets.nets.patch_cnn import normalise_rgb
+
+    logits, z = task.net(normalise_rgb(frames))
+    return torch.softmax(logits, dim=1), task._cost_units(z)
+
+
+#: per family whose predictor output is not ``task.predict_proba(x)``: (the reference of the
+#: task, the same quantity read from the predictor's output). The dense terrain_image
+#: predictor puts cell (u, v) of its maps at pixel (8 u, 8 v) of the frame.
+PREDICTOR_VIEWS: dict[str, tuple[Callable, Callable]] = {
+    "terrain_image": (
+        _terrain_image_reference,
+        lambda out: (out[0][:, :, ::8, ::8], out[1][:, :, ::8, ::8]),
+    ),
 }
 
 #: per family: constructor arguments a net task needs without a data module (the proprio
 #: tasks learn their layout from the data; these give one matching FAMILY_TARGETS' classes)
 FAMILY_TASK_KWARGS: dict[str, dict[str, Any]] = {
+    "terrain_image": {
+        "classes": ["grass", "gravel", "road"],
+        "patch_px": 64,
+        "patch_m": 0.3,
+        "cost": "amplitude_distance",
+        "cost_unit": "m/s^2",
+        "speed_normalisation": None,
+        "learn_classes": True,
+        "cost_mean": 0.0,
+        "cost_std": 1.0,
+    },
     "proprio": {
         "classes": ["asphalt", "grass", "gravel"],
         "channels": ["imu.ax", "imu.ay", "imu.az", "imu.wx", "imu.wy", "imu.wz"],

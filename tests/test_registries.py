@@ -20,7 +20,9 @@ from helpers import (
     DATA_CONFIGS,
     FAMILY_TARGETS,
     FAMILY_TASK_KWARGS,
+    FAMILY_TEST_METRIC,
     MODEL_CONFIGS,
+    PREDICTOR_VIEWS,
     compose_config,
 )
 from trav_nets.data_modules import DATA_MODULES
@@ -80,14 +82,18 @@ def test_every_net_exports_with_parity(name, tmp_path):
     predictor = task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
     report = export_predictor(predictor, tmp_path, examples=x)
     assert set(report["paths"]) == {"ts", "pt2"}
+    reference, view = PREDICTOR_VIEWS.get(
+        NETS[name].family, (lambda t, v: (t.predict_proba(v),), lambda out: (out,))
+    )
     with torch.no_grad():
-        ref = task.predict_proba(x)
+        ref = reference(task, x)
     for fmt, path in report["paths"].items():
         module, meta = load_predictor(path)
         assert meta["kind"] == type(predictor).kind
         with torch.no_grad():
-            got = module(x)
-        assert (got - ref).abs().max() <= 1e-4, fmt
+            got = view(module(x))
+        for g, r in zip(got, ref, strict=True):
+            assert g.shape == r.shape and (g - r).abs().max() <= 1e-4, fmt
 
 
 @pytest.mark.parametrize("name", sorted(NETS))
@@ -96,8 +102,10 @@ def test_every_net_overfits_a_tiny_batch(name):
     g = torch.Generator().manual_seed(0)
     task = _net_task(name, lr=1e-2, flip_augment=False, noise_augment_m=0.0)
     x = task.build_predictor().example_inputs(32, seed=3)
-    y = FAMILY_TARGETS[NETS[name].family](x, g)
-    loader = DataLoader(TensorDataset(x, y), batch_size=len(y))
+    targets = FAMILY_TARGETS[NETS[name].family](x, g)
+    targets = targets if isinstance(targets, tuple) else (targets,)
+    y = targets[-1]  # the class labels (or traversability) the probabilities are scored on
+    loader = DataLoader(TensorDataset(x, *targets), batch_size=len(y))
     trainer = L.Trainer(
         max_epochs=80,
         accelerator="cpu",
@@ -108,7 +116,8 @@ def test_every_net_overfits_a_tiny_batch(name):
     )
     with torch.no_grad():
         before = _loss(task.eval().predict_proba(x), y)
-    trainer.fit(task, train_dataloaders=loader)
+    # train mode: Lightning fits modules in the mode it finds them (batch norm stays frozen)
+    trainer.fit(task.train(), train_dataloaders=loader)
     task.eval()
     with torch.no_grad():
         p = task.predict_proba(x)
@@ -133,6 +142,11 @@ def test_every_compatible_pair_runs_a_fast_dev_run_step(tiny_overrides_for, tmp_
     )
     results = train(cfg)
     run = Path(cfg.paths.output_dir)
+    family = get_class(cfg.model._target_).family
+    written = json.loads((run / "metrics.json").read_text())
+    assert any(m in written for m in FAMILY_TEST_METRIC[family]), sorted(written)
+    if not getattr(get_class(cfg.model._target_), "exportable", True):
+        assert "skipped" in results["export"] and not (run / "predictor.ts").exists()
+        return
     assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()
-    assert "test/auc" in json.loads((run / "metrics.json").read_text())
     assert results["export"]["max_abs_diff"]["ts"] <= 1e-4

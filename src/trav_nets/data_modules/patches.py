@@ -306,12 +306,14 @@ def _vibration_targets(
     rate_hz: float,
     fit: SpeedFit | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(cost_raw, cost, speed_m_s, inside, accel (P, 3, T) float32) of windows of
-    ``window_s`` centred on each time."""
+    """(cost_raw, cost, speed_m_s, inside, accel (P, 3, T) float32) of the windows centred
+    on each time: T = round(window_s rate_hz) samples from the first at or after
+    ``t - window_s / 2``."""
     samples = recording_samples(rec, rate_hz, [*ACCEL_CHANNELS, "a_vertical"])
     times, az = samples.times, samples.values[3]
     n = int(round(s.window_s * rate_hz))
-    first = np.searchsorted(times, t_center - 0.5 * s.window_s - 0.5 / rate_hz)
+    # T samples from the first at or after t - window_s / 2 (1 ns: float round-off)
+    first = np.searchsorted(times, t_center - 0.5 * s.window_s - 1e-9)
     inside = (first >= 0) & (first + n <= times.size)
     first = np.where(inside, first, 0)
     cols = first[:, None] + np.arange(n)[None, :]

@@ -1,0 +1,174 @@
+"""data=patches: ground patches paired with the vibration felt there, checked against the
+hand-built two-class recordings of ``_patch_factory`` (straight drive at a known speed over
+a known class boundary, frames ray-cast exactly): the patch's class and colour are those of
+its ground, its crossing time follows from the speed, its cost is the amplitude distance of
+the IMU samples around that time, and whole worlds go to one split."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from _patch_factory import CLASSES, ROBOT, SPEED_M_S, write_patch_recording, write_patch_recordings
+from trav_nets.data_modules import PatchDataModule
+from trav_nets.data_modules.patches import spread_over_distance
+from trav_nets.recordings import RecordingError, RecordingWriter, open_recording
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("patch_recs")
+    write_patch_recordings(out, worlds=4)
+    return out
+
+
+def _dm(recordings: Path, **kwargs) -> PatchDataModule:
+    kwargs.setdefault("speed_normalisation", "none")
+    kwargs.setdefault("val_worlds", 1)
+    kwargs.setdefault("test_worlds", 1)
+    dm = PatchDataModule(str(recordings), generate=False, **kwargs)
+    dm.setup()
+    return dm
+
+
+def _boundary(name: str) -> float:
+    return 2.5 + 0.4 * int(name.split("-")[2])
+
+
+def test_patches_show_and_are_labelled_with_the_class_of_their_ground(recordings):
+    dm = _dm(recordings, target="class")
+    d = dm.data
+    names = [d["recordings"][i] for i in d["recording"].tolist()]
+    x = d["center_world"][:, 0].numpy()
+    boundary = np.array([_boundary(n) for n in names])
+    expected = (x >= boundary).astype(int)  # grass before the boundary, road after
+    clear = np.abs(x - boundary) > 0.3  # the whole 0.3 m cell on one side
+    assert clear.sum() > 100
+    got = d["terrain_class"].numpy()
+    assert d["class_names"] == ["grass", "road"]
+    assert (got[clear] == expected[clear]).all()
+    colours = np.array([c for c, _ in CLASSES.values()], dtype=np.float64)
+    mean_rgb = d["patches"].double().mean(dim=(2, 3)).numpy()
+    # the texture averages out over a patch: its mean colour is its class's
+    err = np.abs(mean_rgb[clear] - colours[expected[clear]]).max(axis=1)
+    assert np.percentile(err, 95) < 8.0, np.percentile(err, 95)
+
+
+def test_crossing_time_and_cost_match_the_drive_and_the_imu_samples(recordings):
+    dm = _dm(recordings)
+    d = dm.data
+    W = d["window_s"]
+    for r, name in enumerate(d["recordings"]):
+        sel = (d["recording"] == r).numpy()
+        # the cell's front-wheel track: its centre is crossed when the front axle reaches it
+        x_c = d["center_world"][sel, 0].numpy()
+        t_expected = (x_c - ROBOT["wheelbase_m"] / 2) / SPEED_M_S
+        np.testing.assert_allclose(d["t_center"][sel].numpy(), t_expected, atol=1e-6)
+        imu = open_recording(recordings / name).stream("imu")
+        for t_c, cost in zip(t_expected[:20], d["cost_raw"][sel][:20].tolist()):
+            i0 = int(np.ceil((t_c - W / 2) * 100.0 - 1e-6))  # the first sample in the window
+            az = imu["az"][i0 : i0 + int(round(W * 100.0))]
+            assert cost == pytest.approx(az.max() - az.min(), rel=1e-5)
+    # without speed normalisation the target is the raw cost
+    assert torch.equal(d["cost"], d["cost_raw"])
+    # road shakes 4x grass in these recordings: so do the patches' costs
+    cls = d["terrain_class"]
+    assert float(d["cost"][cls == 1].mean()) > 3.0 * float(d["cost"][cls == 0].mean())
+
+
+def test_patches_lie_within_the_distance_limits_spread_over_distance(recordings):
+    dm = _dm(recordings, min_distance_m=1.2, max_distance_m=3.0, patches_per_frame=3)
+    d = dm.data["distance_m"]
+    assert float(d.min()) >= 1.2 and float(d.max()) <= 3.0
+    per_frame = torch.unique(
+        dm.data["recording"] * 10_000 + dm.data["frame"], return_counts=True
+    )[1]
+    assert int(per_frame.max()) <= 3
+    assert dm.data["dropped"]["too_far"] > 0 and dm.data["dropped"]["over_per_frame"] > 0
+
+
+def test_spread_over_distance_picks_nearest_farthest_and_between():
+    d = np.array([5.0, 1.0, 3.0, 2.0, 4.0])
+    assert spread_over_distance(d, 3).tolist() == [1, 2, 0]  # 1 m, 3 m, 5 m
+    assert spread_over_distance(d, 10).tolist() == [1, 3, 2, 4, 0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_whole_worlds_go_to_one_split_with_both_lightings(recordings, seed):
+    dm = _dm(recordings, split_seed=seed)
+    names = dm.data["recordings"]
+    per = {
+        s: {names[i] for i in dm.split_field(s, "recording").tolist()} for s in dm.datasets
+    }
+    assert not per["train"] & per["val"] and not per["train"] & per["test"]
+    assert not per["val"] & per["test"]
+    worlds = {s: {n.split("-")[2] for n in v} for s, v in per.items()}
+    assert not worlds["train"] & worlds["test"] and not worlds["val"] & worlds["test"]
+    for s in ("val", "test"):  # a world's two lightings travel together
+        lights = dm.split_field(s, "lighting")
+        assert set(lights.tolist()) == {0, 1}, s
+
+
+def test_training_labels_are_the_cost_only_unless_the_target_is_class(recordings):
+    vib = _dm(recordings)
+    assert (vib.datasets["train"].classes == -1).all()
+    assert (vib.datasets["test"].classes >= 0).all()  # evaluation keeps the truth
+    cls = _dm(recordings, target="class")
+    assert (cls.datasets["train"].classes >= 0).all()
+    assert vib.class_counts("train") == cls.class_counts("train")
+
+
+def test_augmentation_applies_to_training_patches_only(recordings):
+    calls = []
+
+    def darken(p):
+        calls.append(p.shape)
+        return p // 2
+
+    dm = _dm(recordings, augment=darken)
+    x, _, _ = dm.datasets["train"].__getitems__([0, 1, 2])
+    assert torch.equal(x, dm.datasets["train"].patches[:3] // 2)
+    assert calls == [(3, 64, 64)] * 3  # one call per patch
+    x, _, _ = dm.datasets["test"].__getitems__([0])
+    assert torch.equal(x, dm.datasets["test"].patches[:1])
+
+
+def test_cache_is_reused_and_rebuilt_when_a_setting_changes(recordings, tmp_path, caplog):
+    cache = tmp_path / "cache"
+    with caplog.at_level(logging.INFO):
+        a = _dm(recordings, cache_dir=str(cache))
+        caplog.clear()
+        b = _dm(recordings, cache_dir=str(cache))
+    assert "building patches" not in caplog.text
+    assert torch.equal(a.data["patches"], b.data["patches"])
+    with caplog.at_level(logging.INFO):
+        _dm(recordings, cache_dir=str(cache), patches_per_frame=2)
+    assert "building patches" in caplog.text
+
+
+def test_a_recording_without_frames_is_refused_naming_it(tmp_path):
+    write_patch_recording(tmp_path, "with-camera", boundary_m=3.0, duration_s=8.0)
+    with RecordingWriter(tmp_path, "no-camera", robot=ROBOT, source="sim") as w:
+        w.set_calibration(imu={"rate_hz": 100.0})
+        t = np.arange(200) / 100.0
+        w.add_stream("imu", t, np.tile([0, 0, 9.81, 0, 0, 0], (200, 1)))
+        w.add_stream("pose", t, np.tile([0, 0, 0, 1.0, 0, 0, 0], (200, 1)))
+    with pytest.raises(RecordingError, match="recording 'no-camera': no camera frames"):
+        _dm(tmp_path)
+
+
+def test_bad_arguments_name_the_field(recordings):
+    with pytest.raises(ValueError, match="data.target='depth'"):
+        PatchDataModule(str(recordings), target="depth")
+    with pytest.raises(ValueError, match="data.patch_kind='hexagon'"):
+        PatchDataModule(str(recordings), patch_kind="hexagon")
+    with pytest.raises(ValueError, match="data.min_distance_m=7"):
+        PatchDataModule(str(recordings), min_distance_m=7, max_distance_m=6)
+    with pytest.raises(ValueError, match="data.patch_px=4"):
+        PatchDataModule(str(recordings), patch_px=4)
+    with pytest.raises(FileNotFoundError, match="speed normalisation file .*testbot"):
+        _dm(recordings, speed_normalisation="auto")
