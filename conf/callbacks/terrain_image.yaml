@@ -1,4 +1,5 @@
-# The terrain_image family: best checkpoint by the lowest val/rmse of the vibration cost.
+# The terrain_image family: best checkpoint by the lowest val/rmse of the vibration cost;
+# frames with the predicted classes and cost over them in TensorBoard.
 model_checkpoint:
   _target_: lightning.pytorch.callbacks.ModelCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
@@ -19,4 +20,7 @@ last_checkpoint:
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch
-figures: null
+figures:
+  _target_: trav_nets.tasks.callbacks.TerrainImageFigures
+  every_n_epochs: 2
+  n_frames: 3

@@ -252,3 +252,22 @@ def terrain_frame_figure(
         fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
+
+
+def cost_scatter_figure(
+    pred: np.ndarray, target: np.ndarray, unit: str = "", title: str = ""
+) -> plt.Figure:
+    """Predicted against measured cost of (N,) patches, with the identity line and RMSE."""
+    pred, target = np.asarray(pred, float), np.asarray(target, float)
+    fig, ax = plt.subplots(figsize=(4.2, 4.0))
+    ax.scatter(target, pred, s=4, alpha=0.4)
+    hi = float(np.nanpercentile(np.concatenate([pred, target]), 99.5)) if pred.size else 1.0
+    ax.plot([0, hi], [0, hi], "k:", lw=1)
+    rmse = float(np.sqrt(np.mean((pred - target) ** 2))) if pred.size else float("nan")
+    ax.set_xlim(0, hi)
+    ax.set_ylim(0, hi)
+    ax.set_xlabel(f"measured cost ({unit})" if unit else "measured cost")
+    ax.set_ylabel("predicted cost")
+    ax.set_title(f"{title}: RMSE {rmse:.3g}" if title else f"RMSE {rmse:.3g}", fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -20,6 +20,7 @@ Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, th
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -218,7 +219,9 @@ def evaluate_terrain_image(
             "evaluate.py: a terrain_image model is evaluated on recordings: give "
             "recordings_dir= or the training run's data config"
         )
-    meta = dict(meta) if meta else dict(getattr(predict, "meta", lambda: {})())
+    if not meta:  # an eager predictor (a checkpoint): its own meta.json text
+        text = getattr(predict, "meta", lambda: "{}")()
+        meta = json.loads(text) if isinstance(text, str) else dict(text)
     classes = list(meta.get("classes") or getattr(predict, "classes", []))
     learned = bool(meta.get("classes_learned", True))
     unit = str(meta.get("cost_unit", ""))
@@ -295,7 +298,7 @@ def evaluate_terrain_image(
         fig = class_confusion_figure(matrices[name], classes, f"{name}, test")
         fig.savefig(out / "confusion.png", dpi=120)
         plt.close(fig)
-    n_frames = int(options.get("frames", 4))
+    n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0
     for _, fig in frame_figures(predict, datamodule, classes, n_frames, out, name, learned, unit):
         plt.close(fig)
     return results

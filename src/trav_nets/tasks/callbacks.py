@@ -3,6 +3,8 @@
 - :class:`TraversabilityFigures` (heightmap family): ROC, confusion, example patches, a map.
 - :class:`TerrainClassFigures` (proprio family): the K-class confusion matrix in seed 000's
   form and example spectrograms per class.
+- :class:`TerrainImageFigures` (terrain_image family): whole frames with the predicted
+  classes and cost over them beside the true classes, predicted against measured cost.
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ from lightning.pytorch.loggers import TensorBoardLogger
 from trav_nets.eval.figures import (
     class_confusion_figure,
     confusion_figure,
+    cost_scatter_figure,
     patch_grid_figure,
     roc_figure,
     spectrogram_grid_figure,
+    terrain_frame_figure,
 )
 from trav_nets.features import spectrogram, spectrogram_frequencies_hz
 from trav_nets.maps import oriented_traversability_maps
@@ -210,3 +214,73 @@ class TerrainClassFigures(L.Callback):
         if tb is not None:
             self._confusion(tb, pl_module, "test", trainer.global_step)
             self._spectrograms(tb, trainer, pl_module, "test", trainer.global_step)
+
+
+class TerrainImageFigures(L.Callback):
+    """Frames of the validation (every ``every_n_epochs``) and test recordings with the
+    dense predictor's classes and cost over them and the true classes beside them
+    (``<split>/frames/<i>``), predicted against measured cost of the epoch's patches
+    (``<split>/cost``), and the confusion matrix when classes are learned.
+
+    Args:
+        every_n_epochs: validation epochs between figures.
+        n_frames: frames shown per split.
+    """
+
+    def __init__(self, every_n_epochs: int = 1, n_frames: int = 3) -> None:
+        self.every_n_epochs = int(every_n_epochs)
+        self.n_frames = int(n_frames)
+        self._frames: dict[str, list] = {}
+
+    def _figures(self, tb, trainer, pl_module, split: str, step: int) -> None:
+        pred, cost, _ = pl_module.cost_predictions(split)
+        ok = torch.isfinite(cost) & torch.isfinite(pred)
+        if bool(ok.any()):
+            unit = str(pl_module.hparams.get("cost_unit") or "")
+            fig = cost_scatter_figure(pred[ok].numpy(), cost[ok].numpy(), unit, f"{split} patches")
+            tb.add_figure(f"{split}/cost", fig, global_step=step)
+            plt.close(fig)
+        # from the epoch's predictions: callbacks run before the module's own epoch-end hook
+        p, y = pl_module.predictions(split)
+        known = y >= 0
+        k = pl_module.n_classes
+        cm = torch.bincount(y[known] * k + p[known].argmax(1), minlength=k * k).reshape(k, k)
+        if pl_module.hparams.get("learn_classes") and int(cm.sum()) > 0:
+            fig = class_confusion_figure(cm, pl_module.class_names, f"{split} confusion")
+            tb.add_figure(f"{split}/confusion", fig, global_step=step)
+            plt.close(fig)
+        dm = trainer.datamodule
+        if self.n_frames < 1 or not hasattr(dm, "example_frames") or not pl_module.exportable:
+            return
+        if split not in self._frames:
+            self._frames[split] = dm.example_frames(split, self.n_frames)
+        predictor = pl_module.build_predictor()
+        for i, ex in enumerate(self._frames[split]):
+            x = torch.from_numpy(np.ascontiguousarray(ex["rgb"].transpose(2, 0, 1)))[None]
+            with torch.no_grad():
+                probs, cmap = predictor(x)
+            fig = terrain_frame_figure(
+                ex["rgb"],
+                probs[0].numpy(),
+                cmap[0, 0].numpy(),
+                list(pl_module.class_names),
+                truth_class=ex["truth_class"],
+                ground=ex["ground"],
+                cost_unit=str(pl_module.hparams.get("cost_unit") or ""),
+                title=f"{split}: {ex['recording']} frame {ex['frame']}",
+                show_classes=bool(pl_module.hparams.get("learn_classes")),
+            )
+            tb.add_figure(f"{split}/frames/{i}", fig, global_step=step)
+            plt.close(fig)
+
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is None or trainer.sanity_checking:
+            return
+        if (trainer.current_epoch + 1) % self.every_n_epochs == 0:
+            self._figures(tb, trainer, pl_module, "val", trainer.global_step)
+
+    def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        tb = _tensorboard(trainer)
+        if tb is not None:
+            self._figures(tb, trainer, pl_module, "test", trainer.global_step)

@@ -30,6 +30,7 @@ is part of the hyper-parameters: checkpoints restore it and meta.json states it.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
@@ -87,6 +88,8 @@ class _TerrainImageBase(TaskBase):
     """
 
     family: ClassVar[str] = "terrain_image"
+    #: train.py exports the task's predictor (the net's dense frame predictor)
+    exportable: ClassVar[bool] = True
 
     def _init_state(self) -> None:
         self.class_names: tuple[str, ...] = ()
@@ -464,8 +467,9 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         if features not in PATCH_FEATURES:
             raise ValueError(f"model.features={features!r}: expected one of {sorted(PATCH_FEATURES)}")
         self.learners: dict[str, baselines.BaselineModel] = {}
-        self.register_buffer("feature_mean", torch.zeros(0, dtype=torch.float64))
-        self.register_buffer("feature_std", torch.zeros(0, dtype=torch.float64))
+        # the training features' standardisation (with the learners in the extra state)
+        self.feature_mean = torch.zeros(0, dtype=torch.float64)
+        self.feature_std = torch.zeros(0, dtype=torch.float64)
         self._init_state()
         if self.has_layout():
             self._build()
@@ -594,17 +598,55 @@ class TerrainImageBaselineTask(_TerrainImageBase):
     def get_extra_state(self) -> dict[str, Any] | None:
         if not self.learners:
             return None
-        return {name: m.state_dict() for name, m in self.learners.items()}
+        return {
+            "learners": {name: m.state_dict() for name, m in self.learners.items()},
+            "feature_mean": self.feature_mean.tolist(),
+            "feature_std": self.feature_std.tolist(),
+        }
 
     def set_extra_state(self, state: dict[str, Any] | None) -> None:
         if state:
             self.learners = {
                 name: baselines.from_state_dict(s, f"{type(self).__name__}[{name}]")
-                for name, s in state.items()
+                for name, s in state["learners"].items()
             }
+            self.feature_mean = torch.tensor(state["feature_mean"], dtype=torch.float64)
+            self.feature_std = torch.tensor(state["feature_std"], dtype=torch.float64)
 
-    def build_predictor(self, meta_json: str = "{}") -> Any:
-        raise NotImplementedError(
-            f"{self.model_name}: the patch baselines are not exported (their features do not "
-            "run as a dense frame predictor); evaluate them with evaluate.py ckpt_path=<run>"
+    def build_predictor(self, meta_json: str = "{}") -> PatchwisePredictor:
+        """The eager patch-by-patch predictor ``evaluate.py`` scores (never exported)."""
+        if not self.learners:
+            raise RuntimeError(f"{type(self).__name__}({self.model_name}): predict before fit")
+        meta = json.loads(meta_json) if meta_json else {}
+        meta.update(
+            classes=list(self.class_names),
+            classes_learned=bool(self.hparams.learn_classes) and self.target == "class",
+            cost_unit=str(self.hparams.cost_unit),
+        )
+        return PatchwisePredictor(self, json.dumps(meta))
+
+
+class PatchwisePredictor(torch.nn.Module):
+    """A patch baseline in the dense predictor's calling convention, for evaluation only:
+    each (3, H, W) input is one patch, its (K,) probabilities and cost broadcast over its
+    pixels. ``dense`` is False: whole frames are not judged pixel by pixel."""
+
+    dense = False
+
+    def __init__(self, task: TerrainImageBaselineTask, meta_json: str) -> None:
+        super().__init__()
+        self.task = task
+        self.meta_json = meta_json
+        self.classes = list(task.class_names)
+
+    def meta(self) -> str:
+        return self.meta_json
+
+    def forward(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(probs (N, K, H, W), cost (N, 1, H, W)) of (N, 3, H, W) uint8 patches."""
+        probs, cost = self.task.patch_outputs(frames)
+        n, _, h, w = frames.shape
+        return (
+            probs[:, :, None, None].expand(n, probs.shape[1], h, w),
+            cost[:, None, None, None].expand(n, 1, h, w),
         )
