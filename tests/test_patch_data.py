@@ -172,3 +172,12 @@ def test_bad_arguments_name_the_field(recordings):
         PatchDataModule(str(recordings), patch_px=4)
     with pytest.raises(FileNotFoundError, match="speed normalisation file .*testbot"):
         _dm(recordings, speed_normalisation="auto")
+
+
+def test_wheel_track_patches_lie_on_the_tracks_at_the_wheel_width(recordings):
+    dm = _dm(recordings, patch_kind="wheel_track", patch_m=0.3, patch_px=64)
+    p = dm.data["patches"]
+    # seed 001's ROI: the tyre's width (0.08 m) over 0.3 m, at the patch scale of 64 px / 0.3 m
+    assert p.shape[1:] == (3, 64, round(64 * ROBOT["wheel_width_m"] / 0.3))
+    y = dm.data["center_world"][:, 1].numpy()
+    np.testing.assert_allclose(np.abs(y), ROBOT["track_m"] / 2, atol=1e-9)

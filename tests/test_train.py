@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from helpers import EXPERIMENTS, ROOT, compose_config
+from hydra.utils import get_class
+
+from helpers import EXPERIMENTS, FAMILY_TEST_METRIC, ROOT, compose_config
 from trav_nets.run import evaluate, load_run, train
 
 
@@ -22,7 +24,9 @@ def test_fast_dev_run_every_experiment(compose_cfg, tiny_overrides_for, experime
     results = train(cfg)
     run = Path(cfg.paths.output_dir)
     assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()
-    assert "test/auc" in json.loads((run / "metrics.json").read_text())
+    family = get_class(cfg.model._target_).family
+    written = json.loads((run / "metrics.json").read_text())
+    assert any(m in written for m in FAMILY_TEST_METRIC[family]), sorted(written)
     assert results["export"]["max_abs_diff"]["ts"] <= 1e-4
 
 

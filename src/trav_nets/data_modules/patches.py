@@ -258,13 +258,10 @@ def _frame_patches(
     if len(gp) == 0:
         return None
     frame = rec.frames[i]
-    rgb = frame.rgb()
     cam = rec.camera
     T_world_cam = camera_pose(poses, t, T_base_cam)
-    px = (s.patch_px, s.patch_px if s.patch_kind == "cell" else max(8, round(
-        s.patch_px * robot.wheel_width_m / s.patch_m)))
-    rect = rectify_patches(rgb, gp, cam, T_world_cam, size_px=px)
-    keep = rect.valid.copy()
+    corners = project_points(gp.corners_world().reshape(-1, 3), cam, T_world_cam)
+    keep = corners.kept.reshape(-1, 4).all(axis=1)  # the whole rectangle in view
     dropped["not_in_view"] += int((~keep).sum())
     depth = frame.depth()
     if depth is not None:
@@ -284,7 +281,11 @@ def _frame_patches(
         return None
     chosen = idx[spread_over_distance(d[idx], s.patches_per_frame)]
     dropped["over_per_frame"] += int(idx.size - chosen.size)
-    return _select(gp, chosen), rect.images[chosen]
+    picked = _select(gp, chosen)
+    px = (s.patch_px, s.patch_px if s.patch_kind == "cell" else max(8, round(
+        s.patch_px * robot.wheel_width_m / s.patch_m)))  # fmt: skip
+    rect = rectify_patches(frame.rgb(), picked, cam, T_world_cam, size_px=px)
+    return picked, rect.images
 
 
 def _select(gp: GroundPatches, idx: np.ndarray) -> GroundPatches:
@@ -849,9 +850,13 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             out.append({"recording": rec.name, "frame": i, **_frame_truth(rec, i, self.class_names)})
         return out
 
-    def example_inputs(self, split: str = "test", n: int = 4) -> torch.Tensor | None:
-        """Up to ``n`` patches of a split (for the exporter's parity check)."""
-        ds = self.datasets.get(split)
-        if ds is None or len(ds) < 1:
+    def example_inputs(self, split: str = "test", n: int = 2) -> torch.Tensor | None:
+        """Up to ``n`` whole frames (N, 3, H, W) uint8 of a split's recordings, of the first
+        one's size (the dense predictor's input; the exporter's parity check)."""
+        if not self.splits.get(split):
             return None
-        return ds.patches[: min(n, len(ds))]
+        frames = [ex["rgb"] for ex in self.example_frames(split, n)]
+        frames = [f for f in frames if f.shape == frames[0].shape]
+        if not frames:
+            return None
+        return torch.from_numpy(np.ascontiguousarray(np.stack(frames).transpose(0, 3, 1, 2)))

@@ -148,6 +148,15 @@ def _class_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str]
     return "\n".join(lines) + "\n"
 
 
+def _lighting_class_table(rows: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+    lights = list(dict.fromkeys(g for r in rows.values() for g in r))
+    lines = ["| method | " + " | ".join(lights) + " |", "|---|" + "---|" * len(lights)]
+    for name, r in rows.items():
+        cells = [f"{_fmt(r[g]['acc'])} / {_fmt(r[g]['bacc'])}" if g in r else "-" for g in lights]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _confusion_markdown(cm: torch.Tensor, classes: Sequence[str], name: str) -> str:
     pct = confusion_percent(cm)
     lines = [f"**{name}** (rows = true class, % of the row)", ""]
@@ -274,6 +283,19 @@ def evaluate_terrain_image(
     matrices = {}
     if classes_rows:
         text += "\n## Terrain classes\n\n" + _class_table(classes_rows, classes)
+        per["class_by_lighting"] = {}
+        for n in classes_rows:
+            p = probs if n == name else refs[n][0]
+            per["class_by_lighting"][n] = {
+                lights[i]: multiclass_metrics(p[m], y[m], classes)
+                for i in range(len(lights))
+                if bool((m := (light == i) & (y >= 0)).any())
+            }
+        text += "\n## Terrain classes per lighting (accuracy / balanced accuracy)\n\n"
+        text += _lighting_class_table(per["class_by_lighting"])
+        for lt, f in per["class_by_lighting"].get(name, {}).items():
+            results[f"test/class/acc/lighting/{lt}"] = f["acc"]
+            results[f"test/class/bacc/lighting/{lt}"] = f["bacc"]
         known = y >= 0
         for n, f in classes_rows.items():
             p = probs if n == name else refs[n][0]

@@ -1,0 +1,97 @@
+"""Patch data set build rate: frames and patches per second, and where the time goes.
+
+    PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py DIR [--recordings 4]
+        [--patch-kind cell] [--threads 1]
+
+Builds the patches of the first ``--recordings`` recordings of ``DIR`` (recordings with
+camera frames, e.g. ``data/patches_park`` made by ``python train.py data=patches`` or
+``python simulate.py``) with the default ``data=patches`` settings and no cache, and times,
+in the same run, the stages of one frame on a sample of frames: decoding the frame (PNG RGB
+and depth), cutting the ground patches along the future path
+(``trav_nets.labels.footprint``), projecting their corners and centres (against the depth image), and
+rectifying the ``patches_per_frame`` kept (``cv2.remap``). Prints the whole build's frames/s and patches/s and the
+per-frame stage times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from trav_nets.data_modules.patches import (
+    PatchSettings,
+    _patches_of_frame,
+    _pose_track,
+    _select,
+    build_patch_dataset,
+)
+from trav_nets.data_modules.vibration import load_speed_normalisation
+from trav_nets.labels.footprint import RobotGeometry, camera_pose, project_points, rectify_patches
+from trav_nets.recordings import list_recordings, open_recording
+
+
+def _stage_times(path: Path, s: PatchSettings, n: int) -> dict[str, float]:
+    rec = open_recording(path)
+    poses = _pose_track(rec, s.pose_stream)
+    robot = RobotGeometry.from_robot(rec.robot)
+    idx = np.linspace(0, len(rec.frames) - 1, min(n, len(rec.frames))).astype(int)
+    times = dict.fromkeys(("decode", "footprint", "project", "rectify"), 0.0)
+    for i in idx:
+        t = float(rec.frame_times[i])
+        t0 = time.perf_counter()
+        rgb, depth = rec.frames[i].rgb(), rec.frames[i].depth()
+        t1 = time.perf_counter()
+        gp = _patches_of_frame(poses, t, robot, rec.T_base_cam, s, int(i))
+        t2 = time.perf_counter()
+        T = camera_pose(poses, t, rec.T_base_cam)
+        project_points(gp.center_world, rec.camera, T, depth)
+        t3 = time.perf_counter()
+        # the build rectifies only the patches it keeps (at most patches_per_frame)
+        keep = _select(gp, np.arange(min(len(gp), s.patches_per_frame)))
+        rectify_patches(rgb, keep, rec.camera, T, size_px=(s.patch_px, s.patch_px))
+        t4 = time.perf_counter()
+        for k, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+            times[k] += dt / len(idx)
+    return times
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("dir", type=Path)
+    ap.add_argument("--recordings", type=int, default=4)
+    ap.add_argument("--patch-kind", default="cell")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--sample-frames", type=int, default=40)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    paths = list_recordings(args.dir)[: args.recordings]
+    if not paths:
+        raise SystemExit(f"{args.dir}: no recordings")
+    s = PatchSettings(patch_kind=args.patch_kind)
+    robot = open_recording(paths[0]).robot.get("name", "")
+    try:
+        fit = load_speed_normalisation(robot).fits[s.cost]
+    except FileNotFoundError:
+        fit = None
+    frames = sum(len(open_recording(p).frames) for p in paths)
+    t0 = time.perf_counter()
+    data = build_patch_dataset(paths, s, fit)
+    dt = time.perf_counter() - t0
+    n = int(data["patches"].shape[0])
+    print(f"{len(paths)} recordings of {args.dir}, {frames} frames, {args.threads} thread(s)")
+    print(f"whole build: {dt:.1f} s, {frames / dt:.1f} frames/s, {n / dt:.1f} patches/s kept")
+    print(f"kept {n} patches; dropped {data['dropped']}")
+    stages = _stage_times(paths[0], s, args.sample_frames)
+    total = sum(stages.values())
+    print(f"per frame (mean of {args.sample_frames} frames of {paths[0].name}):")
+    for k, v in stages.items():
+        print(f"  {k:10s} {1e3 * v:7.2f} ms  {100 * v / total:5.1f} %")
+    print(f"  {'sum':10s} {1e3 * total:7.2f} ms  (the rest of the build: IMU windows, costs)")
+
+
+if __name__ == "__main__":
+    main()
