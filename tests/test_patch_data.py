@@ -84,9 +84,9 @@ def test_patches_lie_within_the_distance_limits_spread_over_distance(recordings)
     dm = _dm(recordings, min_distance_m=1.2, max_distance_m=3.0, patches_per_frame=3)
     d = dm.data["distance_m"]
     assert float(d.min()) >= 1.2 and float(d.max()) <= 3.0
-    per_frame = torch.unique(
-        dm.data["recording"] * 10_000 + dm.data["frame"], return_counts=True
-    )[1]
+    per_frame = torch.unique(dm.data["recording"] * 10_000 + dm.data["frame"], return_counts=True)[
+        1
+    ]
     assert int(per_frame.max()) <= 3
     assert dm.data["dropped"]["too_far"] > 0 and dm.data["dropped"]["over_per_frame"] > 0
 
@@ -101,9 +101,7 @@ def test_spread_over_distance_picks_nearest_farthest_and_between():
 def test_whole_worlds_go_to_one_split_with_both_lightings(recordings, seed):
     dm = _dm(recordings, split_seed=seed)
     names = dm.data["recordings"]
-    per = {
-        s: {names[i] for i in dm.split_field(s, "recording").tolist()} for s in dm.datasets
-    }
+    per = {s: {names[i] for i in dm.split_field(s, "recording").tolist()} for s in dm.datasets}
     assert not per["train"] & per["val"] and not per["train"] & per["test"]
     assert not per["val"] & per["test"]
     worlds = {s: {n.split("-")[2] for n in v} for s, v in per.items()}

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
 from hydra.utils import get_class
 
 from helpers import EXPERIMENTS, FAMILY_TEST_METRIC, ROOT, compose_config

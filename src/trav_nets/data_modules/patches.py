@@ -128,6 +128,9 @@ class PatchSettings:
             )
         if self.cost not in VIBRATION_COST_KINDS:
             raise ValueError(f"data.cost={self.cost!r}: expected one of {VIBRATION_COST_KINDS}")
+        self._check_numbers()
+
+    def _check_numbers(self) -> None:
         for name in ("patch_m", "lookahead_m", "window_s", "max_distance_m"):
             if not float(getattr(self, name)) > 0:
                 raise ValueError(f"data.{name}={getattr(self, name)}: expected a value > 0")
@@ -202,7 +205,12 @@ def _lighting(rec: Recording) -> str:
 
 
 def _patches_of_frame(
-    poses: PoseTrack, t: float, robot: RobotGeometry, T_base_cam: np.ndarray, s: PatchSettings, i: int
+    poses: PoseTrack,
+    t: float,
+    robot: RobotGeometry,
+    T_base_cam: np.ndarray,
+    s: PatchSettings,
+    i: int,
 ) -> GroundPatches:
     if s.patch_kind == "cell":
         return ground_cell_patches(
@@ -800,9 +808,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                 "worlds": len({self.data["worlds"][i] for i in self.splits[name]}),
                 "patches": len(ds),
                 "patches_per_class": dict(zip(self.class_names, self.class_counts(name))),
-                "patches_per_lighting": {
-                    n: int((light == i).sum()) for i, n in enumerate(lights)
-                },
+                "patches_per_lighting": {n: int((light == i).sum()) for i, n in enumerate(lights)},
             }
         out["dropped_patches"] = dict(self.data["dropped"])
         out["speed_normalisation"] = self.normalisation
@@ -847,7 +853,9 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             if count == 0:
                 continue
             i = int(round((k + 1) * count / (n // len(recs) + 2))) % count
-            out.append({"recording": rec.name, "frame": i, **_frame_truth(rec, i, self.class_names)})
+            out.append(
+                {"recording": rec.name, "frame": i, **_frame_truth(rec, i, self.class_names)}
+            )
         return out
 
     def example_inputs(self, split: str = "test", n: int = 2) -> torch.Tensor | None:

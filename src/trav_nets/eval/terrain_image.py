@@ -127,7 +127,7 @@ def _cost_table(rows: Mapping[str, Mapping[str, float]], unit: str) -> str:
 
 def _grouped_table(rows: Mapping[str, Mapping[str, Mapping[str, float]]], what: str) -> str:
     groups = list(dict.fromkeys(g for r in rows.values() for g in r))
-    lines = [f"| method | " + " | ".join(f"{what} {g}" for g in groups) + " |"]
+    lines = ["| method | " + " | ".join(f"{what} {g}" for g in groups) + " |"]
     lines.append("|---|" + "---|" * len(groups))
     for name, r in rows.items():
         cells = [_fmt(r[g]["rmse"]) if g in r else "-" for g in groups]
@@ -202,6 +202,84 @@ def frame_figures(
     return figs
 
 
+def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[str, Any]:
+    """meta.json of a loaded predictor, or an eager one's contract and task fields."""
+    if meta:
+        return dict(meta)
+    text = getattr(predict, "meta", lambda: "{}")()
+    contract = getattr(predict, "contract", dict)()
+    return {**contract, **(json.loads(text) if isinstance(text, str) else dict(text))}
+
+
+def _method_figures(
+    methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
+    datamodule: Any,
+    classes: Sequence[str],
+) -> dict[str, dict]:
+    """Cost rows, per-group cost rows, class rows, class rows per lighting and confusion
+    counts of each method's test predictions ``{name: (probs or None, cost or None)}``."""
+    test = datamodule.datasets["test"]
+    target, y = test.cost, test.classes
+    lights = datamodule.data["lighting_names"]
+    light = datamodule.split_field("test", "lighting")
+    dist_idx, dist_names = distance_groups(datamodule.split_field("test", "distance_m"))
+    known = y >= 0
+    k = len(classes)
+    out: dict[str, dict] = {"cost": {}, "class": {}, "lighting": {}, "distance": {}}
+    out.update(classes={}, class_by_lighting={}, confusion={})
+    for n, (p, c) in methods.items():
+        if c is not None:
+            out["cost"][n] = cost_figures(c, target)
+            out["class"][n] = grouped_cost_figures(c, target, y, classes)
+            out["lighting"][n] = grouped_cost_figures(c, target, light, lights)
+            out["distance"][n] = grouped_cost_figures(c, target, dist_idx, dist_names)
+        if p is None or not bool(known.any()):
+            continue
+        out["classes"][n] = multiclass_metrics(p[known], y[known], classes)
+        out["class_by_lighting"][n] = {
+            lights[i]: multiclass_metrics(p[m], y[m], classes)
+            for i in range(len(lights))
+            if bool((m := (light == i) & known).any())
+        }
+        pred = p[known].argmax(1)
+        out["confusion"][n] = torch.bincount(y[known] * k + pred, minlength=k * k).reshape(k, k)
+    return out
+
+
+def _report(figs: Mapping[str, dict], name: str, title: str, unit: str, classes: list) -> str:
+    text = (
+        f"# {title}\n\n"
+        + _cost_table(figs["cost"], unit)
+        + "\n## RMSE per terrain class\n\n"
+        + _grouped_table(figs["class"], "")
+        + "\n## RMSE per lighting\n\n"
+        + _grouped_table(figs["lighting"], "")
+        + "\n## RMSE per camera distance\n\n"
+        + _grouped_table(figs["distance"], "")
+    )
+    if figs["classes"]:
+        text += "\n## Terrain classes\n\n" + _class_table(figs["classes"], classes)
+        text += "\n## Terrain classes per lighting (accuracy / balanced accuracy)\n\n"
+        text += _lighting_class_table(figs["class_by_lighting"])
+        for n, cm in figs["confusion"].items():
+            text += "\n" + _confusion_markdown(cm, classes, n)
+    return text
+
+
+def _headline(figs: Mapping[str, dict], name: str) -> dict[str, float]:
+    """The model's own figures as metrics.json keys."""
+    out = {f"test/{k}": v for k, v in figs["cost"].get(name, {}).items()}
+    for group, f in figs["class"].get(name, {}).items():
+        out[f"test/rmse/{group}"] = f["rmse"]
+    for group, f in figs["lighting"].get(name, {}).items():
+        out[f"test/rmse/lighting/{group}"] = f["rmse"]
+    out.update({f"test/class/{k}": v for k, v in figs["classes"].get(name, {}).items()})
+    for lt, f in figs["class_by_lighting"].get(name, {}).items():
+        out[f"test/class/acc/lighting/{lt}"] = f["acc"]
+        out[f"test/class/bacc/lighting/{lt}"] = f["bacc"]
+    return out
+
+
 def evaluate_terrain_image(
     predict: Predict,
     datamodule: Any,
@@ -228,9 +306,7 @@ def evaluate_terrain_image(
             "evaluate.py: a terrain_image model is evaluated on recordings: give "
             "recordings_dir= or the training run's data config"
         )
-    if not meta:  # an eager predictor (a checkpoint): its own meta.json text
-        text = getattr(predict, "meta", lambda: "{}")()
-        meta = json.loads(text) if isinstance(text, str) else dict(text)
+    meta = _predictor_meta(predict, meta)
     classes = list(meta.get("classes") or getattr(predict, "classes", []))
     learned = bool(meta.get("classes_learned", True))
     unit = str(meta.get("cost_unit", ""))
@@ -241,83 +317,28 @@ def evaluate_terrain_image(
             f"data.recordings_dir={datamodule.recordings_dir}: the test split holds no patches"
         )
     probs, cost = patch_predictions(predict, test.patches)
-    target, y = test.cost, test.classes
-    rows = {name: cost_figures(cost, target)}
-    classes_rows: dict[str, dict[str, float]] = {}
-    if learned and bool((y >= 0).any()):
-        known = y >= 0
-        classes_rows[name] = multiclass_metrics(probs[known], y[known], classes)
-    refs = reference_rows(datamodule, options) if options.get("compare", True) else {}
-    ref_costs = {n: c for n, (_, c) in refs.items() if c is not None}
-    for n, c in ref_costs.items():
-        rows[n] = cost_figures(c, target)
-    for n, (p, _) in refs.items():
-        if p is not None and bool((y >= 0).any()):
-            classes_rows[n] = multiclass_metrics(p[y >= 0], y[y >= 0], classes)
-    lights = datamodule.data["lighting_names"]
-    light = datamodule.split_field("test", "lighting")
-    dist_idx, dist_names = distance_groups(datamodule.split_field("test", "distance_m"))
-    per = {"class": {}, "lighting": {}, "distance": {}}
-    for n, c in {name: cost, **ref_costs}.items():
-        per["class"][n] = grouped_cost_figures(c, target, y, classes)
-        per["lighting"][n] = grouped_cost_figures(c, target, light, lights)
-        per["distance"][n] = grouped_cost_figures(c, target, dist_idx, dist_names)
-    results.update({f"test/{k}": v for k, v in rows[name].items()})
-    for group, figs in per["class"][name].items():
-        results[f"test/rmse/{group}"] = figs["rmse"]
-    for group, figs in per["lighting"][name].items():
-        results[f"test/rmse/lighting/{group}"] = figs["rmse"]
-    if name in classes_rows:
-        results.update({f"test/class/{k}": v for k, v in classes_rows[name].items()})
-    text = (
-        f"# {name}: vibration cost of ground patches on the test split ({len(test)} patches "
-        f"of {len(datamodule.splits['test'])} recordings)\n\n"
-        + _cost_table(rows, unit)
-        + "\n## RMSE per terrain class\n\n"
-        + _grouped_table(per["class"], "")
-        + "\n## RMSE per lighting\n\n"
-        + _grouped_table(per["lighting"], "")
-        + "\n## RMSE per camera distance\n\n"
-        + _grouped_table(per["distance"], "")
+    has_cost = bool(torch.isfinite(cost).any())
+    methods = {name: (probs if learned else None, cost if has_cost else None)}
+    if options.get("compare", True):
+        methods.update(reference_rows(datamodule, options))
+    figs = _method_figures(methods, datamodule, classes)
+    results.update(_headline(figs, name))
+    title = (
+        f"{name}: vibration cost of ground patches on the test split ({len(test)} patches "
+        f"of {len(datamodule.splits['test'])} recordings)"
     )
-    matrices = {}
-    if classes_rows:
-        text += "\n## Terrain classes\n\n" + _class_table(classes_rows, classes)
-        per["class_by_lighting"] = {}
-        for n in classes_rows:
-            p = probs if n == name else refs[n][0]
-            per["class_by_lighting"][n] = {
-                lights[i]: multiclass_metrics(p[m], y[m], classes)
-                for i in range(len(lights))
-                if bool((m := (light == i) & (y >= 0)).any())
-            }
-        text += "\n## Terrain classes per lighting (accuracy / balanced accuracy)\n\n"
-        text += _lighting_class_table(per["class_by_lighting"])
-        for lt, f in per["class_by_lighting"].get(name, {}).items():
-            results[f"test/class/acc/lighting/{lt}"] = f["acc"]
-            results[f"test/class/bacc/lighting/{lt}"] = f["bacc"]
-        known = y >= 0
-        for n, f in classes_rows.items():
-            p = probs if n == name else refs[n][0]
-            k = len(classes)
-            pred = p[known].argmax(1)
-            matrices[n] = torch.bincount(y[known] * k + pred, minlength=k * k).reshape(k, k)
-            text += "\n" + _confusion_markdown(matrices[n], classes, n)
+    text = _report(figs, name, title, unit, classes)
     print(text)
     write_text(out / "table.md", text)
-    write_json(
-        out / "table.json",
-        {
-            "cost": rows,
-            "per": per,
-            "classes": classes_rows,
-            "confusion_counts": {n: m.tolist() for n, m in matrices.items()},
-            "class_names": classes,
-            "cost_unit": unit,
-        },
+    saved = {k: v for k, v in figs.items() if k != "confusion"}
+    saved.update(
+        confusion_counts={n: m.tolist() for n, m in figs["confusion"].items()},
+        class_names=classes,
+        cost_unit=unit,
     )
-    if name in matrices:
-        fig = class_confusion_figure(matrices[name], classes, f"{name}, test")
+    write_json(out / "table.json", saved)
+    if name in figs["confusion"]:
+        fig = class_confusion_figure(figs["confusion"][name], classes, f"{name}, test")
         fig.savefig(out / "confusion.png", dpi=120)
         plt.close(fig)
     n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0

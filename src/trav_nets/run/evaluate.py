@@ -8,6 +8,7 @@ tested by Lightning, so the metrics equal those of training) or an exported pred
 
 from __future__ import annotations
 
+import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,7 +48,7 @@ def load_model(cfg: DictConfig) -> EvaluatedModel:
             "checkpoint",
             run.task.family,
             run.task.model_name,
-            run.task.build_predictor(),
+            run.task.build_predictor(json.dumps(run.task.predictor_meta())),
             run.config,
             task=run.task,
         )

@@ -31,7 +31,6 @@ is part of the hyper-parameters: checkpoints restore it and meta.json states it.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -465,7 +464,9 @@ class TerrainImageBaselineTask(_TerrainImageBase):
                 f"model.baseline={baseline!r}: expected one of {sorted(BASELINE_TARGETS)}"
             )
         if features not in PATCH_FEATURES:
-            raise ValueError(f"model.features={features!r}: expected one of {sorted(PATCH_FEATURES)}")
+            raise ValueError(
+                f"model.features={features!r}: expected one of {sorted(PATCH_FEATURES)}"
+            )
         self.learners: dict[str, baselines.BaselineModel] = {}
         # the training features' standardisation (with the learners in the extra state)
         self.feature_mean = torch.zeros(0, dtype=torch.float64)
@@ -500,12 +501,9 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         uniform = tnud_is_uniform(patches.cpu(), float(self.hparams.tnud_threshold))
         return ["uniform" if bool(u) else "non_uniform" for u in uniform]
 
-    def fit_baseline(self, batches: Any, datamodule: Any = None) -> dict[str, float]:
-        """Fit on the training batches ``(patches, cost, class)``; the training metrics."""
-        if datamodule is not None and hasattr(datamodule, "layout"):
-            self.adopt_layout(datamodule)
-        elif not self.has_layout():
-            raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a patch data module")
+    def _training_set(self, batches: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(patches, cost float64, class) of the training batches that carry the learner's
+        target, at most ``max_train`` of them (a seeded random subset)."""
         xs, cs, ys = [], [], []
         for x, c, y in batches:
             xs.append(x.cpu())
@@ -514,18 +512,26 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         if not xs:
             raise ValueError(f"{self.model_name}: the training split holds no patches")
         x, c, y = torch.cat(xs), torch.cat(cs).double(), torch.cat(ys)
-        keep = torch.isfinite(c) if self.target == "cost" else y >= 0
         if self.target == "class" and not self.hparams.learn_classes:
             raise ValueError(
                 f"{self.model_name} learns terrain classes: train it with data.target=class"
             )
-        idx = torch.nonzero(keep).flatten()
-        if self.hparams.max_train is not None and idx.numel() > int(self.hparams.max_train):
+        idx = torch.nonzero(torch.isfinite(c) if self.target == "cost" else y >= 0).flatten()
+        limit = self.hparams.max_train
+        if limit is not None and idx.numel() > int(limit):
             g = torch.Generator().manual_seed(int(self.hparams.seed))
-            idx = idx[torch.randperm(idx.numel(), generator=g)[: int(self.hparams.max_train)]]
+            idx = idx[torch.randperm(idx.numel(), generator=g)[: int(limit)]]
         if idx.numel() < 2:
             raise ValueError(f"{self.model_name}: fewer than 2 training patches with a target")
-        x, c, y = x[idx], c[idx], y[idx]
+        return x[idx], c[idx], y[idx]
+
+    def fit_baseline(self, batches: Any, datamodule: Any = None) -> dict[str, float]:
+        """Fit on the training batches ``(patches, cost, class)``; the training metrics."""
+        if datamodule is not None and hasattr(datamodule, "layout"):
+            self.adopt_layout(datamodule)
+        elif not self.has_layout():
+            raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a patch data module")
+        x, c, y = self._training_set(batches)
         raw = PATCH_FEATURES[self.hparams.features](x)
         self.feature_mean = raw.mean(0)
         self.feature_std = raw.std(0).clamp_min(1e-9)
@@ -533,23 +539,24 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         groups = self._groups(x)
         target = c if self.target == "cost" else y
         self.learners = {"all": self._fit_one(f, target)}
-        if self.hparams.tnud:
-            for name in ("uniform", "non_uniform"):
-                m = torch.tensor([g == name for g in groups])
-                if int(m.sum()) >= int(self.hparams.min_per_class):
-                    self.learners[name] = self._fit_one(f[m], target[m])
+        for name in ("uniform", "non_uniform") if self.hparams.tnud else ():
+            m = torch.tensor([g == name for g in groups])
+            if int(m.sum()) >= int(self.hparams.min_per_class):
+                self.learners[name] = self._fit_one(f[m], target[m])
         probs, pred = self._predict_features(f, groups)
-        out = {"train/samples": int(idx.numel())}
-        if self.target == "cost":
-            out["train/rmse"] = float(torch.sqrt(torch.mean((pred.double() - c) ** 2)))
-            if self.hparams.tnud:
-                out["train/uniform_fraction"] = float(np.mean([g == "uniform" for g in groups]))
-        else:
+        out = {"train/samples": len(y)}
+        if self.target == "class":
             out["train/acc"] = float((probs.argmax(1) == y).float().mean())
+            return out
+        out["train/rmse"] = float(torch.sqrt(torch.mean((pred.double() - c) ** 2)))
+        if self.hparams.tnud:
+            out["train/uniform_fraction"] = float(np.mean([g == "uniform" for g in groups]))
         return out
 
     def _fit_one(self, f: torch.Tensor, target: torch.Tensor) -> baselines.BaselineModel:
-        learner = baselines.create(self.hparams.baseline, **dict(self.hparams.baseline_kwargs or {}))
+        learner = baselines.create(
+            self.hparams.baseline, **dict(self.hparams.baseline_kwargs or {})
+        )
         if self.target == "class" and int(target.unique().numel()) < 2:
             raise ValueError(f"{self.model_name}: the training patches hold one class only")
         learner.fit(f, target)
@@ -588,7 +595,9 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         _, target, y = batch
         if self.target == "cost":
             ok = torch.isfinite(target) & torch.isfinite(cost)
-            return torch.mean((cost[ok] - target[ok]) ** 2) if bool(ok.any()) else cost.new_zeros(())
+            return (
+                torch.mean((cost[ok] - target[ok]) ** 2) if bool(ok.any()) else cost.new_zeros(())
+            )
         known = y >= 0
         if not bool(known.any()):
             return probs.new_zeros(())

@@ -1,0 +1,137 @@
+"""The terrain_image tasks: the papers' learners on patch features (seed 000's AdaBoost,
+seed 001's GP per TNUD class), and evaluate.py on a trained patch model (tables, frames)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from helpers import compose_config
+from trav_nets.run import evaluate, train
+from trav_nets.tasks import TerrainImageBaselineTask
+
+LAYOUT = {
+    "classes": ["flat", "chequered"],
+    "patch_px": 32,
+    "patch_m": 0.3,
+    "cost": "amplitude_distance",
+    "cost_unit": "m/s^2",
+    "speed_normalisation": None,
+}
+
+
+def _data(n: int = 40, seed: int = 0):
+    """Patches of two kinds: flat grey (uniform for TNUD) and a black/white chequer of 8 px
+    squares (non-uniform); costs 1 and 5 m/s^2 (+ noise); classes 0 and 1."""
+    g = torch.Generator().manual_seed(seed)
+    flat = torch.full((n, 3, 32, 32), 120, dtype=torch.uint8)
+    flat += torch.randint(0, 6, (n, 1, 1, 1), generator=g, dtype=torch.uint8)
+    idx = torch.arange(32)
+    board = (((idx[:, None] // 8) + (idx[None, :] // 8)) % 2 * 230 + 10).to(torch.uint8)
+    cheq = board.expand(n, 3, 32, 32).clone()
+    x = torch.cat([flat, cheq])
+    cost = torch.cat([torch.ones(n), 5 * torch.ones(n)]) + 0.05 * torch.randn(2 * n, generator=g)
+    y = torch.cat([torch.zeros(n, dtype=torch.int64), torch.ones(n, dtype=torch.int64)])
+    return x, cost, y
+
+
+def _dm(target: str):
+    return SimpleNamespace(layout=lambda: dict(LAYOUT), hparams=SimpleNamespace(target=target))
+
+
+def test_gp_per_tnud_class_is_fitted_on_that_class_only(monkeypatch):
+    x, cost, y = _data()
+    task = TerrainImageBaselineTask(
+        baseline="GaussianProcess",
+        baseline_kwargs={"restarts": 1, "max_iter": 50},
+        features="sfta",
+        tnud=True,
+        min_per_class=10,
+    )
+    seen = []
+    fit_one = task._fit_one
+    monkeypatch.setattr(task, "_fit_one", lambda f, t: seen.append(t.clone()) or fit_one(f, t))
+    task.fit_baseline([(x, cost, y)], _dm("vibration"))
+    # one GP on all 80, then one per TNUD class: the flat patches are uniform, the chequer not
+    assert [len(t) for t in seen] == [80, 40, 40]
+    assert torch.allclose(seen[1], cost[:40].double()) and torch.allclose(
+        seen[2], cost[40:].double()
+    )
+    assert set(task.learners) == {"all", "uniform", "non_uniform"}
+    _, pred = task.patch_outputs(x)
+    assert float(pred[:40].mean()) == pytest.approx(1.0, abs=0.2)
+    assert float(pred[40:].mean()) == pytest.approx(5.0, abs=0.2)
+
+
+def test_a_tnud_class_with_too_few_patches_falls_back_to_the_gp_of_all(monkeypatch):
+    x, cost, y = _data(n=12)
+    task = TerrainImageBaselineTask(
+        baseline="GaussianProcess", baseline_kwargs={"restarts": 1}, tnud=True, min_per_class=20
+    )
+    task.fit_baseline([(x, cost, y)], _dm("vibration"))
+    assert set(task.learners) == {"all"}
+    _, pred = task.patch_outputs(x)
+    assert torch.isfinite(pred).all()
+
+
+def test_adaboost_task_needs_class_labels():
+    x, cost, y = _data()
+    task = TerrainImageBaselineTask(baseline="AdaBoost", baseline_kwargs={"n_rounds": 10},
+                                    features="seed000")  # fmt: skip
+    with pytest.raises(ValueError, match="learns terrain classes: train it with data.target=class"):
+        task.fit_baseline([(x, cost, torch.full_like(y, -1))], _dm("vibration"))
+    task = TerrainImageBaselineTask(baseline="AdaBoost", baseline_kwargs={"n_rounds": 10},
+                                    features="seed000")  # fmt: skip
+    metrics = task.fit_baseline([(x, cost, y)], _dm("class"))
+    assert metrics["train/acc"] == 1.0  # colour alone separates the two kinds
+    probs, pred = task.patch_outputs(x)
+    assert (probs.argmax(1) == y).all() and torch.isnan(pred).all()  # a classifier: no cost
+
+
+def test_baseline_state_survives_a_checkpoint_round_trip():
+    x, cost, y = _data()
+    task = TerrainImageBaselineTask(baseline="GaussianProcess", baseline_kwargs={"restarts": 1})
+    task.fit_baseline([(x, cost, y)], _dm("vibration"))
+    again = TerrainImageBaselineTask(**task.hparams)
+    again.load_state_dict(task.state_dict())
+    np.testing.assert_allclose(again.patch_outputs(x)[1], task.patch_outputs(x)[1], rtol=1e-6)
+
+
+def test_bad_baseline_arguments_name_the_field():
+    with pytest.raises(ValueError, match="model.baseline='SVM'"):
+        TerrainImageBaselineTask(baseline="SVM")
+    with pytest.raises(ValueError, match="model.features='hog'"):
+        TerrainImageBaselineTask(features="hog")
+
+
+@pytest.mark.parametrize("model", ["patch_cnn", "patch_gp"])
+def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
+    tiny_overrides_for, tmp_path, model
+):
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    overrides = [f"model={model}", "data=patches", "trainer.max_epochs=1",
+                 *tiny_overrides_for(target)]  # fmt: skip
+    if model == "patch_gp":
+        overrides += ["model.baseline_kwargs.restarts=1", "model.max_train=200"]
+    cfg = compose_config("train", overrides, tmp_path / "train")
+    train(cfg)
+    run = Path(cfg.paths.output_dir)
+    ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=2"], tmp_path / "eval")
+    results = evaluate(ecfg)
+    out = Path(ecfg.paths.output_dir)
+    table = (out / "table.md").read_text()
+    assert "RMSE per terrain class" in table and "training mean cost" in table
+    assert np.isfinite(results["test/rmse"])
+    for group in ("grass", "road", "lighting/uniform", "lighting/nonuniform"):
+        assert np.isfinite(results[f"test/rmse/{group}"]), group
+    frames = sorted((out / "frames").glob("*.png")) if (out / "frames").exists() else []
+    # the net is drawn over whole frames; a patch baseline is not a dense predictor
+    assert len(frames) == (2 if model == "patch_cnn" else 0)
+    saved = json.loads((out / "table.json").read_text())
+    assert saved["cost_unit"] == "m/s^2"
+    assert not saved["classes"]  # trained on the cost only: no class figures are claimed
