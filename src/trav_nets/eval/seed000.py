@@ -42,8 +42,11 @@ or any object with its attributes: duck-typed, since ``eval`` may not import
   ``crop_top_fraction`` of rows cropped, k-means with k = 10; the clusters that meet a
   ``seed_px`` square around the p = 3 nearest patches of the frame the accelerometric
   classifier calls desirable are desirable; the other clusters whose mean feature vector
-  lies within a threshold (Euclidean) of the desirable clusters' mean are merged in. The
-  desirable class is the class with the lowest mean training cost (the smoothest ride).
+  lies within a threshold (Euclidean) of the desirable clusters' mean are merged in.
+  Which patches are desirable (``desirable``): ``"path"`` (default), those the
+  accelerometric classifier puts in the class it gives the frame's nearest patch (the
+  terrain the robot is about to drive on: the paper's patches along the path taken);
+  ``"smoothest"``, those it puts in the class of the lowest mean training cost.
   The paper gives no figure of merit; ours is the intersection over union of the region
   with the pixels of the desirable class (ground pixels of known class below the crop),
   before (the seed clusters) and after merging, at the threshold that maximises the mean
@@ -142,7 +145,8 @@ DEFAULTS: dict[str, Any] = {
     "cv_folds": 3,  # Table 5's honest prior: folds by world of the training patches
     "adapt_fraction": 0.5,  # re-training: the traversed share of each test recording
     "retrain_old_factor": 0.01,  # eq. 15: D^old weighs alpha / 100
-    "kmeans_frames": 6,  # frames per data-module split looked at
+    "kmeans_frames": 10,  # frames per data-module split looked at
+    "desirable": "path",  # or "smoothest" (module docstring)
     "kmeans_k": 10,
     "kmeans_seeds": 3,  # p, desirable patches per frame
     "seed_px": 5,  # side of the square around a desirable patch's centre
@@ -1164,6 +1168,7 @@ def desirable_class(pool: PooledPatches, train: torch.Tensor, k: int) -> int | N
 @dataclass
 class _FrameResult:
     side: str  # "train" or "test" worlds
+    good: int  # the desirable class
     tag: str
     rgb: np.ndarray
     regions: DesirableRegions
@@ -1176,7 +1181,11 @@ class _FrameResult:
 
 
 def _frame_result(
-    ctx: _Context, frame: Mapping[str, Any], acc: Classifier, good: int, test_worlds: set[str]
+    ctx: _Context,
+    frame: Mapping[str, Any],
+    acc: Classifier,
+    good: int | None,
+    test_worlds: set[str],
 ) -> _FrameResult | None:
     dm_recs = [str(r) for r in ctx.dm.data["recordings"]]
     if str(frame["recording"]) not in dm_recs:
@@ -1187,7 +1196,10 @@ def _frame_result(
         return None
     accel, dist, px = got
     pred = acc.proba(fourier_features(accel)).argmax(1).numpy()
-    ok = (pred == good) & np.isfinite(px).all(1)
+    seen = np.isfinite(px).all(1)
+    if good is None and seen.any():  # "path": the class of the nearest patch in view
+        good = int(pred[seen][np.argmin(dist.numpy()[seen])])
+    ok = (pred == good) & seen
     order = np.argsort(dist.numpy()[ok])[: int(ctx.o["kmeans_seeds"])]
     seeds = px[ok][order]
     if seeds.shape[0] == 0:
@@ -1218,6 +1230,7 @@ def _frame_result(
     world = str(ctx.dm.data["worlds"][r])
     return _FrameResult(
         "test" if world in test_worlds else "train",
+        good,
         f"{frame['recording']}_{int(frame['frame']):05d}",
         np.asarray(frame["rgb"]),
         res,
@@ -1230,7 +1243,7 @@ def _frame_result(
     )
 
 
-def _kmeans_frames(ctx: _Context, acc: Classifier, good: int) -> list[_FrameResult]:
+def _kmeans_frames(ctx: _Context, acc: Classifier, good: int | None) -> list[_FrameResult]:
     names = [str(w) for w in ctx.dm.data["worlds"]]
     test_worlds = {ctx.pool.worlds[int(w)] for w in torch.unique(ctx.pool.world[ctx.test])}
     if ctx.o["split"] == "datamodule":
@@ -1262,18 +1275,19 @@ def _kmeans(ctx: _Context) -> _Section:
     if not hasattr(ctx.dm, "example_frames"):
         return _skipped("kmeans", title, "the data module gives no whole frames (example_frames)")
     train = ~ctx.test
-    good = desirable_class(ctx.pool, train, ctx.k)
-    if good is None:
-        return _skipped("kmeans", title, "no training patch has a cost to find the desirable class")
     o = ctx.o
+    if o["desirable"] not in ("path", "smoothest"):
+        raise ValueError(f"seed000.desirable={o['desirable']!r}: expected 'path' or 'smoothest'")
+    good = desirable_class(ctx.pool, train, ctx.k) if o["desirable"] == "smoothest" else None
+    if o["desirable"] == "smoothest" and good is None:
+        return _skipped("kmeans", title, "no training patch has a cost to find the desirable class")
     acc = fit_classifier(ctx.pool.acc[train], ctx.pool.y[train], ctx.k, int(o["n_rounds"]),
                          float(o["softmax_k"]))  # fmt: skip
     frames = _kmeans_frames(ctx, acc, good)
     tests = [f for f in frames if f.side == "test"]
     trains = [f for f in frames if f.side == "train"]
     if not tests:
-        return _skipped("kmeans", title, "no test frame with a patch the accelerometric "
-                        f"classifier calls {ctx.classes[good]!r}")  # fmt: skip
+        return _skipped("kmeans", title, "no test frame with a desirable patch in view")
     thr = [float(t) for t in o["kmeans_thresholds"]]
     iou_train, iou_test = _mean_iou(trains, len(thr)), _mean_iou(tests, len(thr))
     if trains and np.isfinite(iou_train).any():
@@ -1285,8 +1299,11 @@ def _kmeans(ctx: _Context) -> _Section:
         best, how = len(thr) // 2, "the middle of the sweep (no training-world frame)"
     seed_iou = float(np.nanmean([f.seed_iou for f in tests]))
     seeds_right = float(np.nanmean([f.seeds_right for f in tests]))
+    named = ctx.classes[good] if good is not None else "per frame, the path's"
+    counts = {ctx.classes[c]: sum(f.good == c for f in tests) for c in range(ctx.k)}
     figures = {
-        "desirable_class": ctx.classes[good],
+        "desirable_class": named,
+        "test_frames_per_desirable_class": counts,
         "threshold": thr[best],
         "test_frames": len(tests),
         "train_frames": len(trains),
@@ -1301,7 +1318,7 @@ def _kmeans(ctx: _Context) -> _Section:
         "seed000/kmeans/iou_grown": float(iou_test[best]),
         "seed000/kmeans/threshold": thr[best],
     }
-    fig = _kmeans_figure(tests[:3], best, thr, iou_train, iou_test, ctx.classes[good])
+    fig = _kmeans_figure(tests[:3], best, thr, iou_train, iou_test, ctx.classes)
     return _Section("kmeans", text, figures, results, [("kmeans", fig)])
 
 
@@ -1309,8 +1326,9 @@ def _kmeans_text(title: str, f: Mapping[str, Any], how: str) -> str:
     lines = [
         f"## {title}",
         "",
-        f"Desirable class: {f['desirable_class']!r} (lowest mean training cost). Per test frame, "
-        "the nearest patches the accelerometric classifier calls desirable seed the region; "
+        f"Desirable class: {f['desirable_class']} (test frames per class: "
+        f"{f['test_frames_per_desirable_class']}). Per test frame, the nearest patches the "
+        "accelerometric classifier puts in that class seed the region; "
         f"{_fmt_pct(100 * f['seeds_of_desirable_class'])} % of those seeds truly are. Threshold "
         f"{f['threshold']:g} (standardised feature units), chosen by {how}.",
         "",
@@ -1337,7 +1355,7 @@ def _kmeans_figure(
     thr: Sequence[float],
     iou_train: np.ndarray,
     iou_test: np.ndarray,
-    good: str,
+    classes: Sequence[str],
 ) -> plt.Figure:
     n = len(frames)
     fig, axes = plt.subplots(n + 1, 3, figsize=(10, 2.6 * (n + 1)), squeeze=False)
@@ -1351,7 +1369,8 @@ def _kmeans_figure(
         over[..., 1] += 0.5 * f.regions.regions[best]
         over[..., 0] += 0.5 * (f.target & f.valid & ~f.regions.regions[best])
         row[2].imshow(np.clip(over, 0, 1))
-        row[2].set_title(f"grown (green), missed {good} (red): IoU {f.iou[best]:.2f}", fontsize=8)
+        row[2].set_title(f"grown (green), missed {classes[f.good]} (red): IoU {f.iou[best]:.2f}",
+                         fontsize=8)  # fmt: skip
         for ax in row:
             ax.axis("off")
     ax = axes[-1][0]
