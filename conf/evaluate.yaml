@@ -24,6 +24,11 @@ compare_cv_folds: 0         # K > 0: also the thesis's cross-validation, K rando
 headings: 8
 # terrain_image models: whole test frames drawn with the predicted classes and cost over them
 frames: 4
+# terrain_image models: the papers' experiments on the same data, the model beside them
+# (seed000: Tables 3-5, eq. 15 re-training, k-means regions; seed001: Tables 2-4); a few minutes each
+papers: []
+seed000: null  # options of trav_nets.eval.seed000.DEFAULTS, e.g. {split: datamodule, max_patches: 2000}
+seed001: null  # options of trav_nets.eval.seed001.DEFAULTS, e.g. {max_train: 1000, timings: false}
 # evaluate on test patches as a real elevation map gives them (0: clean)
 perturb:
   quantise_m: 0.0       # height step, e.g. 0.012 for an 8-bit map of a 3 m range

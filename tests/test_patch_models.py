@@ -121,7 +121,14 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     cfg = compose_config("train", overrides, tmp_path / "train")
     train(cfg)
     run = Path(cfg.paths.output_dir)
-    ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=2"], tmp_path / "eval")
+    papers = []
+    if model == "patch_cnn":  # the papers' experiments beside the model, on small subsets
+        papers = [
+            "papers=[seed000,seed001]",
+            "seed000={max_patches: 300, n_rounds: 10, cv_folds: 2, kmeans_frames: 2}",
+            "seed001={max_train: 100, timings: false}",
+        ]
+    ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=2", *papers], tmp_path / "eval")
     results = evaluate(ecfg)
     out = Path(ecfg.paths.output_dir)
     table = (out / "table.md").read_text()
@@ -135,3 +142,8 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     saved = json.loads((out / "table.json").read_text())
     assert saved["cost_unit"] == "m/s^2"
     assert not saved["classes"]  # trained on the cost only: no class figures are claimed
+    if model == "patch_cnn":
+        for table in ("seed000/table3.md", "seed000/table4.md", "seed001/table2.md"):
+            assert (out / table).is_file(), table
+        assert any(k.startswith("seed000/table4/") for k in results)
+        assert any(k.startswith("seed001/table2/") for k in results)

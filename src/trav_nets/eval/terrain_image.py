@@ -13,7 +13,9 @@ prediction is the mean over its pixels. On the test split of the set-up patch da
 - reference rows (``compare``): the training split's mean cost (what a model that sees
   nothing scores) and :func:`reference_rows` (the papers' learners on their features);
 - ``frames/<recording>_<frame>.png``: test frames with the predicted classes and cost over
-  them beside the true classes (``frames``: how many).
+  them beside the true classes (``frames``: how many);
+- ``papers=[seed000, seed001]``: the papers' experiments on the same data with the model's
+  row beside theirs (:func:`paper_experiments`).
 
 Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, the frames.
 """
@@ -33,6 +35,8 @@ import torch
 from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.figures import class_confusion_figure, terrain_frame_figure
 from trav_nets.eval.metrics import confusion_percent, multiclass_metrics
+from trav_nets.eval.seed000 import seed000_experiments
+from trav_nets.eval.seed001 import seed001_experiments
 
 log = logging.getLogger(__name__)
 
@@ -344,4 +348,50 @@ def evaluate_terrain_image(
     n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0
     for _, fig in frame_figures(predict, datamodule, classes, n_frames, out, name, learned, unit):
         plt.close(fig)
+    papers = [str(p) for p in (options.get("papers") or [])]
+    if papers:
+        model_cost = cost if has_cost else None
+        results.update(
+            paper_experiments(predict, datamodule, options, out, papers, learned, model_cost)
+        )
+    return results
+
+
+#: ``papers=[...]``: the paper experiments evaluate.py runs on a terrain_image model's data
+PAPERS = ("seed000", "seed001")
+
+
+def paper_experiments(
+    predict: Predict,
+    datamodule: Any,
+    options: Mapping[str, Any],
+    out: Path,
+    papers: Sequence[str],
+    learned: bool,
+    model_cost: torch.Tensor | None,
+) -> dict[str, Any]:
+    """Seeds 000 and 001's experiments (:mod:`trav_nets.eval.seed000`, ``seed001``) on the
+    data module's patches with the model's row beside the papers' learners; tables in
+    ``out/<paper>/``, figures there and in ``out/tensorboard``."""
+    unknown = sorted(set(papers) - set(PAPERS))
+    if unknown:
+        raise ValueError(f"evaluate.py papers={list(papers)}: unknown {unknown}; expected {PAPERS}")
+    from torch.utils.tensorboard import SummaryWriter
+
+    results: dict[str, Any] = {}
+    writer = SummaryWriter(str(out / "tensorboard"))
+    try:
+        if "seed000" in papers:
+            probs = None
+            if learned:  # the model's class probabilities for every split's patches
+                probs = {
+                    split: patch_predictions(predict, ds.patches)[0]
+                    for split, ds in datamodule.datasets.items()
+                    if len(ds)
+                }
+            results.update(seed000_experiments(datamodule, options, out, writer, probs))
+        if "seed001" in papers:
+            results.update(seed001_experiments(datamodule, options, out, writer, model_cost))
+    finally:
+        writer.close()
     return results
