@@ -13,7 +13,7 @@ DOCS = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
 def _references():
     for doc in DOCS:
         for m in REF.finditer(doc.read_text()):
-            yield doc.name, m.group(1), m.group(2)
+            yield doc.name, m.group(1), m.group(2) or ""
         # continuation references in a table cell: `::test_other`
         for line in doc.read_text().splitlines():
             files = REF.findall(line)
