@@ -148,3 +148,30 @@ class DatasetCache:
 
 
 __all__ = ["DatasetCache", "file_sha1", "fingerprint", "fingerprint_key"]
+
+
+def load_or_build(
+    cache_dir: str | Path | None,
+    prefix: str,
+    source: Path,
+    fp: dict[str, Any],
+    build: Callable[[], dict[str, Any]],
+) -> dict[str, Any]:
+    """The dataset of fingerprint ``fp``: from ``cache_dir`` when it holds it, else
+    ``build()`` (and saved there); with its ``cache_key``. ``cache_dir`` None: no cache.
+
+    Args:
+        cache_dir: the cache folder, or None.
+        prefix: the data config's name (the files' prefix).
+        source: the recordings folder it is built from (named in the log).
+        fp: :func:`fingerprint` of the recordings and settings.
+        build: makes the dataset on a miss.
+    """
+    cache = DatasetCache(cache_dir, prefix, source) if cache_dir else None
+    data = cache.load(fp) if cache is not None else None
+    if data is None:
+        data = build()
+        if cache is not None:
+            cache.save(fp, data)
+    data["cache_key"] = fingerprint_key(fp)
+    return data

@@ -42,7 +42,7 @@ import torch
 from torch.utils.data import Dataset
 
 from trav_nets.configs import load_group
-from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
+from trav_nets.data_modules.cache import fingerprint, load_or_build
 from trav_nets.data_modules.loaders import SplitLoaders
 from trav_nets.features import centre_heights
 from trav_nets.geometry import quat_to_yaw, quat_up_z
@@ -473,20 +473,14 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
             self.simulation_duration_s(),
         )
         self.recording_paths = paths
-        fp = self.fingerprint(paths)
-        cache = (
-            DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
-            if self.hparams.cache_dir
-            else None
+        self.data = load_or_build(
+            self.hparams.cache_dir,
+            self.config_name,
+            self.recordings_dir,
+            self.fingerprint(paths),
+            lambda: self.build(paths),
         )
-        data = cache.load(fp) if cache is not None else None
-        if data is None:
-            data = self.build(paths)
-            if cache is not None:
-                cache.save(fp, data)
-        data["cache_key"] = fingerprint_key(fp)
-        self.data = data
-        return data
+        return self.data
 
     def setup(self, stage: str | None = None) -> None:
         if self.datasets:

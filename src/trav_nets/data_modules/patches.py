@@ -55,7 +55,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
+from trav_nets.data_modules.cache import fingerprint, load_or_build
 from trav_nets.data_modules.heightmap import ensure_recordings, split_worlds, world_of
 from trav_nets.data_modules.loaders import SplitLoaders
 from trav_nets.data_modules.vibration import load_speed_normalisation, recording_samples
@@ -674,21 +674,19 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         self.recording_paths = paths
         fit = self._speed_fit(paths)
         config = {"settings": self.settings.to_json(), "normalisation": self.normalisation}
-        fp = fingerprint(paths, _files_read, config, BUILD_VERSION)
-        cache = (
-            DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
-            if self.hparams.cache_dir
-            else None
-        )
-        data = cache.load(fp) if cache is not None else None
-        if data is None:
+
+        def build() -> dict[str, Any]:
             log.info("building patches of %d recordings in %s", len(paths), self.recordings_dir)
-            data = build_patch_dataset(paths, self.settings, fit)
-            if cache is not None:
-                cache.save(fp, data)
-        data["cache_key"] = fingerprint_key(fp)
-        self.data = data
-        return data
+            return build_patch_dataset(paths, self.settings, fit)
+
+        self.data = load_or_build(
+            self.hparams.cache_dir,
+            self.config_name,
+            self.recordings_dir,
+            fingerprint(paths, _files_read, config, BUILD_VERSION),
+            build,
+        )
+        return self.data
 
     # ------------------------------------------------------------------ splitting
     def setup(self, stage: str | None = None) -> None:

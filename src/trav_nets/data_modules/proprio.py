@@ -54,7 +54,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from trav_nets.data_modules.cache import DatasetCache, fingerprint, fingerprint_key
+from trav_nets.data_modules.cache import fingerprint, load_or_build
 from trav_nets.data_modules.heightmap import ensure_recordings
 from trav_nets.data_modules.loaders import SplitLoaders
 from trav_nets.data_modules.vibration import vibration_windows
@@ -415,19 +415,13 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
 
     def _built(self, paths: list[Path], config: dict[str, Any]) -> dict[str, Any]:
         """The windows of ``paths`` under ``config``, from the cache when it has them."""
-        fp = fingerprint(paths, _files_read, config, BUILD_VERSION)
-        cache = (
-            DatasetCache(self.hparams.cache_dir, self.config_name, self.recordings_dir)
-            if self.hparams.cache_dir
-            else None
+        return load_or_build(
+            self.hparams.cache_dir,
+            self.config_name,
+            self.recordings_dir,
+            fingerprint(paths, _files_read, config, BUILD_VERSION),
+            lambda: build_proprio_dataset(paths, **config),
         )
-        data = cache.load(fp) if cache is not None else None
-        if data is None:
-            data = build_proprio_dataset(paths, **config)
-            if cache is not None:
-                cache.save(fp, data)
-        data["cache_key"] = fingerprint_key(fp)
-        return data
 
     # ------------------------------------------------------------------ splitting
     def _assign(self, data: dict[str, Any]) -> torch.Tensor:
