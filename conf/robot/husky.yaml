@@ -40,6 +40,24 @@ sensors:
     gyro_noise_std_rad_s: 0.003
     accel_bias_std_m_s2: 0.03
     gyro_bias_std_rad_s: 0.002
+    # Drivetrain vibration (trav_nets.sim.drivetrain; docs/simulation.md, "Simulated vs real
+    # vibration spectra"): one motor and gearbox per side. BorealTC's lines sit at 36 and 72 Hz
+    # per m/s (27 Hz at 0.75 m/s and its double, 54 Hz, folded to 46 Hz), i.e. at 0.474 and
+    # 0.948 of the shaft of a 78.71:1 motor (0.5 / 1 would put them at 28.5 and 43 Hz).
+    # Broadband fitted so that the smooth strips of world=flat_test at 0.25 m/s keep
+    # BorealTC's FLOORING / ICE floor (0.10-0.13 m/s^2 RMS in 30-50 Hz); x, y weights: the
+    # real FLOORING ratios of the x and y to the z floor at 0.2-0.3 m/s (0.21, 0.19 vs 0.12).
+    drivetrain:
+      gear_ratio: 78.71
+      orders: [0.474, 0.948]
+      amplitudes_m_s2: [0.4, 0.2]       # peak, at the reference wheel speed
+      reference_wheel_speed_rad_s: 3.0  # 0.5 m/s
+      speed_exponent: 1.5
+      broadband_m_s2: 0.13              # RMS per side at the reference wheel speed
+      broadband_band_hz: [20.0, 45.0]
+      broadband_speed_exponent: 0.5
+      axis_weights: [1.7, 1.5, 1.0]
+      anti_alias_fraction: 0.45
   wheels:
     rate_hz: 50.0
     ticks_per_rev: 78000

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from trav_nets.geometry import yaw_to_quat
+from trav_nets.sim.drivetrain import DrivetrainVibration, drivetrain_config
 
 
 def stride_for(rate_hz: float, timestep_s: float, name: str) -> int:
@@ -71,9 +72,11 @@ class Sensors:
 
     Args:
         rover: the simulated rover.
-        config: ``robot.sensors`` (rates and noise).
+        config: ``robot.sensors`` (rates and noise; ``imu.drivetrain`` adds the drivetrain
+            vibration, ``trav_nets.sim.drivetrain``).
         timestep_s: physics step.
-        rng: random generator for noise and per-recording biases.
+        rng: random generator for noise and per-recording biases (the drivetrain draws from
+            a child of it, so the other streams' draws are the same with or without it).
     """
 
     def __init__(
@@ -95,6 +98,14 @@ class Sensors:
         self.gyro_noise = float(imu.get("gyro_noise_std_rad_s", 0.0))
         self.accel_bias = rng.normal(0, float(imu.get("accel_bias_std_m_s2", 0.0)), 3)
         self.gyro_bias = rng.normal(0, float(imu.get("gyro_bias_std_rad_s", 0.0)), 3)
+        drivetrain = drivetrain_config(imu.get("drivetrain"))
+        self.drivetrain = (
+            None
+            if drivetrain is None
+            else DrivetrainVibration(drivetrain, float(imu["rate_hz"]), rng.spawn(1)[0])
+        )
+        self._wheel_dofs = rover.built.wheel_dofs
+        self._wheel_vel_sum = np.zeros(4)
         wheels = config["wheels"]
         self.tick_rad = 2 * np.pi / float(wheels.get("ticks_per_rev", 0) or np.inf)
         self.wheel_vel_noise = float(wheels.get("velocity_noise_std_rad_s", 0.0))
@@ -127,6 +138,8 @@ class Sensors:
         self._accel_sum += d.sensordata[self._accel_adr : self._accel_adr + 3]
         self._gyro_sum += d.sensordata[self._gyro_adr : self._gyro_adr + 3]
         self._n_sum += 1
+        if self.drivetrain is not None:
+            self._wheel_vel_sum += d.qvel[self._wheel_dofs]
         t = float(d.time)
         b = self.buffers
         if self._step % b["imu"].stride == 0:
@@ -136,6 +149,13 @@ class Sensors:
                 + self.accel_bias
                 + self.rng.normal(0, self.accel_noise, 3)
             )
+            if self.drivetrain is not None:
+                # one motor per side: fl, rl on the left, fr, rr on the right
+                vel = self._wheel_vel_sum / self._n_sum
+                acc = acc + self.drivetrain.step(
+                    np.array([0.5 * (vel[0] + vel[2]), 0.5 * (vel[1] + vel[3])])
+                )
+                self._wheel_vel_sum[:] = 0.0
             gyr = (
                 self._gyro_sum / self._n_sum
                 + self.gyro_bias
