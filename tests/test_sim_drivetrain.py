@@ -261,3 +261,52 @@ def test_missing_required_drivetrain_key_raises_naming_it():
     del cfg["gear_ratio"]
     with pytest.raises(DrivetrainConfigError, match=r"sensors\.imu\.drivetrain\.gear_ratio'"):
         drivetrain_config(cfg)
+
+
+def test_husky_drive_gains_the_drivetrain_line_and_keeps_its_other_streams(tmp_path):
+    """One short MuJoCo drive (road strip, 0.5 m/s) with and without the section."""
+    from trav_nets.recordings import open_recording
+    from trav_nets.sim import generate_world, load_world_config, simulate_recording
+
+    world_cfg = load_world_config("flat_test")
+    world_cfg["size_m"] = [20.0, 6.0]
+    world = generate_world(world_cfg, seed=3)
+    husky = load_robot_config("husky")
+    plain = copy.deepcopy(husky)
+    del plain["sensors"]["imu"]["drivetrain"]
+    recs = {}
+    for name, robot in (("with", husky), ("without", plain)):
+        path = simulate_recording(
+            tmp_path / name,
+            0,
+            seed=0,
+            world=world,
+            robot=robot,
+            driver={
+                "type": "goal_seeking",
+                "start_pose": [-9.0, 0.0, 0.0],
+                "goal_distance_m": 8.0,
+                "speed_m_s": 0.5,
+            },
+            duration_s=4.0,
+            camera=False,
+        )
+        recs[name] = open_recording(path)
+    for stream in ("wheels", "pose", "odometry"):
+        np.testing.assert_array_equal(
+            recs["with"].stream(stream).values, recs["without"].stream(stream).values
+        )
+    imu_with = recs["with"].stream("imu")
+    imu_without = recs["without"].stream("imu").values
+    np.testing.assert_array_equal(imu_with.values[:, 3:], imu_without[:, 3:])
+    # same physics: the accelerometer's difference is the drivetrain vibration alone
+    diff = imu_with.values[:, :3] - imu_without[:, :3]
+    t = imu_with.t
+    np.testing.assert_allclose(diff[:, 0], 1.7 * diff[:, 2], atol=1e-9)  # axis_weights
+    np.testing.assert_allclose(diff[:, 1], 1.5 * diff[:, 2], atol=1e-9)
+    # steady 0.5 m/s = 3.03 rad/s: f_motor = 3.03 * 78.71 / (2 pi) = 37.9 Hz; the 0.948 line
+    # at 35.97 Hz stands out of the broadband in 30-45 Hz
+    f, p = scipy.signal.welch(diff[t >= 1.0, 2], fs=RATE_HZ, nperseg=256)
+    band = (f >= 30) & (f <= 45)
+    assert f[band][np.argmax(p[band])] == pytest.approx(35.97, abs=f[1])
+    assert np.sqrt(np.sum(p[band]) * f[1]) > 0.1
