@@ -108,12 +108,14 @@ def reference_rows(
     """Test predictions of the reference methods fitted on the training split:
     ``{name: (probs (N, K) or None, cost (N,) or None)}``.
 
-    The training split's mean cost (every test patch predicted at it).
+    The training split's mean cost (every test patch predicted at it); none without a
+    training split (a test-only folder).
     """
     train_cost = datamodule.train_costs()
+    if train_cost.numel() == 0:  # a test-only folder (recordings_dir=...): nothing to fit
+        return {}
     test = datamodule.datasets["test"]
-    mean = float(train_cost.mean()) if train_cost.numel() else float("nan")
-    return {"training mean cost": (None, torch.full((len(test),), mean))}
+    return {"training mean cost": (None, torch.full((len(test),), float(train_cost.mean())))}
 
 
 def _fmt(v: float) -> str:
@@ -143,7 +145,11 @@ def _class_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str]
     lines = ["| method | acc | bacc | F1 | " + " | ".join(f"recall {c}" for c in classes) + " |"]
     lines.append("|---|---|---|---|" + "---|" * len(classes))
     for name, f in rows.items():
-        rec = [_fmt(f.get(f"recall/{c}", float("nan"))) for c in classes]
+        # a class without test patches has no recall ("-"), not a recall of 0
+        rec = [
+            _fmt(f.get(f"recall/{c}", float("nan")) if f.get(f"support/{c}", 1) else None)
+            for c in classes
+        ]
         lines.append(
             f"| {name} | {_fmt(f['acc'])} | {_fmt(f['bacc'])} | {_fmt(f['f1'])} | "
             + " | ".join(rec)
@@ -167,6 +173,9 @@ def _confusion_markdown(cm: torch.Tensor, classes: Sequence[str], name: str) -> 
     lines.append("| true \\ predicted | " + " | ".join(classes) + " |")
     lines.append("|---|" + "---|" * len(classes))
     for i, c in enumerate(classes):
+        if int(cm[i].sum()) == 0:  # no test patches of the class
+            lines.append(f"| {c} | " + " | ".join("-" for _ in classes) + " |")
+            continue
         lines.append(f"| {c} | " + " | ".join(f"{float(v):.1f}" for v in pct[i]) + " |")
     return "\n".join(lines) + "\n"
 
