@@ -24,6 +24,7 @@ compare_cv_folds: 0         # K > 0: also the thesis's cross-validation, K rando
 headings: 8
 # terrain_image models: whole test frames drawn with the predicted classes and cost over them
 frames: 4
+pixel_frames: 20   # terrain_image models with classes: per-pixel accuracy over this many whole test frames
 # terrain_image models: the papers' experiments on the same data, the model beside them
 # (seed000: Tables 3-5, eq. 15 re-training, k-means regions; seed001: Tables 2-4); a few minutes each
 papers: []

@@ -118,6 +118,8 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
                  *tiny_overrides_for(target)]  # fmt: skip
     if model == "patch_gp":
         overrides += ["model.baseline_kwargs.restarts=1", "model.max_train=200"]
+    else:
+        overrides += ["data.target=class"]
     cfg = compose_config("train", overrides, tmp_path / "train")
     train(cfg)
     run = Path(cfg.paths.output_dir)
@@ -141,9 +143,35 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     assert len(frames) == (2 if model == "patch_cnn" else 0)
     saved = json.loads((out / "table.json").read_text())
     assert saved["cost_unit"] == "m/s^2"
-    assert not saved["classes"]  # trained on the cost only: no class figures are claimed
+    # a GP learns the cost only: no class figures are claimed for it
+    assert bool(saved["classes"]) == (model == "patch_cnn")
+    if model == "patch_cnn":  # per-pixel accuracy over whole frames, recomputed here
+        _check_pixel_accuracy(run, ecfg, results)
     if model == "patch_cnn":
         for table in ("seed000/table3.md", "seed000/table4.md", "seed001/table2.md"):
             assert (out / table).is_file(), table
         assert any(k.startswith("seed000/table4/") for k in results)
         assert any(k.startswith("seed001/table2/") for k in results)
+
+
+def _check_pixel_accuracy(run: Path, ecfg, results) -> None:
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from trav_nets.run import load_run
+
+    loaded = load_run(run)
+    predictor = loaded.task.build_predictor()
+    data_cfg = OmegaConf.create(OmegaConf.to_container(loaded.config.data, resolve=True))
+    dm = instantiate(data_cfg)
+    dm.setup()
+    right = total = 0
+    for ex in dm.example_frames("test", int(ecfg.pixel_frames)):
+        x = torch.from_numpy(np.ascontiguousarray(ex["rgb"].transpose(2, 0, 1)))[None]
+        with torch.no_grad():
+            pred = predictor(x)[0][0].argmax(0).numpy()
+        m = ex["ground"] & (ex["truth_class"] >= 0)
+        right += int((pred[m] == ex["truth_class"][m]).sum())
+        total += int(m.sum())
+    assert total > 1000 and results["test/frames/pixels"] == total
+    assert results["test/frames/pixel_acc"] == pytest.approx(right / total)

@@ -13,7 +13,9 @@ prediction is the mean over its pixels. On the test split of the set-up patch da
 - reference rows (``compare``): the training split's mean cost (what a model that sees
   nothing scores) and :func:`reference_rows` (the papers' learners on their features);
 - ``frames/<recording>_<frame>.png``: test frames with the predicted classes and cost over
-  them beside the true classes (``frames``: how many);
+  them beside the true classes (``frames``: how many); with classes learned, the per-pixel
+  accuracy of the dense predictor over the ground pixels of ``pixel_frames`` test frames
+  (:func:`frame_pixel_figures`);
 - ``papers=[seed000, seed001]``: the papers' experiments on the same data with the model's
   row beside theirs (:func:`paper_experiments`).
 
@@ -215,6 +217,35 @@ def frame_figures(
     return figs
 
 
+def frame_pixel_figures(
+    predict: Predict, datamodule: Any, classes: Sequence[str], n: int
+) -> dict[str, float]:
+    """Per-pixel class figures of the dense predictor on ``n`` whole test frames: accuracy
+    and balanced accuracy over the pixels that see ground of a known class (depth and the
+    simulator's class map, :meth:`PatchDataModule.example_frames`), and their count."""
+    k = len(classes)
+    cm = torch.zeros(k, k, dtype=torch.int64)
+    for ex in datamodule.example_frames("test", n):
+        if ex["ground"] is None:
+            continue
+        x = torch.from_numpy(np.ascontiguousarray(ex["rgb"].transpose(2, 0, 1)))[None]
+        with torch.no_grad():
+            pred = predict(x)[0][0].argmax(0)
+        truth = torch.from_numpy(ex["truth_class"])
+        m = torch.from_numpy(ex["ground"]) & (truth >= 0)
+        cm += torch.bincount(truth[m] * k + pred[m], minlength=k * k).reshape(k, k)
+    total = int(cm.sum())
+    if total == 0:
+        return {}
+    support = cm.sum(1)
+    recall = cm.diagonal()[support > 0].double() / support[support > 0]
+    return {
+        "pixel_acc": float(cm.diagonal().sum()) / total,
+        "pixel_bacc": float(recall.mean()),
+        "pixels": float(total),
+    }
+
+
 def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[str, Any]:
     """meta.json of a loaded predictor, or an eager one's contract and task fields."""
     if meta:
@@ -341,6 +372,16 @@ def evaluate_terrain_image(
         f"of {len(datamodule.splits['test'])} recordings)"
     )
     text = _report(figs, name, title, unit, classes)
+    n_pixel = int(options.get("pixel_frames", 20))
+    if learned and getattr(predict, "dense", True) and n_pixel > 0:
+        pixels = frame_pixel_figures(predict, datamodule, classes, n_pixel)
+        results.update({f"test/frames/{k}": v for k, v in pixels.items()})
+        if pixels:
+            text += (
+                f"\n## Whole test frames, pixel by pixel ({int(pixels['pixels'])} ground pixels "
+                f"of known class in up to {n_pixel} frames)\n\naccuracy {pixels['pixel_acc']:.4f}, "
+                f"balanced accuracy {pixels['pixel_bacc']:.4f}\n"
+            )
     print(text)
     write_text(out / "table.md", text)
     saved = {k: v for k, v in figs.items() if k != "confusion"}
