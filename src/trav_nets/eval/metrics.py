@@ -159,6 +159,12 @@ def confusion_percent(cm: torch.Tensor) -> torch.Tensor:
     return torch.where(rows > 0, 100.0 * cm / rows.clamp_min(1), torch.full_like(cm, float("nan")))
 
 
+def confusion_counts(pred: torch.Tensor, y: torch.Tensor, k: int) -> torch.Tensor:
+    """(K, K) int64 counts, rows = true class, columns = predicted class."""
+    pred, y = torch.as_tensor(pred).long(), torch.as_tensor(y).long()
+    return torch.bincount(y * k + pred, minlength=k * k).reshape(k, k)
+
+
 def multiclass_metrics(
     p: torch.Tensor, y: torch.Tensor, class_names: list[str] | tuple[str, ...], prefix: str = ""
 ) -> dict[str, float]:
@@ -173,9 +179,7 @@ def multiclass_metrics(
     p = torch.as_tensor(p).float()
     y = torch.as_tensor(y).long()
     k = len(class_names)
-    cm = torch.zeros(k, k, dtype=torch.int64)
-    if y.numel():
-        cm = torch.bincount(y * k + p.argmax(1), minlength=k * k).reshape(k, k)
+    cm = confusion_counts(p.argmax(1), y, k)
     out = confusion_metrics(cm, class_names, prefix)
     aucs = [
         float(binary_auroc(p[:, i], (y == i).long()))

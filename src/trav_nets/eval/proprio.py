@@ -33,19 +33,13 @@ import torch
 from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.figures import class_confusion_figure
 from trav_nets.eval.heightmap import predict_batched
-from trav_nets.eval.metrics import confusion_percent, multiclass_metrics
+from trav_nets.eval.metrics import confusion_counts, confusion_percent, multiclass_metrics
 from trav_nets.features import fourier_features
 
 log = logging.getLogger(__name__)
 
 #: the accelerometer channels whose Fourier features the SVC reference uses (seed 000)
 ACCELEROMETER = ("imu.ax", "imu.ay", "imu.az")
-
-
-def confusion_counts(pred: torch.Tensor, y: torch.Tensor, k: int) -> torch.Tensor:
-    """(K, K) int64 counts, rows = true class, columns = predicted class."""
-    pred, y = torch.as_tensor(pred).long(), torch.as_tensor(y).long()
-    return torch.bincount(y * k + pred, minlength=k * k).reshape(k, k)
 
 
 def svc_reference(

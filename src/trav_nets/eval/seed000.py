@@ -77,7 +77,7 @@ import torch
 from trav_nets.atomic import write_json, write_text
 from trav_nets.baselines.adaboost import AdaBoost
 from trav_nets.baselines.kmeans import KMeans
-from trav_nets.eval.metrics import confusion_metrics, confusion_percent
+from trav_nets.eval.metrics import confusion_counts, confusion_metrics, confusion_percent
 from trav_nets.features.vibration import fourier_features
 from trav_nets.features.visual import seed000_visual_features
 from trav_nets.features.visual_colour import rgb_to_hsv
@@ -284,12 +284,6 @@ def fit_classifier(
     model = AdaBoost(n_rounds=n_rounds, scheme="one_vs_all", softmax_k=softmax_k)
     model.fit(x, y, sample_weight=sample_weight)
     return Classifier(model, k)
-
-
-def confusion_counts(pred: torch.Tensor, y: torch.Tensor, k: int) -> torch.Tensor:
-    """(K, K) int64 counts, rows = true class, columns = predicted class."""
-    pred, y = torch.as_tensor(pred).long(), torch.as_tensor(y).long()
-    return torch.bincount(y * k + pred, minlength=k * k).reshape(k, k)
 
 
 # ---------------------------------------------------------------------- data

@@ -36,7 +36,7 @@ import torch
 
 from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.figures import class_confusion_figure, terrain_frame_figure
-from trav_nets.eval.metrics import confusion_percent, multiclass_metrics
+from trav_nets.eval.metrics import confusion_counts, confusion_percent, multiclass_metrics
 from trav_nets.eval.seed000 import seed000_experiments
 from trav_nets.eval.seed001 import seed001_experiments
 
@@ -233,7 +233,7 @@ def frame_pixel_figures(
             pred = predict(x)[0][0].argmax(0)
         truth = torch.from_numpy(ex["truth_class"])
         m = torch.from_numpy(ex["ground"]) & (truth >= 0)
-        cm += torch.bincount(truth[m] * k + pred[m], minlength=k * k).reshape(k, k)
+        cm += confusion_counts(pred[m], truth[m], k)
     total = int(cm.sum())
     if total == 0:
         return {}
@@ -286,7 +286,7 @@ def _method_figures(
             if bool((m := (light == i) & known).any())
         }
         pred = p[known].argmax(1)
-        out["confusion"][n] = torch.bincount(y[known] * k + pred, minlength=k * k).reshape(k, k)
+        out["confusion"][n] = confusion_counts(pred, y[known], k)
     return out
 
 

@@ -26,6 +26,7 @@ from trav_nets.eval.figures import (
     spectrogram_grid_figure,
     terrain_frame_figure,
 )
+from trav_nets.eval.metrics import confusion_counts
 from trav_nets.features import spectrogram, spectrogram_frequencies_hz
 from trav_nets.maps import oriented_traversability_maps
 from trav_nets.maps.render import overlay_figure
@@ -157,7 +158,7 @@ class TerrainClassFigures(L.Callback):
         if len(y) == 0:
             return
         k = pl_module.n_classes
-        cm = torch.bincount(y.long() * k + p.argmax(1), minlength=k * k).reshape(k, k)
+        cm = confusion_counts(p.argmax(1), y, k)
         fig = class_confusion_figure(cm, pl_module.class_names, f"{split} confusion")
         tb.add_figure(f"{split}/confusion", fig, global_step=step)
         plt.close(fig)
@@ -244,7 +245,7 @@ class TerrainImageFigures(L.Callback):
         p, y = pl_module.predictions(split)
         known = y >= 0
         k = pl_module.n_classes
-        cm = torch.bincount(y[known] * k + p[known].argmax(1), minlength=k * k).reshape(k, k)
+        cm = confusion_counts(p[known].argmax(1), y[known], k)
         if pl_module.hparams.get("learn_classes") and int(cm.sum()) > 0:
             fig = class_confusion_figure(cm, pl_module.class_names, f"{split} confusion")
             tb.add_figure(f"{split}/confusion", fig, global_step=step)

@@ -343,29 +343,37 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
             raise RuntimeError(f"{type(self).__name__}: the cost standardisation is not set")
         return z * std + mean
 
-    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, dict]:
-        x, cost, y = batch
-        logits, z = self._net_outputs(x)
+    def _loss_terms(
+        self, log_probs: torch.Tensor, z: torch.Tensor, cost: torch.Tensor, y: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The weighted loss and its parts from (N, K) log-probabilities and (N,)
+        standardised costs against the batch's cost (NaN: none) and class (-1: none)."""
         hp = self.hparams
         has_cost = torch.isfinite(cost)
-        target = (cost - hp.cost_mean) / hp.cost_std
         loss = z.sum() * 0.0
         parts: dict[str, torch.Tensor] = {}
         if bool(has_cost.any()):
-            parts["cost"] = F.huber_loss(
-                z[has_cost], target[has_cost].to(z.dtype), delta=hp.huber_delta
-            )
+            target = (cost[has_cost] - hp.cost_mean) / hp.cost_std
+            parts["cost"] = F.huber_loss(z[has_cost], target.to(z.dtype), delta=hp.huber_delta)
             loss = loss + hp.cost_weight * parts["cost"]
         has_class = y >= 0
         if hp.learn_classes and bool(has_class.any()):
-            parts["class"] = F.cross_entropy(
-                logits[has_class], y[has_class], weight=self.class_weight_[: self.n_classes]
+            parts["class"] = F.nll_loss(
+                log_probs[has_class], y[has_class], weight=self.class_weight_[: self.n_classes]
             )
             loss = loss + hp.class_weight * parts["class"]
+        return loss, parts
+
+    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        x, cost, y = batch
+        logits, z = self._net_outputs(x)
+        loss, parts = self._loss_terms(F.log_softmax(logits, dim=1), z, cost, y)
         return loss, logits, parts
 
     def _eval_loss(self, batch: Any, probs: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
-        return self._losses(batch)[0]
+        # from the outputs the evaluation step already has (no second pass of the net)
+        z = (cost - self.hparams.cost_mean) / self.hparams.cost_std
+        return self._loss_terms(torch.log(probs.clamp_min(1e-12)), z, batch[1], batch[2])[0]
 
     def training_step(self, batch: Any, batch_idx: int) -> torch.Tensor:
         loss, logits, parts = self._losses(batch)
