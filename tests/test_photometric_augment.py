@@ -8,6 +8,7 @@ from torchvision.transforms.v2 import functional as TF
 
 from trav_nets.data_modules.augment import (
     RandomCastShadow,
+    RandomIlluminant,
     RandomZoom,
     photometric_augmentation,
     zoom,
@@ -23,6 +24,7 @@ def off(**kwargs):
     """Everything off except ``kwargs``."""
     args = dict(brightness=0, contrast=0, saturation=0, hue=0, shadow_p=0, scale=None)
     args["shadow_strength"] = (0.0, 0.0)
+    args.update(illuminant=0.0, shadow_tint=0.0, shadow_stripe_p=0.0)
     return photometric_augmentation(**{**args, **kwargs})
 
 
@@ -53,10 +55,12 @@ def test_shadow_darkens_the_analytic_half_plane_by_a_factor_in_range():
     y = shadow.transform(x, params)
     strengths = []
     for i, s in enumerate(params["shadows"]):
-        assert lo <= s["strength"] <= hi
-        strengths.append(s["strength"])
+        r, g, b = s["strength"]
+        assert lo <= r <= hi and r == g == b, "no tint: one strength for the three channels"
+        assert s["stripe_px"] == 0.0
+        strengths.append(r)
         mask = _numpy_mask(48, 64, s["angle_rad"], s["point_xy"], s["edge_px"])
-        ref = x[i].numpy() * (1 - s["strength"] * mask)
+        ref = x[i].numpy() * (1 - r * mask)
         np.testing.assert_allclose(y[i].numpy(), ref, atol=1e-6)
     assert len(set(strengths)) == 6, "each image draws its own shadow"
 
@@ -73,6 +77,72 @@ def test_shadow_with_hard_edge_leaves_part_of_the_image_unchanged():
         assert lit.any() and dark.any()
         # fully shadowed pixels: 200 (1 - s) rounded, s in [lo, hi]
         assert 1 - hi - 0.5 / 200 <= float(ratio.min()) <= 1 - lo + 0.5 / 200
+
+
+def test_tinted_shadow_removes_a_different_fraction_per_channel_within_the_tint():
+    torch.manual_seed(1)
+    s0, tint = 0.6, 0.25
+    shadow = RandomCastShadow(p=1.0, strength=(s0, s0), edge_fraction=0.0, tint=tint)
+    x = torch.full((8, 3, 32, 32), 0.8)
+    params = shadow.make_params([x])
+    y = shadow.transform(x, params)
+    spreads = []
+    for i, s in enumerate(params["shadows"]):
+        # the darkest pixel of each channel: 0.8 (1 - s_c), s_c within s0 (1 +- tint)
+        darkest = y[i].amin(dim=(1, 2)).numpy()
+        removed = 1.0 - darkest / 0.8
+        np.testing.assert_allclose(removed, s["strength"], atol=1e-6)
+        assert np.all(removed >= s0 * (1 - tint) - 1e-6)
+        assert np.all(removed <= s0 * (1 + tint) + 1e-6)
+        spreads.append(np.ptp(removed))
+    assert max(spreads) > 0.05, "the channels get different strengths"
+
+
+def test_stripe_shadow_darkens_only_the_band_between_two_parallel_lines():
+    h = w = 64
+    angle, point, width = 0.3, (20.0, 30.0), 12.0
+    x = torch.ones(3, h, w)
+    shadow = RandomCastShadow(p=1.0, strength=(0.5, 0.5))
+    params = {
+        "shadows": [
+            {
+                "strength": (0.5, 0.5, 0.5),
+                "angle_rad": angle,
+                "point_xy": point,
+                "edge_px": 0.0,
+                "stripe_px": width,
+            }
+        ]
+    }
+    y = shadow.transform(x[None], params)[0, 0].numpy()
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    d = (xx - point[0]) * np.cos(angle) + (yy - point[1]) * np.sin(angle)
+    inside, outside = (d > 0.5) & (d < width - 0.5), (d < -0.5) | (d > width + 0.5)
+    np.testing.assert_allclose(y[inside], 0.5)
+    np.testing.assert_allclose(y[outside], 1.0)
+    assert inside.sum() > 10 * width and outside.sum() > inside.sum()
+
+
+def test_stripe_probability_one_gives_stripes_of_the_asked_widths():
+    torch.manual_seed(2)
+    shadow = RandomCastShadow(p=1.0, stripe_p=1.0, stripe_width=(0.2, 0.3))
+    params = shadow.make_params([torch.zeros(20, 3, 40, 50)])
+    widths = [s["stripe_px"] / 40 for s in params["shadows"]]
+    assert all(0.2 <= v <= 0.3 for v in widths) and len(set(widths)) == 20
+
+
+def test_illuminant_multiplies_each_channel_by_its_gain_and_saturates_at_255():
+    torch.manual_seed(3)
+    t = RandomIlluminant(log_gain=0.2)
+    x = patches(5)
+    params = t.make_params([x])
+    y = t.transform(x, params)
+    for i, g in enumerate(params["gains"]):
+        assert all(np.exp(-0.2) - 1e-6 <= v <= np.exp(0.2) + 1e-6 for v in g)
+        ref = np.clip(np.round(x[i].numpy() * np.asarray(g)[:, None, None]), 0, 255)
+        np.testing.assert_array_equal(y[i].numpy(), ref.astype(np.uint8))
+    gains = np.asarray(params["gains"])
+    assert np.ptp(gains[:, 0]) > 0.05 and np.ptp(gains, axis=1).max() > 0.05
 
 
 def test_shadow_probability_zero_changes_nothing():
@@ -151,3 +221,9 @@ def test_bad_arguments_name_themselves():
         photometric_augmentation(brightness=-1)
     with pytest.raises(ValueError, match="RGB images"):
         RandomCastShadow(p=1.0)(torch.zeros(1, 4, 8, 8))
+    with pytest.raises(ValueError, match="tint"):
+        RandomCastShadow(tint=1.5)
+    with pytest.raises(ValueError, match="stripe_width"):
+        RandomCastShadow(stripe_width=(0.0, 0.5))
+    with pytest.raises(ValueError, match="log_gain"):
+        RandomIlluminant(log_gain=-0.1)

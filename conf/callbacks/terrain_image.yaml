@@ -1,10 +1,12 @@
-# The terrain_image family: best checkpoint by the lowest val/rmse of the vibration cost;
-# frames with the predicted classes and cost over them in TensorBoard.
+# The terrain_image family: best checkpoint by the lowest val/loss, the training objective
+# (the cost's Huber loss, plus the class head's NLL when data.target=class: val/rmse alone
+# would pick a class head at random); frames with the predicted classes and cost over them
+# in TensorBoard.
 model_checkpoint:
   _target_: lightning.pytorch.callbacks.ModelCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
   filename: "best_epoch{epoch:03d}"
-  monitor: val/rmse
+  monitor: val/loss
   mode: min
   save_top_k: 1
   save_last: false

@@ -47,14 +47,17 @@ val_worlds: 0.15
 test_worlds: 0.2
 split_seed: 0
 test_all_recordings: false
-augment:                       # training patches only, per patch (lighting robustness)
+augment:                       # training patches only, per patch (lighting robustness; docs/vision.md)
   _target_: trav_nets.data_modules.augment.photometric_augmentation
   brightness: 0.4
   contrast: 0.4
   saturation: 0.4
   hue: 0.05
+  illuminant: 0.1              # per-channel gains exp(+-0.1): the light's colour (von Kries)
   shadow_p: 0.5
-  shadow_strength: [0.3, 0.7]
+  shadow_strength: [0.3, 0.9]  # a sunlit/shaded ratio up to 10x, as under a clear sky
+  shadow_tint: 0.2             # the light left in a shadow (the sky's) has another colour
+  shadow_stripe_p: 0.3         # stripes: the shadows of trunks and poles
   scale: [0.7, 1.4]
 batch_size: 128
 num_workers: 0

@@ -1,7 +1,7 @@
 # The patch CNN (trav_nets.nets.PatchCNN): fully convolutional, stride 8, a vibration-cost
 # head and a terrain-class head (the latter learned with data.target=class). Trained on
 # 64 px rectified patches; exported as a dense whole-frame predictor (kind terrain_image).
-# The family's callbacks (conf/callbacks/terrain_image.yaml: best by val/rmse) and
+# The family's callbacks (conf/callbacks/terrain_image.yaml: best by val/loss) and
 # schedule (conf/schedule/patch_cnn.yaml).
 defaults:
   - /schedule@_global_.trainer: patch_cnn

@@ -11,8 +11,8 @@ only means something while black is 0).
 :func:`photometric_augmentation` builds the whole pipeline; the data module calls it once
 and applies the result to each training sample in ``__getitem__`` (so that every sample
 draws its own factors: torchvision's colour jitter draws one set of factors per call,
-shared by all images of a batch tensor, whereas :class:`RandomCastShadow` and
-:class:`RandomZoom` draw per image). Randomness comes from torch's global generator, which
+shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
+:class:`RandomCastShadow` and :class:`RandomZoom` draw per image). Randomness comes from torch's global generator, which
 ``DataLoader`` seeds differently in each worker; ``torch.manual_seed`` makes a sequence of
 calls repeatable.
 """
@@ -69,39 +69,83 @@ def half_plane_mask(
     return (0.5 + d / max(float(edge_px), 1e-6)).clamp(0.0, 1.0)
 
 
-def cast_shadow(image: torch.Tensor, mask: torch.Tensor, strength: float) -> torch.Tensor:
+def stripe_mask(
+    height: int,
+    width: int,
+    angle_rad: float,
+    point_xy: tuple[float, float],
+    edge_px: float,
+    stripe_px: float,
+) -> torch.Tensor:
+    """Soft mask of a stripe ``stripe_px`` wide: the shadow of a trunk, pole or sapling.
+
+    The product of two opposite :func:`half_plane_mask` es: the positive side of the line
+    through ``point_xy`` and the negative side of the parallel line ``stripe_px`` further
+    along the normal ``(cos(angle), sin(angle))``.
+
+    Returns:
+        (H, W) float32 in [0, 1].
+    """
+    far = (
+        point_xy[0] + stripe_px * math.cos(angle_rad),
+        point_xy[1] + stripe_px * math.sin(angle_rad),
+    )
+    return half_plane_mask(height, width, angle_rad, point_xy, edge_px) * half_plane_mask(
+        height, width, angle_rad + math.pi, far, edge_px
+    )
+
+
+def cast_shadow(
+    image: torch.Tensor, mask: torch.Tensor, strength: float | tuple[float, float, float]
+) -> torch.Tensor:
     """Darken ``image`` by ``1 - strength * mask``.
 
     Args:
         image: (3, H, W) RGB, uint8 or floating point.
         mask: (H, W) in [0, 1], 1 in the shadow.
-        strength: fraction of the light the shadow removes, in [0, 1].
+        strength: fraction of the light the shadow removes, in [0, 1]: one for all channels,
+            or one per channel (R, G, B; a shadow lit by the blue sky keeps more blue).
 
     Returns:
         Same shape and dtype (uint8 rounded to the nearest level).
     """
-    out = image.to(torch.float32) * (1.0 - float(strength) * mask.to(image.device))
+    s = torch.as_tensor(strength, dtype=torch.float32, device=image.device).reshape(-1, 1, 1)
+    out = image.to(torch.float32) * (1.0 - s * mask.to(image.device))
     if image.is_floating_point():
         return out.to(image.dtype)
     return out.round_().clamp_(0, 255).to(image.dtype)
 
 
 class RandomCastShadow(v2.Transform):
-    """With probability ``p`` per image, a cast shadow: a half-plane darkened by a factor.
+    """With probability ``p`` per image, a cast shadow darkening part of it.
 
     For each image independently: a line through a uniform random point of the image at a
-    uniform random angle; the pixels on one side are multiplied by ``1 - s`` with ``s``
-    uniform in ``strength``, across a soft edge whose width is uniform in
-    ``[0, edge_fraction * min(H, W)]`` pixels (:func:`half_plane_mask`).
+    uniform random angle; the pixels on one side (or, with probability ``stripe_p``, in a
+    stripe between that line and a parallel one, :func:`stripe_mask`, whose width is
+    uniform in ``stripe_width`` times the shorter side: the shadow of a trunk) are
+    multiplied by ``1 - s`` with ``s`` uniform in ``strength``, across a soft edge whose
+    width is uniform in ``[0, edge_fraction * min(H, W)]`` pixels
+    (:func:`half_plane_mask`). With ``tint`` > 0 the strength differs per channel,
+    ``s_c = clip(s * (1 + tint * u_c), 0, 1)`` with ``u_c`` uniform in [-1, 1]: the light
+    left in a shadow (the sky's) has another colour than the light it blocks (the sun's).
 
     Args:
         p: probability that an image gets a shadow.
         strength: (lo, hi) fraction of the light removed, 0 <= lo <= hi <= 1.
         edge_fraction: largest edge width as a fraction of the image's shorter side.
+        tint: relative spread of the strength between channels, in [0, 1] (0: grey shadows).
+        stripe_p: probability that a shadow is a stripe rather than a half-plane.
+        stripe_width: (lo, hi) stripe width as a fraction of the shorter side, in (0, 2].
     """
 
     def __init__(
-        self, p: float = 0.5, strength: tuple[float, float] = (0.3, 0.7), edge_fraction=0.2
+        self,
+        p: float = 0.5,
+        strength: tuple[float, float] = (0.3, 0.7),
+        edge_fraction: float = 0.2,
+        tint: float = 0.0,
+        stripe_p: float = 0.0,
+        stripe_width: tuple[float, float] = (0.1, 0.5),
     ) -> None:
         super().__init__()
         self.p = _check_range((p, p), "RandomCastShadow: p", 0.0, 1.0)[0]
@@ -109,24 +153,40 @@ class RandomCastShadow(v2.Transform):
         self.edge_fraction = _check_range(
             (edge_fraction, edge_fraction), "RandomCastShadow: edge_fraction", 0.0, 10.0
         )[0]
+        self.tint = _check_range((tint, tint), "RandomCastShadow: tint", 0.0, 1.0)[0]
+        self.stripe_p = _check_range((stripe_p, stripe_p), "RandomCastShadow: stripe_p", 0.0, 1.0)[
+            0
+        ]
+        self.stripe_width = _check_range(stripe_width, "RandomCastShadow: stripe_width", 0.0, 2.0)
+        if self.stripe_width[0] <= 0.0:
+            raise ValueError(
+                f"RandomCastShadow: stripe_width must be > 0, got {tuple(stripe_width)}"
+            )
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
-        """Per image: ``angle_rad``, ``point_xy``, ``edge_px``, ``strength`` (0: no shadow)."""
+        """Per image: ``angle_rad``, ``point_xy``, ``edge_px``, ``strength`` (R, G, B; all
+        0: no shadow) and ``stripe_px`` (0: a half-plane)."""
         image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
         _check_images(image, "RandomCastShadow")
         n = image.shape[0] if image.dim() == 4 else 1
         h, w = image.shape[-2], image.shape[-1]
         lo, hi = self.strength
-        u = torch.rand(n, 6)
+        wlo, whi = self.stripe_width
+        u = torch.rand(n, 11)
         shadows = []
         for r in u.tolist():
             s = lo + (hi - lo) * r[0] if r[1] < self.p else 0.0
+            per_channel = tuple(
+                min(max(s * (1.0 + self.tint * (2.0 * v - 1.0)), 0.0), 1.0) for v in r[6:9]
+            )
+            stripe = (wlo + (whi - wlo) * r[10]) * min(h, w) if r[9] < self.stripe_p else 0.0
             shadows.append(
                 {
-                    "strength": s,
+                    "strength": per_channel,
                     "angle_rad": 2 * math.pi * r[2],
                     "point_xy": (r[3] * (w - 1), r[4] * (h - 1)),
                     "edge_px": r[5] * self.edge_fraction * min(h, w),
+                    "stripe_px": stripe,
                 }
             )
         return {"shadows": shadows}
@@ -139,13 +199,72 @@ class RandomCastShadow(v2.Transform):
         h, w = images.shape[-2], images.shape[-1]
         out = []
         for image, s in zip(images, params["shadows"]):
-            if s["strength"] <= 0.0:
+            if max(s["strength"]) <= 0.0:
                 out.append(image)
                 continue
-            mask = half_plane_mask(h, w, s["angle_rad"], s["point_xy"], s["edge_px"])
+            if s["stripe_px"] > 0.0:
+                mask = stripe_mask(
+                    h, w, s["angle_rad"], s["point_xy"], s["edge_px"], s["stripe_px"]
+                )
+            else:
+                mask = half_plane_mask(h, w, s["angle_rad"], s["point_xy"], s["edge_px"])
             out.append(cast_shadow(image, mask, s["strength"]))
         result = torch.stack(out)
         return _like(result if inpt.dim() == 4 else result[0], inpt)
+
+
+def illuminate(image: torch.Tensor, gains: tuple[float, float, float]) -> torch.Tensor:
+    """Multiply each channel of ``image`` by its gain (the von Kries model of a change of
+    illuminant colour), saturating like a camera: uint8 at 255, floating point at 1.
+
+    Args:
+        image: (3, H, W) RGB, uint8 or floating point in [0, 1].
+        gains: (R, G, B) gains > 0.
+
+    Returns:
+        Same shape and dtype (uint8 rounded to the nearest level).
+    """
+    g = torch.as_tensor(gains, dtype=torch.float32, device=image.device).reshape(3, 1, 1)
+    out = image.to(torch.float32) * g
+    if image.is_floating_point():
+        return out.clamp_(0.0, 1.0).to(image.dtype)
+    return out.round_().clamp_(0, 255).to(image.dtype)
+
+
+class RandomIlluminant(v2.Transform):
+    """Per image, a random illuminant colour: channel gains ``exp(u_c)``, ``u_c`` uniform in
+    ``[-log_gain, log_gain]`` independently for R, G and B (:func:`illuminate`).
+
+    A warm low sun, a blue sky and a camera's white balance change the colour of the light
+    by a diagonal map of RGB to first order (von Kries); ``ColorJitter``'s hue rotation
+    does not model it. Brightness is left to ``ColorJitter``.
+
+    Args:
+        log_gain: largest natural-log gain per channel, in [0, 1] (0.1: about +-10 %).
+    """
+
+    def __init__(self, log_gain: float = 0.1) -> None:
+        super().__init__()
+        self.log_gain = _check_range((log_gain, log_gain), "RandomIlluminant: log_gain", 0.0, 1.0)[
+            0
+        ]
+
+    def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
+        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+        _check_images(image, "RandomIlluminant")
+        n = image.shape[0] if image.dim() == 4 else 1
+        u = (2.0 * torch.rand(n, 3) - 1.0) * self.log_gain
+        return {"gains": torch.exp(u).tolist()}
+
+    def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
+        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+            return inpt
+        _check_images(inpt, "RandomIlluminant")
+        images = inpt.as_subclass(torch.Tensor)
+        if inpt.dim() == 3:
+            return _like(illuminate(images, params["gains"][0]), inpt)
+        out = torch.stack([illuminate(x, g) for x, g in zip(images, params["gains"])])
+        return _like(out, inpt)
 
 
 def zoom(image: torch.Tensor, factor: float) -> torch.Tensor:
@@ -217,13 +336,17 @@ def photometric_augmentation(
     shadow_p: float = 0.5,
     shadow_strength: tuple[float, float] = (0.3, 0.7),
     scale: tuple[float, float] | None = (0.7, 1.4),
+    illuminant: float = 0.0,
+    shadow_tint: float = 0.0,
+    shadow_stripe_p: float = 0.0,
 ) -> v2.Transform:
     """The training augmentation of RGB ground patches (module docstring).
 
     In order: optional :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,
     contrast and saturation factors uniform in ``[1 - x, 1 + x]``, hue shift uniform in
-    ``[-hue, hue]``, applied in a random order) and :class:`RandomCastShadow`
-    (``shadow_p``, ``shadow_strength``).
+    ``[-hue, hue]``, applied in a random order), optional :class:`RandomIlluminant`
+    (``illuminant``) and :class:`RandomCastShadow` (``shadow_p``, ``shadow_strength``,
+    ``shadow_tint``, ``shadow_stripe_p``).
 
     Args:
         brightness, contrast, saturation: jitter strengths >= 0 (0: off).
@@ -231,6 +354,10 @@ def photometric_augmentation(
         shadow_p: probability of a cast shadow per image.
         shadow_strength: (lo, hi) fraction of the light the shadow removes ((0, 0): off).
         scale: (lo, hi) zoom factors, or None for no zoom.
+        illuminant: largest log gain per channel of the illuminant colour (0: off).
+        shadow_tint: relative spread of the shadow's strength between channels (0: grey).
+        shadow_stripe_p: probability that a shadow is a stripe (a trunk's) rather than a
+            half-plane.
 
     Returns:
         A transform of (3, H, W) or (N, 3, H, W) uint8 / float-in-[0, 1] RGB images that
@@ -254,5 +381,9 @@ def photometric_augmentation(
             hue=float(hue),
         )
     )
-    steps.append(RandomCastShadow(shadow_p, shadow_strength))
+    if float(illuminant) > 0.0:
+        steps.append(RandomIlluminant(illuminant))
+    steps.append(
+        RandomCastShadow(shadow_p, shadow_strength, tint=shadow_tint, stripe_p=shadow_stripe_p)
+    )
     return v2.Compose(steps)
