@@ -258,6 +258,28 @@ def test_recordings_are_simulated_into_the_default_folder_or_when_asked(tmp_path
         _kinematic_dm(tmp_path / "x", generate="yes").prepare_data()
 
 
+def test_a_default_folder_smaller_than_the_config_is_topped_up_keeping_its_recordings(tmp_path):
+    default = tmp_path / "default"
+    _kinematic_dm(default, default_recordings_dir=str(default)).prepare_data()
+    (first,) = list_recordings(default)
+    stamp = (first / "recording.json").stat().st_mtime_ns
+    dm = _kinematic_dm(default, default_recordings_dir=str(default))
+    dm.simulate["recordings"] = 3
+    dm.prepare_data()
+    found = list_recordings(default)
+    assert len(found) == 3 and first in found
+    assert (first / "recording.json").stat().st_mtime_ns == stamp, "kept, not re-written"
+
+
+def test_a_folder_of_ones_own_recordings_is_never_topped_up(tmp_path):
+    mine = tmp_path / "mine"
+    _kinematic_dm(mine, generate=True).prepare_data()
+    dm = _kinematic_dm(mine, default_recordings_dir=str(tmp_path / "default"))
+    dm.simulate["recordings"] = 3
+    dm.prepare_data()
+    assert len(list_recordings(mine)) == 1
+
+
 def test_empty_default_folder_without_simulate_config_fails_clearly(tmp_path):
     dm = HeightmapTraversalDataModule(
         recordings_dir=str(tmp_path / "none"), source="kinematic", simulate=None, generate=True

@@ -98,7 +98,12 @@ def ensure_recordings(
     Recordings are simulated only where asked: into ``default_dir`` (the data config's
     ``default_recordings_dir``) with ``generate="auto"``, or anywhere with ``generate=True``.
     A missing or empty folder elsewhere is an error naming it, so a mistyped path never
-    fills an unrelated folder with simulated data.
+    fills an unrelated folder with simulated data. Where recordings may be simulated, a
+    folder holding fewer than ``simulate["recordings"]`` is topped up: the simulator keeps
+    the complete recordings of the same config and writes the missing ones (one that is of
+    another config or damaged stops it with an error naming it), so a default data set
+    made by an older, smaller config grows to the config's size instead of being used as
+    it is. A folder of one's own recordings (no generation there) is used as it is.
 
     Args:
         recordings_dir: the data folder.
@@ -112,13 +117,23 @@ def ensure_recordings(
             driver needs for all its segments).
     """
     recordings_dir = Path(recordings_dir)
+    may_generate = _may_generate(recordings_dir, generate, default_dir)
     if recordings_dir.is_dir():
         # Sub-folders that are not recordings are reported (warning), never silently dropped.
         found = list_recordings(recordings_dir)
-        if found:
+        asked = int(simulate["recordings"]) if simulate and "recordings" in simulate else 0
+        if found and (len(found) >= asked or not may_generate):
             return found
+        if found:
+            log.info(
+                "%s holds %d of the %d recordings data.simulate.recordings asks for: "
+                "simulating the missing ones",
+                recordings_dir,
+                len(found),
+                asked,
+            )
     state = "is an empty folder" if recordings_dir.is_dir() else "does not exist"
-    if not _may_generate(recordings_dir, generate, default_dir):
+    if not may_generate:
         raise FileNotFoundError(
             f"data.recordings_dir={recordings_dir} {state} (no recordings); recordings are "
             f"simulated only into data.default_recordings_dir={default_dir} or with "
@@ -131,7 +146,7 @@ def ensure_recordings(
     if source not in SOURCES:
         raise ValueError(f"data.source={source!r}: expected one of {list(SOURCES)}")
     sim = dict(simulate)
-    log.info("no recordings in %s: producing them with the %s source", recordings_dir, source)
+    log.info("producing the recordings of %s with the %s source", recordings_dir, source)
     common = {
         "recordings": int(sim["recordings"]),
         "seed": int(sim["seed"]),
