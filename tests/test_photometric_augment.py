@@ -227,3 +227,21 @@ def test_bad_arguments_name_themselves():
         RandomCastShadow(stripe_width=(0.0, 0.5))
     with pytest.raises(ValueError, match="log_gain"):
         RandomIlluminant(log_gain=-0.1)
+
+
+def test_the_data_config_augmentation_is_the_function_default():
+    import inspect
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    conf = Path(__file__).resolve().parents[1] / "conf" / "data" / "patches.yaml"
+    augment = OmegaConf.to_container(OmegaConf.load(conf).augment)
+    augment.pop("_target_")
+    defaults = {
+        k: p.default for k, p in inspect.signature(photometric_augmentation).parameters.items()
+    }
+    assert set(augment) == set(defaults)
+    for key, value in augment.items():
+        expected = tuple(value) if isinstance(value, list) else value
+        assert defaults[key] == expected, key

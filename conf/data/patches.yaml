@@ -17,7 +17,7 @@ default_recordings_dir: ${paths.data_dir}/patches_park
 recordings_dir: ${.default_recordings_dir}
 generate: auto
 simulate:
-  recordings: 24
+  recordings: 48                # 24 worlds (2 lightings each): 8 worlds were too few to generalise (docs/vision.md §7)
   seed: 0
   duration_s: 40.0
   camera: true

@@ -334,13 +334,14 @@ def photometric_augmentation(
     saturation: float = 0.4,
     hue: float = 0.05,
     shadow_p: float = 0.5,
-    shadow_strength: tuple[float, float] = (0.3, 0.7),
+    shadow_strength: tuple[float, float] = (0.3, 0.9),
     scale: tuple[float, float] | None = (0.7, 1.4),
-    illuminant: float = 0.0,
-    shadow_tint: float = 0.0,
-    shadow_stripe_p: float = 0.0,
+    illuminant: float = 0.1,
+    shadow_tint: float = 0.2,
+    shadow_stripe_p: float = 0.3,
 ) -> v2.Transform:
-    """The training augmentation of RGB ground patches (module docstring).
+    """The training augmentation of RGB ground patches (module docstring); the defaults
+    are ``conf/data/patches.yaml``'s.
 
     In order: optional :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,
     contrast and saturation factors uniform in ``[1 - x, 1 + x]``, hue shift uniform in
