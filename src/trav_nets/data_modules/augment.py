@@ -12,9 +12,9 @@ only means something while black is 0).
 and applies the result to each training sample in ``__getitem__`` (so that every sample
 draws its own factors: torchvision's colour jitter draws one set of factors per call,
 shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
-:class:`RandomCastShadow` and :class:`RandomZoom` draw per image). Randomness comes from torch's global generator, which
-``DataLoader`` seeds differently in each worker; ``torch.manual_seed`` makes a sequence of
-calls repeatable.
+:class:`RandomCastShadow` and :class:`RandomZoom` draw per image). Randomness comes from
+torch's global generator, which ``DataLoader`` seeds differently in each worker;
+``torch.manual_seed`` makes a sequence of calls repeatable.
 """
 
 from __future__ import annotations
@@ -41,6 +41,22 @@ def _check_range(value: tuple[float, float], name: str, lo: float, hi: float) ->
     if not lo <= a <= b <= hi:
         raise ValueError(f"{name}: expected ({lo:g} <= lo <= hi <= {hi:g}), got {value}")
     return a, b
+
+
+def _check_value(value: float, name: str, lo: float, hi: float) -> float:
+    v = float(value)
+    if not lo <= v <= hi:
+        raise ValueError(f"{name}: expected {lo:g} <= value <= {hi:g}, got {value}")
+    return v
+
+
+def _scale_channels(image: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
+    """``image`` times ``factor`` (broadcast over (3, H, W)), saturating like a camera:
+    floating point clipped to [0, 1], uint8 rounded to the nearest level in [0, 255]."""
+    out = image.to(torch.float32) * factor
+    if image.is_floating_point():
+        return out.clamp_(0.0, 1.0).to(image.dtype)
+    return out.round_().clamp_(0, 255).to(image.dtype)
 
 
 def _like(result: torch.Tensor, inpt: torch.Tensor) -> torch.Tensor:
@@ -110,10 +126,7 @@ def cast_shadow(
         Same shape and dtype (uint8 rounded to the nearest level).
     """
     s = torch.as_tensor(strength, dtype=torch.float32, device=image.device).reshape(-1, 1, 1)
-    out = image.to(torch.float32) * (1.0 - s * mask.to(image.device))
-    if image.is_floating_point():
-        return out.to(image.dtype)
-    return out.round_().clamp_(0, 255).to(image.dtype)
+    return _scale_channels(image, 1.0 - s * mask.to(image.device))
 
 
 class RandomCastShadow(v2.Transform):
@@ -148,15 +161,13 @@ class RandomCastShadow(v2.Transform):
         stripe_width: tuple[float, float] = (0.1, 0.5),
     ) -> None:
         super().__init__()
-        self.p = _check_range((p, p), "RandomCastShadow: p", 0.0, 1.0)[0]
+        self.p = _check_value(p, "RandomCastShadow: p", 0.0, 1.0)
         self.strength = _check_range(strength, "RandomCastShadow: strength", 0.0, 1.0)
-        self.edge_fraction = _check_range(
-            (edge_fraction, edge_fraction), "RandomCastShadow: edge_fraction", 0.0, 10.0
-        )[0]
-        self.tint = _check_range((tint, tint), "RandomCastShadow: tint", 0.0, 1.0)[0]
-        self.stripe_p = _check_range((stripe_p, stripe_p), "RandomCastShadow: stripe_p", 0.0, 1.0)[
-            0
-        ]
+        self.edge_fraction = _check_value(
+            edge_fraction, "RandomCastShadow: edge_fraction", 0.0, 10.0
+        )
+        self.tint = _check_value(tint, "RandomCastShadow: tint", 0.0, 1.0)
+        self.stripe_p = _check_value(stripe_p, "RandomCastShadow: stripe_p", 0.0, 1.0)
         self.stripe_width = _check_range(stripe_width, "RandomCastShadow: stripe_width", 0.0, 2.0)
         if self.stripe_width[0] <= 0.0:
             raise ValueError(
@@ -225,10 +236,7 @@ def illuminate(image: torch.Tensor, gains: tuple[float, float, float]) -> torch.
         Same shape and dtype (uint8 rounded to the nearest level).
     """
     g = torch.as_tensor(gains, dtype=torch.float32, device=image.device).reshape(3, 1, 1)
-    out = image.to(torch.float32) * g
-    if image.is_floating_point():
-        return out.clamp_(0.0, 1.0).to(image.dtype)
-    return out.round_().clamp_(0, 255).to(image.dtype)
+    return _scale_channels(image, g)
 
 
 class RandomIlluminant(v2.Transform):
@@ -245,9 +253,7 @@ class RandomIlluminant(v2.Transform):
 
     def __init__(self, log_gain: float = 0.1) -> None:
         super().__init__()
-        self.log_gain = _check_range((log_gain, log_gain), "RandomIlluminant: log_gain", 0.0, 1.0)[
-            0
-        ]
+        self.log_gain = _check_value(log_gain, "RandomIlluminant: log_gain", 0.0, 1.0)
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
         image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
