@@ -9,6 +9,7 @@ from torchvision.transforms.v2 import functional as TF
 from trav_nets.data_modules.augment import (
     RandomCastShadow,
     RandomIlluminant,
+    RandomMirror,
     RandomZoom,
     photometric_augmentation,
     zoom,
@@ -24,7 +25,7 @@ def off(**kwargs):
     """Everything off except ``kwargs``."""
     args = dict(brightness=0, contrast=0, saturation=0, hue=0, shadow_p=0, scale=None)
     args["shadow_strength"] = (0.0, 0.0)
-    args.update(illuminant=0.0, shadow_tint=0.0, shadow_stripe_p=0.0)
+    args.update(illuminant=0.0, shadow_tint=0.0, shadow_stripe_p=0.0, mirror_p=0.0)
     return photometric_augmentation(**{**args, **kwargs})
 
 
@@ -210,6 +211,25 @@ def test_random_zoom_draws_per_image():
     assert out.shape == ramp.shape and len(set(np.round(slopes.numpy(), 4))) == 4
 
 
+@pytest.mark.parametrize("layout", ["chw", "nchw"])
+def test_mirror_probability_one_reverses_the_columns_only(layout):
+    x = patches(3)
+    x = x[0] if layout == "chw" else x
+    y = off(mirror_p=1.0)(x)
+    expected = torch.from_numpy(np.ascontiguousarray(x.numpy()[..., ::-1]))
+    assert y.dtype == x.dtype and torch.equal(y, expected)
+
+
+def test_random_mirror_draws_per_image_and_leaves_the_rest_unchanged():
+    torch.manual_seed(0)
+    x = patches(200, 8, 8)
+    y = RandomMirror(0.5)(x)
+    flipped = torch.tensor([torch.equal(a, b.flip(-1)) for a, b in zip(y, x)])
+    kept = torch.tensor([torch.equal(a, b) for a, b in zip(y, x)])
+    assert bool((flipped ^ kept).all())  # each image one or the other, never both
+    assert 70 < int(flipped.sum()) < 130  # Binomial(200, 0.5): 99.99 % inside
+
+
 def test_bad_arguments_name_themselves():
     with pytest.raises(ValueError, match="strength"):
         RandomCastShadow(strength=(0.5, 0.2))
@@ -227,6 +247,8 @@ def test_bad_arguments_name_themselves():
         RandomCastShadow(stripe_width=(0.0, 0.5))
     with pytest.raises(ValueError, match="log_gain"):
         RandomIlluminant(log_gain=-0.1)
+    with pytest.raises(ValueError, match="RandomMirror: p"):
+        RandomMirror(1.5)
 
 
 def test_the_data_config_augmentation_is_the_function_default():

@@ -59,6 +59,7 @@ augment:                       # training patches only, per patch (lighting robu
   shadow_tint: 0.2             # the light left in a shadow (the sky's) has another colour
   shadow_stripe_p: 0.3         # stripes: the shadows of trunks and poles
   scale: [0.7, 1.4]
+  mirror_p: 0.0                # left-right mirror (about the forward axis)
 batch_size: 128
 num_workers: 0
 pin_memory: false

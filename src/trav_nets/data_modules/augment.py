@@ -1,4 +1,4 @@
-"""Photometric (and scale) augmentation of RGB ground patches, for lighting robustness.
+"""Photometric (scale and mirror) augmentation of RGB ground patches, for lighting robustness.
 
 Seed 000 notes that "a patch of grass in shade can very well look like a patch of dark
 soil": a terrain classifier trained on a few sunny afternoons must be told that
@@ -12,7 +12,7 @@ only means something while black is 0).
 and applies the result to each training sample in ``__getitem__`` (so that every sample
 draws its own factors: torchvision's colour jitter draws one set of factors per call,
 shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
-:class:`RandomCastShadow` and :class:`RandomZoom` draw per image). Randomness comes from
+:class:`RandomCastShadow`, :class:`RandomZoom` and :class:`RandomMirror` draw per image). Randomness comes from
 torch's global generator, which ``DataLoader`` seeds differently in each worker;
 ``torch.manual_seed`` makes a sequence of calls repeatable.
 """
@@ -334,6 +334,41 @@ class RandomZoom(v2.Transform):
         return _like(torch.stack([zoom(x, f) for x, f in zip(images, params["factors"])]), inpt)
 
 
+class RandomMirror(v2.Transform):
+    """Mirror each image left-right (its columns reversed) with probability ``p``.
+
+    A rectified ground patch has row 0 at the far (forward) edge and column 0 at the left
+    (:mod:`trav_nets.labels.footprint`); mirroring it about the forward axis gives the
+    patch of the mirrored ground seen by the same camera, which is mounted on the robot's
+    centre line: the perspective blur (along the forward axis, strongest at the far
+    edge) stays where it was. Terrain appearance has no left or right, so this doubles the patches
+    without showing the net an image its camera cannot take. (A top-bottom flip or a
+    quarter turn would move the blur, and are not offered.)
+
+    Args:
+        p: probability in [0, 1] of mirroring an image.
+    """
+
+    def __init__(self, p: float = 0.5) -> None:
+        super().__init__()
+        self.p = _check_value(p, "RandomMirror: p", 0.0, 1.0)
+
+    def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
+        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+        n = image.shape[0] if image.dim() == 4 else 1
+        return {"mirror": torch.rand(n) < self.p}
+
+    def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
+        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+            return inpt
+        _check_images(inpt, "RandomMirror")
+        images = inpt.as_subclass(torch.Tensor)
+        mirror = params["mirror"]
+        if inpt.dim() == 3:
+            return _like(images.flip(-1) if bool(mirror[0]) else images, inpt)
+        return _like(torch.where(mirror[:, None, None, None], images.flip(-1), images), inpt)
+
+
 def photometric_augmentation(
     brightness: float = 0.4,
     contrast: float = 0.4,
@@ -345,11 +380,13 @@ def photometric_augmentation(
     illuminant: float = 0.1,
     shadow_tint: float = 0.2,
     shadow_stripe_p: float = 0.3,
+    mirror_p: float = 0.0,
 ) -> v2.Transform:
     """The training augmentation of RGB ground patches (module docstring); the defaults
     are ``conf/data/patches.yaml``'s.
 
-    In order: optional :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,
+    In order: optional :class:`RandomMirror` (``mirror_p``), optional
+    :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,
     contrast and saturation factors uniform in ``[1 - x, 1 + x]``, hue shift uniform in
     ``[-hue, hue]``, applied in a random order), optional :class:`RandomIlluminant`
     (``illuminant``) and :class:`RandomCastShadow` (``shadow_p``, ``shadow_strength``,
@@ -365,10 +402,12 @@ def photometric_augmentation(
         shadow_tint: relative spread of the shadow's strength between channels (0: grey).
         shadow_stripe_p: probability that a shadow is a stripe (a trunk's) rather than a
             half-plane.
+        mirror_p: probability of mirroring an image left-right (0: off).
 
     Returns:
         A transform of (3, H, W) or (N, 3, H, W) uint8 / float-in-[0, 1] RGB images that
-        keeps shape and dtype; all strengths zero and ``scale=None`` give the identity.
+        keeps shape and dtype; all strengths and probabilities zero and ``scale=None``
+        give the identity.
     """
     for name, value in (("brightness", brightness), ("contrast", contrast)):
         if float(value) < 0:
@@ -378,6 +417,8 @@ def photometric_augmentation(
     if not 0.0 <= float(hue) <= 0.5:
         raise ValueError(f"photometric_augmentation: hue must be in [0, 0.5], got {hue}")
     steps: list[v2.Transform] = []
+    if float(mirror_p) > 0.0:
+        steps.append(RandomMirror(mirror_p))
     if scale is not None:
         steps.append(RandomZoom(scale))
     steps.append(
