@@ -6,13 +6,13 @@ import torch
 
 from trav_nets.export import quiet_jit, script_quietly
 from trav_nets.nets import NETS, PatchCNN, normalise_rgb
-from trav_nets.nets.patch_cnn import RECEPTIVE_FIELD_PX, RGB_MEAN, RGB_STD, STRIDE
+from trav_nets.nets.patch_cnn import CHROMA_EPS, RECEPTIVE_FIELD_PX, RGB_MEAN, RGB_STD, STRIDE
 
 
-def trained_bn_net(k: int = 4, seed: int = 0) -> PatchCNN:
+def trained_bn_net(k: int = 4, seed: int = 0, chroma: bool = False) -> PatchCNN:
     """An eval-mode net whose batch-norm statistics are not the identity."""
     torch.manual_seed(seed)
-    net = PatchCNN(k, width=16)
+    net = PatchCNN(k, width=16, chroma=chroma)
     net.train()
     with torch.no_grad():
         net(torch.randn(8, 3, 64, 64) * 2 + 0.5)
@@ -86,11 +86,53 @@ def test_normalise_rgb_matches_numpy():
         normalise_rgb(torch.zeros(1, 4, 5, 5))
 
 
+def test_log_chromaticity_matches_numpy_ratios_of_the_uint8_image():
+    rgb = torch.randint(0, 256, (2, 3, 9, 11), dtype=torch.uint8)
+    net = PatchCNN(3, width=8, chroma=True)
+    got = net.log_chromaticity(normalise_rgb(rgb)).numpy()
+    r, g, b = (rgb.numpy().astype(np.float64) / 255.0).transpose(1, 0, 2, 3)
+    e = CHROMA_EPS
+    ref = np.stack([np.log((r + e) / (g + e)), np.log((b + e) / (g + e))], axis=1)
+    np.testing.assert_allclose(got, ref, atol=2e-5)
+
+
+def test_log_chromaticity_ignores_a_shadow_and_offsets_an_illuminant():
+    torch.manual_seed(0)
+    rgb = 0.4 + 0.6 * torch.rand(1, 3, 16, 16)  # well above CHROMA_EPS
+    net = PatchCNN(3, width=8, chroma=True)
+    chroma = net.log_chromaticity(normalise_rgb(rgb))
+    shade = net.log_chromaticity(normalise_rgb(rgb * 0.5))
+    # the shadow moves log((r + e) / (g + e)) by at most log of the eps-ratio change
+    bound = np.log((1 + CHROMA_EPS / 0.2) / (1 + CHROMA_EPS / 0.4)) * 2
+    assert float((shade - chroma).abs().max()) < bound < 0.1
+    gains = torch.tensor([1.1, 1.0, 0.9]).reshape(1, 3, 1, 1)
+    tinted = net.log_chromaticity(normalise_rgb(rgb * gains))
+    offset = (tinted - chroma).mean(dim=(2, 3)).flatten()
+    np.testing.assert_allclose(offset.numpy(), np.log([1.1, 0.9]), atol=0.01)
+
+
+def test_chroma_net_reads_five_channels_and_keeps_stride_and_field():
+    net = PatchCNN(3, width=8, chroma=True).eval()
+    assert net.trunk[0][0].in_channels == 5
+    with torch.no_grad():
+        for p in net.parameters():
+            p.fill_(0.05)
+    x = torch.rand(1, 3, 160, 176, requires_grad=True)
+    logits, cost = net(x)
+    assert logits.shape == (1, 3, 20, 22) and cost.shape == (1, 1, 20, 22)
+    logits[0, 0, 9, 11].backward()
+    rows = np.flatnonzero(x.grad[0].abs().sum((0, 2)).numpy())
+    half = (RECEPTIVE_FIELD_PX - 1) // 2
+    assert (rows[0], rows[-1]) == (72 - half, 72 + half)
+
+
 def test_constructor_rejects_bad_sizes():
     with pytest.raises(ValueError, match="num_classes"):
         PatchCNN(1)
     with pytest.raises(ValueError, match="width"):
         PatchCNN(3, width=7)
+    with pytest.raises(ValueError, match="input_std"):
+        PatchCNN(3, chroma=True, input_std=(0.2, 0.0, 0.2))
 
 
 def test_overfits_one_small_batch():
@@ -122,8 +164,9 @@ def test_overfits_one_small_batch():
     assert (logits.argmax(1) == y).all()
 
 
-def test_torchscript_and_export_match_eager_at_several_sizes():
-    net = trained_bn_net()
+@pytest.mark.parametrize("chroma", [False, True])
+def test_torchscript_and_export_match_eager_at_several_sizes(chroma):
+    net = trained_bn_net(chroma=chroma)
     scripted = script_quietly(net)
     h = torch.export.Dim("h", min=64, max=4096)
     w = torch.export.Dim("w", min=64, max=4096)

@@ -197,3 +197,27 @@ def test_example_frames_are_uint8_rgb():
     assert frames.shape == (3, 3, 70, 90) and frames.dtype == torch.uint8
     assert frames.float().std() > 10
     assert torch.equal(frames, example_frames(3, 70, 90, seed=5))
+
+
+def test_a_chroma_net_exports_and_its_probs_at_cell_centres_are_the_eager_softmax(tmp_path):
+    torch.manual_seed(0)
+    net = PatchCNN(len(CLASSES), width=8, chroma=True)
+    net.train()
+    with torch.no_grad():
+        net(normalise_rgb(example_frames(8, 64, 64, seed=9)))
+    net.eval()
+    _, predictor = make_predictor(net)
+    frames = example_frames(2, 80, 96, seed=3)
+    with torch.no_grad():
+        logits, _ = net(normalise_rgb(frames))
+    probs, _ = predictor(frames)
+    # cell (u, v) is centred on pixel (8 u, 8 v)
+    np.testing.assert_allclose(
+        probs[:, :, ::8, ::8].numpy(), torch.softmax(logits, 1).numpy(), atol=1e-5
+    )
+    report = export_predictor(predictor, tmp_path)
+    for fmt in ("ts", "pt2"):
+        module = load_predictor(report["paths"][fmt])[0]
+        with torch.no_grad(), quiet_jit():
+            got = module(frames)
+        assert (got[0] - probs).abs().max() <= 1e-4, fmt

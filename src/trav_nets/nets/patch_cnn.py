@@ -23,9 +23,20 @@ averages the dense maps over each patch (:meth:`PatchCNN.patch_outputs`, 8 x 8 c
 a 64 px patch); the predictor applies the same weights to a whole frame in one pass
 (about 0.19 GMAC for 320 x 240 at the default width).
 
+Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
+with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
+change when a shadow or a cloud scales all three. A net of ReLU convolutions on RGB can
+only approximate a ratio piecewise; with ``chroma`` the net computes two more input
+channels itself, ``log((R + e) / (G + e))`` and ``log((B + e) / (G + e))`` of RGB in
+[0, 1] (recovered from the normalised input, ``e`` = :data:`CHROMA_EPS`, which keeps
+near-black pixels from amplifying noise), and the first convolution reads five channels.
+A shadow of any depth leaves them unchanged on pixels well above ``e``; a change of the
+illuminant's colour (von Kries) adds a constant to each. Nothing changes outside the net:
+the input is still normalised RGB, and the exported predictor still takes uint8 frames.
+
 Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
 
-    3 -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 | 2w -> 2w |
+    3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 | 2w -> 2w |
     2w -> 2w dilation 2 | dropout | two 1x1 heads: 2w -> K logits, 2w -> 1 cost
 
 Batch norm rather than group norm: the task trains on batches of hundreds of patches, so
@@ -56,6 +67,8 @@ RECEPTIVE_FIELD_PX = 71
 #: per-channel mean and standard deviation of RGB in [0, 1] (ImageNet's): default normalisation
 RGB_MEAN = (0.485, 0.456, 0.406)
 RGB_STD = (0.229, 0.224, 0.225)
+#: offset added to RGB in [0, 1] before the log-chromaticity ratios (``chroma=True``): 5 grey levels
+CHROMA_EPS = 0.02
 
 
 def normalise_rgb(
@@ -109,23 +122,48 @@ class PatchCNN(nn.Module):
         width: channels of the middle stage (the first has ``width // 2``, the last
             ``2 * width``); compute grows as ``width ** 2``.
         dropout: channel dropout before the heads (training only).
+        chroma: add the two log-chromaticity channels to the input (module docstring).
+        input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
+            undone inside to compute the chromaticity (``chroma`` only).
     """
 
     family: ClassVar[str] = "terrain_image"
     stride: ClassVar[int] = STRIDE
     receptive_field_px: ClassVar[int] = RECEPTIVE_FIELD_PX
 
-    def __init__(self, num_classes: int, width: int = 32, dropout: float = 0.1) -> None:
+    def __init__(
+        self,
+        num_classes: int,
+        width: int = 32,
+        dropout: float = 0.1,
+        chroma: bool = False,
+        input_mean: tuple[float, float, float] = RGB_MEAN,
+        input_std: tuple[float, float, float] = RGB_STD,
+    ) -> None:
         super().__init__()
         self.num_classes = int(num_classes)
         self.width = int(width)
+        self.chroma = bool(chroma)
+        self.chroma_eps = float(CHROMA_EPS)  # an attribute: TorchScript reads no globals
         if self.num_classes < 2:
             raise ValueError(f"PatchCNN: num_classes must be >= 2, got {num_classes}")
         if self.width < 2 or self.width % 2:
             raise ValueError(f"PatchCNN: width must be an even number >= 2, got {width}")
+        if len(input_mean) != 3 or len(input_std) != 3 or min(input_std) <= 0:
+            raise ValueError(
+                "PatchCNN: input_mean and input_std must hold 3 values (RGB), input_std > 0; "
+                f"got {list(input_mean)}, {list(input_std)}"
+            )
+        # not in the state dict: fixed by the constructor, and older checkpoints lack them
+        self.register_buffer(
+            "input_mean", torch.tensor(input_mean, dtype=torch.float32).reshape(1, 3, 1, 1), False
+        )
+        self.register_buffer(
+            "input_std", torch.tensor(input_std, dtype=torch.float32).reshape(1, 3, 1, 1), False
+        )
         w = self.width
         self.trunk = nn.Sequential(
-            _conv(3, w // 2, stride=2),
+            _conv(5 if self.chroma else 3, w // 2, stride=2),
             _conv(w // 2, w, stride=2),
             _conv(w, w),
             _conv(w, 2 * w, stride=2),
@@ -148,8 +186,17 @@ class PatchCNN(nn.Module):
             logits: (N, K, ceil(H / 8), ceil(W / 8)) class logits.
             cost: (N, 1, ceil(H / 8), ceil(W / 8)) normalised vibration cost.
         """
+        if self.chroma:
+            x = torch.cat([x, self.log_chromaticity(x)], dim=1)
         h = self.dropout(self.trunk(x))
         return self.class_head(h), self.cost_head(h)
+
+    def log_chromaticity(self, x: torch.Tensor) -> torch.Tensor:
+        """``(N, 2, H, W)``: ``log((R + e) / (G + e))``, ``log((B + e) / (G + e))`` of the
+        RGB in [0, 1] that normalised ``x`` (N, 3, H, W) came from (``e`` = CHROMA_EPS)."""
+        rgb = (x * self.input_std + self.input_mean).clamp(0.0, 1.0)
+        log_rgb = torch.log(rgb + self.chroma_eps)
+        return torch.cat([log_rgb[:, 0:1] - log_rgb[:, 1:2], log_rgb[:, 2:3] - log_rgb[:, 1:2]], 1)
 
     def patch_outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One output per patch: the spatial mean of the dense maps.
