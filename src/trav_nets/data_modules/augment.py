@@ -12,9 +12,9 @@ only means something while black is 0).
 and applies the result to each training sample in ``__getitem__`` (so that every sample
 draws its own factors: torchvision's colour jitter draws one set of factors per call,
 shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
-:class:`RandomCastShadow`, :class:`RandomZoom` and :class:`RandomMirror` draw per image). Randomness comes from
-torch's global generator, which ``DataLoader`` seeds differently in each worker;
-``torch.manual_seed`` makes a sequence of calls repeatable.
+:class:`RandomCastShadow`, :class:`RandomZoom` and :class:`RandomMirror` draw per image).
+Randomness comes from torch's global generator, which ``DataLoader`` seeds differently in
+each worker; ``torch.manual_seed`` makes a sequence of calls repeatable.
 """
 
 from __future__ import annotations
@@ -57,6 +57,13 @@ def _scale_channels(image: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
     if image.is_floating_point():
         return out.clamp_(0.0, 1.0).to(image.dtype)
     return out.round_().clamp_(0, 255).to(image.dtype)
+
+
+def _images_of(flat_inputs: list[Any]) -> tuple[torch.Tensor, int]:
+    """The first tensor among a transform's inputs and how many images it holds (1 for a
+    (3, H, W) image, N for an (N, 3, H, W) batch)."""
+    image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+    return image, image.shape[0] if image.dim() == 4 else 1
 
 
 def _like(result: torch.Tensor, inpt: torch.Tensor) -> torch.Tensor:
@@ -177,9 +184,8 @@ class RandomCastShadow(v2.Transform):
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
         """Per image: ``angle_rad``, ``point_xy``, ``edge_px``, ``strength`` (R, G, B; all
         0: no shadow) and ``stripe_px`` (0: a half-plane)."""
-        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+        image, n = _images_of(flat_inputs)
         _check_images(image, "RandomCastShadow")
-        n = image.shape[0] if image.dim() == 4 else 1
         h, w = image.shape[-2], image.shape[-1]
         lo, hi = self.strength
         wlo, whi = self.stripe_width
@@ -256,9 +262,8 @@ class RandomIlluminant(v2.Transform):
         self.log_gain = _check_value(log_gain, "RandomIlluminant: log_gain", 0.0, 1.0)
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
-        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+        image, n = _images_of(flat_inputs)
         _check_images(image, "RandomIlluminant")
-        n = image.shape[0] if image.dim() == 4 else 1
         u = (2.0 * torch.rand(n, 3) - 1.0) * self.log_gain
         return {"gains": torch.exp(u).tolist()}
 
@@ -319,8 +324,7 @@ class RandomZoom(v2.Transform):
         self.scale = _check_range(scale, "RandomZoom: scale", 0.4, 4.0)
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
-        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
-        n = image.shape[0] if image.dim() == 4 else 1
+        _, n = _images_of(flat_inputs)
         lo, hi = self.scale
         return {"factors": (lo + (hi - lo) * torch.rand(n)).tolist()}
 
@@ -340,10 +344,10 @@ class RandomMirror(v2.Transform):
     A rectified ground patch has row 0 at the far (forward) edge and column 0 at the left
     (:mod:`trav_nets.labels.footprint`); mirroring it about the forward axis gives the
     patch of the mirrored ground seen by the same camera, which is mounted on the robot's
-    centre line: the perspective blur (along the forward axis, strongest at the far
-    edge) stays where it was. Terrain appearance has no left or right, so this doubles the patches
-    without showing the net an image its camera cannot take. (A top-bottom flip or a
-    quarter turn would move the blur, and are not offered.)
+    centre line: the perspective blur (along the forward axis, strongest at the far edge)
+    stays where it was. Terrain appearance has no left or right, so this doubles the
+    patches without showing the net an image its camera cannot take. (A top-bottom flip
+    or a quarter turn would move the blur, and are not offered.)
 
     Args:
         p: probability in [0, 1] of mirroring an image.
@@ -354,8 +358,7 @@ class RandomMirror(v2.Transform):
         self.p = _check_value(p, "RandomMirror: p", 0.0, 1.0)
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
-        image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
-        n = image.shape[0] if image.dim() == 4 else 1
+        _, n = _images_of(flat_inputs)
         return {"mirror": torch.rand(n) < self.p}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:

@@ -41,7 +41,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE
+from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE, check_rgb_normalisation
 
 KIND = "terrain_image"
 
@@ -136,11 +136,7 @@ class TerrainImagePredictor(nn.Module):
             )
         if not float(cost_std) > 0:
             raise ValueError(f"TerrainImagePredictor: cost_std must be > 0, got {cost_std}")
-        if len(input_mean) != 3 or len(input_std) != 3 or min(input_std) <= 0:
-            raise ValueError(
-                "TerrainImagePredictor: input_mean and input_std must hold 3 values (RGB), "
-                f"input_std > 0; got {list(input_mean)}, {list(input_std)}"
-            )
+        check_rgb_normalisation(input_mean, input_std, "TerrainImagePredictor")
         if speed_normalisation is not None and not isinstance(speed_normalisation, dict):
             raise ValueError(
                 "TerrainImagePredictor: speed_normalisation must be a dict or None, got "

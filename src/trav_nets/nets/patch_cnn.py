@@ -36,8 +36,8 @@ the input is still normalised RGB, and the exported predictor still takes uint8 
 
 Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
 
-    3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 | 2w -> 2w |
-    2w -> 2w dilation 2 | dropout | two 1x1 heads: 2w -> K logits, 2w -> 1 cost
+    3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 |
+    2w -> 2w | 2w -> 2w dilation 2 | dropout | two 1x1 heads: 2w -> K logits, 2w -> 1 cost
 
 Batch norm rather than group norm: the task trains on batches of hundreds of patches, so
 the batch statistics are good; in eval mode batch norm is a per-channel affine map that
@@ -97,6 +97,16 @@ def normalise_rgb(
     return (x - m) / s
 
 
+def check_rgb_normalisation(mean, std, owner: str) -> None:
+    """Raise a ValueError naming ``owner`` unless ``mean`` and ``std`` hold 3 values (RGB)
+    and every ``std`` is > 0."""
+    if len(mean) != 3 or len(std) != 3 or min(std) <= 0:
+        raise ValueError(
+            f"{owner}: input_mean and input_std must hold 3 values (RGB), input_std > 0; "
+            f"got {list(mean)}, {list(std)}"
+        )
+
+
 def _conv(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
     return nn.Sequential(
         nn.Conv2d(
@@ -149,11 +159,7 @@ class PatchCNN(nn.Module):
             raise ValueError(f"PatchCNN: num_classes must be >= 2, got {num_classes}")
         if self.width < 2 or self.width % 2:
             raise ValueError(f"PatchCNN: width must be an even number >= 2, got {width}")
-        if len(input_mean) != 3 or len(input_std) != 3 or min(input_std) <= 0:
-            raise ValueError(
-                "PatchCNN: input_mean and input_std must hold 3 values (RGB), input_std > 0; "
-                f"got {list(input_mean)}, {list(input_std)}"
-            )
+        check_rgb_normalisation(input_mean, input_std, "PatchCNN")
         # not in the state dict: fixed by the constructor, and older checkpoints lack them
         self.register_buffer(
             "input_mean", torch.tensor(input_mean, dtype=torch.float32).reshape(1, 3, 1, 1), False
