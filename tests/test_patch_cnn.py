@@ -9,10 +9,12 @@ from trav_nets.nets import NETS, PatchCNN, normalise_rgb
 from trav_nets.nets.patch_cnn import CHROMA_EPS, RECEPTIVE_FIELD_PX, RGB_MEAN, RGB_STD, STRIDE
 
 
-def trained_bn_net(k: int = 4, seed: int = 0, chroma: bool = False) -> PatchCNN:
+def trained_bn_net(
+    k: int = 4, seed: int = 0, chroma: bool = False, class_pool: str = "mean"
+) -> PatchCNN:
     """An eval-mode net whose batch-norm statistics are not the identity."""
     torch.manual_seed(seed)
-    net = PatchCNN(k, width=16, chroma=chroma)
+    net = PatchCNN(k, width=16, chroma=chroma, class_pool=class_pool)
     net.train()
     with torch.no_grad():
         net(torch.randn(8, 3, 64, 64) * 2 + 0.5)
@@ -74,6 +76,47 @@ def test_patch_outputs_are_the_spatial_mean_of_the_dense_maps():
     np.testing.assert_allclose(patch_cost.numpy(), ref_cost, atol=1e-6)
 
 
+# (patch side, ((cell, weight), ...)): the centre pixel (S - 1) / 2 in cells of 8 px, by hand
+CENTRE_CELLS = {
+    64: ((3, 0.0625), (4, 0.9375)),  # pixel 31.5 = cell 3.9375
+    72: ((4, 0.5625), (5, 0.4375)),  # pixel 35.5 = cell 4.4375
+    65: ((4, 1.0),),  # pixel 32 = cell 4 exactly
+}
+
+
+@pytest.mark.parametrize("side", sorted(CENTRE_CELLS))
+def test_centre_pool_reads_the_class_map_at_the_patch_centre_pixel(side):
+    net = trained_bn_net(class_pool="centre")
+    x = torch.randn(3, 3, side, side)
+    with torch.no_grad():
+        logits, cost = net(x)
+        patch_logits, patch_cost = net.patch_outputs(x)
+    maps = logits.numpy()
+    ref = sum(
+        wy * wx * maps[:, :, cy, cx]
+        for cy, wy in CENTRE_CELLS[side]
+        for cx, wx in CENTRE_CELLS[side]
+    )
+    np.testing.assert_allclose(patch_logits.numpy(), ref, atol=1e-5)
+    # the cost is still the mean over the patch
+    np.testing.assert_allclose(patch_cost.numpy(), cost.numpy().reshape(3, -1).mean(-1), atol=1e-6)
+
+
+def test_centre_pool_ignores_the_patch_border_that_the_mean_pool_reads():
+    """Changing only pixels outside the centre cells' receptive fields moves the
+    mean-pooled logits, not the centre ones. A 96 px patch's centre, pixel 47.5, lies
+    between cells 5 and 6 (pixels 40 and 48), which see 35 px either side: up to 83."""
+    mean_net = trained_bn_net(class_pool="mean")
+    centre_net = trained_bn_net(class_pool="centre")
+    x = torch.randn(2, 3, 96, 96)
+    y = x.clone()
+    y[..., :, 84:] = 5.0  # columns 84..95
+    with torch.no_grad():
+        assert not torch.allclose(mean_net.patch_outputs(x)[0], mean_net.patch_outputs(y)[0])
+        a, b = centre_net.patch_outputs(x)[0], centre_net.patch_outputs(y)[0]
+    torch.testing.assert_close(a, b, atol=1e-6, rtol=0)
+
+
 def test_normalise_rgb_matches_numpy():
     rgb = torch.randint(0, 256, (2, 3, 5, 7), dtype=torch.uint8)
     ref = (rgb.numpy() / 255.0 - np.array(RGB_MEAN)[:, None, None]) / np.array(RGB_STD)[
@@ -133,6 +176,8 @@ def test_constructor_rejects_bad_sizes():
         PatchCNN(3, width=7)
     with pytest.raises(ValueError, match="input_std"):
         PatchCNN(3, chroma=True, input_std=(0.2, 0.0, 0.2))
+    with pytest.raises(ValueError, match="class_pool.*'center'"):
+        PatchCNN(3, class_pool="center")
 
 
 def test_overfits_one_small_batch():

@@ -166,12 +166,28 @@ def _check_pixel_accuracy(run: Path, ecfg, results) -> None:
     dm = instantiate(data_cfg)
     dm.setup()
     right = total = 0
+    classes = list(loaded.task.hparams.classes)
+    hits = np.zeros(len(classes), np.int64)
+    count = np.zeros(len(classes), np.int64)
     for ex in dm.example_frames("test", int(ecfg.pixel_frames)):
         x = torch.from_numpy(np.ascontiguousarray(ex["rgb"].transpose(2, 0, 1)))[None]
         with torch.no_grad():
             pred = predictor(x)[0][0].argmax(0).numpy()
         m = ex["ground"] & (ex["truth_class"] >= 0)
-        right += int((pred[m] == ex["truth_class"][m]).sum())
+        truth = ex["truth_class"][m]
+        right += int((pred[m] == truth).sum())
         total += int(m.sum())
+        np.add.at(hits, truth[pred[m] == truth], 1)
+        np.add.at(count, truth, 1)
     assert total > 1000 and results["test/frames/pixels"] == total
     assert results["test/frames/pixel_acc"] == pytest.approx(right / total)
+    present = count > 0
+    assert results["test/frames/pixel_bacc"] == pytest.approx(
+        float(np.mean(hits[present] / count[present]))
+    )
+    for i, c in enumerate(classes):
+        assert results[f"test/frames/pixel_support/{c}"] == count[i]
+        if count[i]:
+            assert results[f"test/frames/pixel_recall/{c}"] == pytest.approx(hits[i] / count[i])
+        else:
+            assert f"test/frames/pixel_recall/{c}" not in results

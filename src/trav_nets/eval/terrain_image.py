@@ -220,9 +220,11 @@ def frame_figures(
 def frame_pixel_figures(
     predict: Predict, datamodule: Any, classes: Sequence[str], n: int
 ) -> dict[str, float]:
-    """Per-pixel class figures of the dense predictor on ``n`` whole test frames: accuracy
-    and balanced accuracy over the pixels that see ground of a known class (depth and the
-    simulator's class map, :meth:`PatchDataModule.example_frames`), and their count."""
+    """Per-pixel class figures of the dense predictor on ``n`` whole test frames: accuracy,
+    balanced accuracy and each class's recall (``pixel_recall/<class>``, of the classes
+    present) and pixel count (``pixel_support/<class>``) over the pixels that see ground of
+    a known class (depth and the simulator's class map,
+    :meth:`PatchDataModule.example_frames`), and their count."""
     k = len(classes)
     cm = torch.zeros(k, k, dtype=torch.int64)
     for ex in datamodule.example_frames("test", n):
@@ -239,11 +241,16 @@ def frame_pixel_figures(
         return {}
     support = cm.sum(1)
     recall = cm.diagonal()[support > 0].double() / support[support > 0]
-    return {
+    out = {
         "pixel_acc": float(cm.diagonal().sum()) / total,
         "pixel_bacc": float(recall.mean()),
         "pixels": float(total),
     }
+    for i, c in enumerate(classes):
+        out[f"pixel_support/{c}"] = float(support[i])
+        if support[i] > 0:
+            out[f"pixel_recall/{c}"] = float(cm[i, i]) / float(support[i])
+    return out
 
 
 def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -380,7 +387,14 @@ def evaluate_terrain_image(
             text += (
                 f"\n## Whole test frames, pixel by pixel ({int(pixels['pixels'])} ground pixels "
                 f"of known class in up to {n_pixel} frames)\n\naccuracy {pixels['pixel_acc']:.4f}, "
-                f"balanced accuracy {pixels['pixel_bacc']:.4f}\n"
+                f"balanced accuracy {pixels['pixel_bacc']:.4f}\n\n"
+                "| class | pixels | recall |\n|---|---|---|\n"
+                + "".join(
+                    f"| {c} | {int(pixels[f'pixel_support/{c}'])} | "
+                    f"{pixels[f'pixel_recall/{c}']:.4f} |\n"
+                    for c in classes
+                    if f"pixel_recall/{c}" in pixels
+                )
             )
     print(text)
     write_text(out / "table.md", text)

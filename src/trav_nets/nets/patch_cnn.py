@@ -19,9 +19,18 @@ stride 2, so an ``(N, 3, H, W)`` input gives dense maps of ``ceil(H / 8) x ceil(
 cells (:data:`STRIDE` = 8): output cell ``(u, v)`` is centred on input pixel
 ``(8 u, 8 v)``. Its receptive field is 71 x 71 px (:data:`RECEPTIVE_FIELD_PX`), a little
 more than the 64 x 64 px (0.3 m) rectified ground patches it is trained on. Training
-averages the dense maps over each patch (:meth:`PatchCNN.patch_outputs`, 8 x 8 cells for
-a 64 px patch); the predictor applies the same weights to a whole frame in one pass
-(about 0.19 GMAC for 320 x 240 at the default width).
+reduces the dense maps to one output per patch (:meth:`PatchCNN.patch_outputs`, 8 x 8
+cells for a 64 px patch); the predictor applies the same weights to a whole frame in one
+pass (about 0.19 GMAC for 320 x 240 at the default width).
+
+Patch pooling of the class head (``class_pool``). The cost is always the mean of the
+cost map over the patch: its target is the vibration of a stretch of wheel track longer
+than the patch. A patch's class label is the class of the ground under its centre, so
+``class_pool="centre"`` reads the class logits at the patch's centre pixel instead
+(bilinear in the cell grid; every cell's receptive field still covers the whole patch).
+It is what the dense predictor is asked for, each cell the class at its own centre; the
+mean (``"mean"``, the default) also trains the cells near a patch's edge, which may lie
+on another class, to name the class at the centre.
 
 Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
@@ -69,6 +78,8 @@ RGB_MEAN = (0.485, 0.456, 0.406)
 RGB_STD = (0.229, 0.224, 0.225)
 #: offset added to RGB in [0, 1] before the log-chromaticity ratios (``chroma=True``): 5 grey levels
 CHROMA_EPS = 0.02
+#: how :meth:`PatchCNN.patch_outputs` reduces the class map of a patch (module docstring)
+CLASS_POOLS = ("mean", "centre")
 
 
 def normalise_rgb(
@@ -133,6 +144,9 @@ class PatchCNN(nn.Module):
             ``2 * width``); compute grows as ``width ** 2``.
         dropout: channel dropout before the heads (training only).
         chroma: add the two log-chromaticity channels to the input (module docstring).
+        class_pool: one of :data:`CLASS_POOLS`, the class logits of a patch in
+            :meth:`patch_outputs`: the mean over the patch's cells, or the logits at its
+            centre pixel (module docstring).
         input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
             undone inside to compute the chromaticity (``chroma`` only).
     """
@@ -147,6 +161,7 @@ class PatchCNN(nn.Module):
         width: int = 32,
         dropout: float = 0.1,
         chroma: bool = False,
+        class_pool: str = "mean",
         input_mean: tuple[float, float, float] = RGB_MEAN,
         input_std: tuple[float, float, float] = RGB_STD,
     ) -> None:
@@ -159,6 +174,11 @@ class PatchCNN(nn.Module):
             raise ValueError(f"PatchCNN: num_classes must be >= 2, got {num_classes}")
         if self.width < 2 or self.width % 2:
             raise ValueError(f"PatchCNN: width must be an even number >= 2, got {width}")
+        if class_pool not in CLASS_POOLS:
+            raise ValueError(
+                f"PatchCNN: class_pool must be one of {list(CLASS_POOLS)}, got {class_pool!r}"
+            )
+        self.class_pool = class_pool
         check_rgb_normalisation(input_mean, input_std, "PatchCNN")
         # not in the state dict: fixed by the constructor, and older checkpoints lack them
         self.register_buffer(
@@ -205,7 +225,8 @@ class PatchCNN(nn.Module):
         return torch.cat([log_rgb[:, 0:1] - log_rgb[:, 1:2], log_rgb[:, 2:3] - log_rgb[:, 1:2]], 1)
 
     def patch_outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One output per patch: the spatial mean of the dense maps.
+        """One output per patch: the class logits pooled as ``class_pool`` says, and the
+        spatial mean of the cost map.
 
         Args:
             x: (N, 3, S, S) normalised RGB patches (S = 64 in training).
@@ -214,4 +235,19 @@ class PatchCNN(nn.Module):
             logits: (N, K); cost: (N,) normalised vibration cost.
         """
         logits, cost = self(x)
-        return logits.mean(dim=(2, 3)), cost.mean(dim=(1, 2, 3))
+        if self.class_pool == "centre":
+            wy = self.centre_weights(x.shape[-2], logits.shape[-2], logits)
+            wx = self.centre_weights(x.shape[-1], logits.shape[-1], logits)
+            pooled = torch.einsum("nkhw,h,w->nk", logits, wy, wx)
+        else:
+            pooled = logits.mean(dim=(2, 3))
+        return pooled, cost.mean(dim=(1, 2, 3))
+
+    @staticmethod
+    def centre_weights(pixels: int, cells: int, like: torch.Tensor) -> torch.Tensor:
+        """``(cells,)`` linear-interpolation weights, summing to 1, that sample a map of
+        ``cells`` cells (cell ``u`` centred on pixel ``STRIDE * u``) at the centre pixel
+        ``(pixels - 1) / 2`` of an input ``pixels`` wide."""
+        at = (pixels - 1) / 2.0 / STRIDE  # the centre in cell units
+        u = torch.arange(cells, dtype=like.dtype, device=like.device)
+        return (1.0 - (u - at).abs()).clamp_min(0.0)
