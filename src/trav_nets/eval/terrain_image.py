@@ -4,7 +4,9 @@ and whole frames with the predictions over them.
 :func:`evaluate_terrain_image` is what ``evaluate.py`` runs for a terrain_image model
 (registered in :data:`trav_nets.eval.EVALUATIONS`). The model is a dense predictor
 (``(N, 3, H, W)`` uint8 frames -> ``(probs (N, K, H, W), cost (N, 1, H, W))``); a patch's
-prediction is the mean over its pixels. On the test split of the set-up patch data module:
+cost is the mean over its pixels, and so are its class probabilities, or they are read at
+its centre pixel when the net was trained that way (meta.json ``class_pool: centre``). On
+the test split of the set-up patch data module:
 
 - the cost's RMSE, MAE and Pearson r, overall and per terrain class, per lighting and per
   camera-distance bin (:data:`DISTANCE_BINS_M`);
@@ -48,16 +50,30 @@ DISTANCE_BINS_M = (1.0, 2.0, 3.0, 4.0, 6.0)
 Predict = Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]]
 
 
+#: how a patch's class probabilities are read from the dense maps (meta.json ``class_pool``)
+CLASS_POOLS = ("mean", "centre")
+
+
 def patch_predictions(
-    predict: Predict, patches: torch.Tensor, batch: int = 256
+    predict: Predict, patches: torch.Tensor, batch: int = 256, class_pool: str = "mean"
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(probs (N, K), cost (N,)) of (N, 3, S, S') uint8 patches: the dense outputs' mean
-    over each patch's pixels."""
+    """(probs (N, K), cost (N,)) of (N, 3, S, S') uint8 patches: the dense cost's mean over
+    each patch's pixels, and the class probabilities' mean (``class_pool="mean"``) or their
+    value at the patch's centre pixel (``"centre"``: ``((S - 1) / 2, (S' - 1) / 2)``, the mean
+    of the central 2 x 2 pixels of an even side)."""
+    if class_pool not in CLASS_POOLS:
+        raise ValueError(f"class_pool={class_pool!r}: expected one of {list(CLASS_POOLS)}")
     probs, costs = [], []
     with torch.no_grad():
         for i in range(0, patches.shape[0], batch):
             p, c = predict(patches[i : i + batch])
-            probs.append(p.mean(dim=(2, 3)).float())
+            if class_pool == "centre":
+                h, w = p.shape[-2:]
+                rows = slice((h - 1) // 2, h // 2 + 1)
+                cols = slice((w - 1) // 2, w // 2 + 1)
+                probs.append(p[..., rows, cols].mean(dim=(2, 3)).float())
+            else:
+                probs.append(p.mean(dim=(2, 3)).float())
             costs.append(c.mean(dim=(1, 2, 3)).float())
     if not probs:
         return torch.zeros(0, 0), torch.zeros(0)
@@ -367,7 +383,8 @@ def evaluate_terrain_image(
         raise ValueError(
             f"data.recordings_dir={datamodule.recordings_dir}: the test split holds no patches"
         )
-    probs, cost = patch_predictions(predict, test.patches)
+    class_pool = str(meta.get("class_pool", "mean"))
+    probs, cost = patch_predictions(predict, test.patches, class_pool=class_pool)
     has_cost = bool(torch.isfinite(cost).any())
     methods = {name: (probs if learned else None, cost if has_cost else None)}
     if options.get("compare", True):
@@ -416,7 +433,9 @@ def evaluate_terrain_image(
     if papers:
         model_cost = cost if has_cost else None
         results.update(
-            paper_experiments(predict, datamodule, options, out, papers, learned, model_cost)
+            paper_experiments(
+                predict, datamodule, options, out, papers, learned, model_cost, class_pool
+            )
         )
     return results
 
@@ -433,9 +452,11 @@ def paper_experiments(
     papers: Sequence[str],
     learned: bool,
     model_cost: torch.Tensor | None,
+    class_pool: str = "mean",
 ) -> dict[str, Any]:
     """Seeds 000 and 001's experiments (:mod:`trav_nets.eval.seed000`, ``seed001``) on the
-    data module's patches with the model's row beside the papers' learners; tables in
+    data module's patches with the model's row beside the papers' learners (its classes
+    read from the dense maps as ``class_pool`` says, :func:`patch_predictions`); tables in
     ``out/<paper>/``, figures there and in ``out/tensorboard``."""
     unknown = sorted(set(papers) - set(PAPERS))
     if unknown:
@@ -449,7 +470,7 @@ def paper_experiments(
             probs = None
             if learned:  # the model's class probabilities for every split's patches
                 probs = {
-                    split: patch_predictions(predict, ds.patches)[0]
+                    split: patch_predictions(predict, ds.patches, class_pool=class_pool)[0]
                     for split, ds in datamodule.datasets.items()
                     if len(ds)
                 }

@@ -294,6 +294,14 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         hp = self.hparams
         return NETS[hp.net](num_classes=max(len(hp.classes), 2), **dict(hp.net_kwargs or {}))
 
+    def predictor_meta(self) -> dict[str, Any]:
+        meta = super().predictor_meta()
+        # how a patch's class was read from the dense class map in training (PatchCNN
+        # class_pool): "mean" over the patch, or at its "centre" pixel; evaluate.py reads
+        # the patches' classes from the predictor's maps the same way
+        meta["class_pool"] = str(getattr(self.net, "class_pool", "mean"))
+        return meta
+
     def _build_model(self) -> None:
         k = max(self.n_classes, 2)
         self.net = self._make_net()
