@@ -7,7 +7,8 @@ Each EVAL_DIR is an ``evaluate.py`` output folder of a terrain_image model (its
 ``table.json``). Rows are grouped by method name (the ``[checkpoint]`` / ``[predictor]``
 suffix dropped); every column is the mean and the standard deviation over the folders
 (seeds) that have it: the cost's RMSE (all test patches, and per lighting), Pearson r, the
-class accuracy and balanced accuracy (all, and per lighting). The last lines give, for
+class accuracy and balanced accuracy (all, and per lighting), and the accuracy on pure and
+mixed patches (``class_by_purity``, per lighting too). The last lines give, for
 each method, its difference to ``--paired-with`` over the seeds both have (paired by the
 folder's seed, read from the name ``..._s<seed>...``), mean and std.
 """
@@ -51,6 +52,8 @@ def collect(dirs: list[Path]) -> dict[str, dict[str, dict[str, float]]]:
             for light, g in t.get("class_by_lighting", {}).get(name, {}).items():
                 out[m][f"acc {light}"][seed] = g["acc"]
                 out[m][f"bacc {light}"][seed] = g["bacc"]
+            for group, g in t.get("class_by_purity", {}).get(name, {}).items():
+                out[m][f"acc {group}"][seed] = g["acc"]
     return out
 
 

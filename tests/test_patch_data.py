@@ -15,7 +15,7 @@ import torch
 
 from _patch_factory import CLASSES, ROBOT, SPEED_M_S, write_patch_recording, write_patch_recordings
 from trav_nets.data_modules import PatchDataModule
-from trav_nets.data_modules.patches import spread_over_distance
+from trav_nets.data_modules.patches import ground_class_purity, spread_over_distance
 from trav_nets.recordings import RecordingError, RecordingWriter, open_recording
 
 
@@ -179,3 +179,48 @@ def test_wheel_track_patches_lie_on_the_tracks_at_the_wheel_width(recordings):
     assert p.shape[1:] == (3, 64, round(64 * ROBOT["wheel_width_m"] / 0.3))
     y = dm.data["center_world"][:, 1].numpy()
     np.testing.assert_allclose(np.abs(y), ROBOT["track_m"] / 2, atol=1e-9)
+
+
+def test_class_purity_is_the_fraction_of_the_cell_on_its_centre_side_of_the_boundary(recordings):
+    dm = _dm(recordings, target="class")
+    purity = dm.class_purity("test").numpy()
+    rec = dm.split_field("test", "recording").numpy()
+    centre = dm.split_field("test", "center_world").numpy()
+    assert np.allclose(dm.split_field("test", "heading_rad").numpy(), 0.0, atol=1e-6)
+    # the 16 x 16 samples of the 0.3 m cell, by hand: the drive is along +x, so the cell's
+    # rows run along x; the class map's own lookup of them
+    u = ((np.arange(16) + 0.5) / 16 - 0.5) * 0.3
+    expected = np.empty(len(rec))
+    for r in np.unique(rec):
+        truth = open_recording(dm.recording_paths[r]).truth
+        rows = rec == r
+        x = centre[rows, 0][:, None, None] + u[None, :, None] + 0 * u[None, None, :]
+        y = centre[rows, 1][:, None, None] + 0 * u[None, :, None] + u[None, None, :]
+        same = (
+            truth.class_at(x, y) == truth.class_at(centre[rows, 0], centre[rows, 1])[:, None, None]
+        )
+        expected[rows] = same.mean(axis=(1, 2))
+    np.testing.assert_allclose(purity, expected)
+    # against the true boundary: pure when the whole cell (0.15 m + the map's 5 cm cells)
+    # is on one side of it, mixed when it straddles it by more than that
+    names = [dm.data["recordings"][i] for i in rec]
+    gap = np.abs(centre[:, 0] - np.array([_boundary(n) for n in names]))
+    assert (purity[gap > 0.2] == 1).all() and (gap > 0.2).sum() > 20
+    assert (purity[gap < 0.1] < 1).all() and (gap < 0.1).sum() > 3
+    # one sample per patch: the centre itself
+    assert (dm.class_purity("test", grid=1).numpy() == 1).all()
+
+
+def test_ground_class_purity_turns_the_rectangle_with_the_heading():
+    def class_at(x, y):  # a half plane: class 1 beyond x = 0.05
+        return (np.asarray(x) > 0.05).astype(np.int64)
+
+    centre = np.zeros((2, 3))
+    heading = np.array([0.0, np.pi / 2])
+    # 0.3 m along the heading, 0.1 m across, 6 x 6 samples: along x at heading 0 the
+    # columns are at +-0.025, +-0.075, +-0.125 m, two beyond 0.05; across x at heading 90
+    # deg they are at +-0.0083, +-0.025, +-0.0417 m, none beyond
+    got = ground_class_purity(class_at, centre, heading, (0.3, 0.1), grid=6)
+    np.testing.assert_allclose(got, [4 / 6, 1.0])
+    with pytest.raises(ValueError, match="grid must be >= 1"):
+        ground_class_purity(class_at, centre, heading, (0.3, 0.1), grid=0)

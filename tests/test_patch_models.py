@@ -147,6 +147,11 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     assert bool(saved["classes"]) == (model == "patch_cnn")
     if model == "patch_cnn":  # per-pixel accuracy over whole frames, recomputed here
         _check_pixel_accuracy(run, ecfg, results)
+        # every test patch of known class is either pure or mixed
+        assert "by class purity" in table
+        n = {g: results.get(f"test/class/n/purity/{g}", 0) for g in ("pure", "mixed")}
+        assert n["pure"] > 0 and n["pure"] + n["mixed"] == sum(results[k] for k in results
+                                                               if k.startswith("test/class/support/"))  # fmt: skip
     if model == "patch_cnn":
         for table in ("seed000/table3.md", "seed000/table4.md", "seed001/table2.md"):
             assert (out / table).is_file(), table

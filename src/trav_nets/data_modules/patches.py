@@ -396,6 +396,33 @@ def _terrain_classes(rec: Recording, xyz: np.ndarray, names: dict[str, int]) -> 
     return out
 
 
+def ground_class_purity(
+    class_at: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    centre_xy: np.ndarray,
+    heading_rad: np.ndarray,
+    size_m: tuple[float, float],
+    grid: int = 16,
+) -> np.ndarray:
+    """(P,) fraction of each patch's ground rectangle whose class is the class at its centre.
+
+    Args:
+        class_at: class ids of world points ``(x, y)`` (e.g. ``truth.class_at``).
+        centre_xy: (P, 2+) patch centres, world, m.
+        heading_rad: (P,) world yaw of each patch's length axis.
+        size_m: (length along the heading, width across it), m.
+        grid: the rectangle is sampled at the centres of ``grid`` x ``grid`` equal cells.
+    """
+    if grid < 1:
+        raise ValueError(f"ground_class_purity: grid must be >= 1, got {grid}")
+    u = (np.arange(grid) + 0.5) / grid - 0.5  # cell centres in (-0.5, 0.5)
+    du, dv = np.meshgrid(u * size_m[0], u * size_m[1], indexing="ij")
+    du, dv = du.ravel()[None], dv.ravel()[None]
+    cx, cy = centre_xy[:, 0:1], centre_xy[:, 1:2]
+    c, s = np.cos(heading_rad)[:, None], np.sin(heading_rad)[:, None]
+    classes = class_at(cx + c * du - s * dv, cy + s * du + c * dv)
+    return (classes == class_at(cx, cy)).mean(axis=1)
+
+
 def _resolve_rate(paths: Sequence[Path], rate_hz: float | None) -> float:
     names, rates = [], []
     for p in paths:
@@ -789,6 +816,37 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         if key not in have:
             raise KeyError(f"patch data of {self.recordings_dir}: no field {key!r}; has {have}")
         return self.data[key][self.masks[split]]
+
+    def class_purity(self, split: str, grid: int = 16) -> torch.Tensor:
+        """(N,) float64: for each patch of ``split``, the fraction of its ground that is of
+        the class under its centre (its label); NaN where the recording has no class map.
+
+        The ground is the patch's rectangle in the world (``patch_m`` along the heading by
+        the rectified width across it), sampled at ``grid`` x ``grid`` points and looked up
+        in the simulator's class map (``truth/``); a recording that names one terrain
+        (``meta.terrain``) is pure throughout. 1 is a patch of one class; a patch that a
+        gravel edge or a road's border crosses scores less. Evaluation only: the truth is
+        never a training input.
+        """
+        if self.data is None or split not in self.masks:
+            raise RuntimeError(f"class_purity({split!r}): call setup() first")
+        mask = self.masks[split]
+        rec = self.data["recording"][mask].numpy()
+        centre = self.data["center_world"][mask].numpy()
+        heading = self.data["heading_rad"][mask].numpy()
+        s_px, w_px = self.data["patches"].shape[-2:]
+        size = (self.settings.patch_m, self.settings.patch_m * w_px / s_px)
+        out = np.full(rec.shape, np.nan)
+        for r in np.unique(rec):
+            rows = np.flatnonzero(rec == r)
+            recording = open_recording(self.recording_paths[int(r)])
+            if isinstance(recording.user_meta.get("terrain"), str):
+                out[rows] = 1.0
+            elif recording.truth is not None:
+                out[rows] = ground_class_purity(
+                    recording.truth.class_at, centre[rows], heading[rows], size, grid
+                )
+        return torch.from_numpy(out)
 
     def split_recordings(self, split: str) -> list[str]:
         return [self.data["recordings"][i] for i in self.splits.get(split, [])]

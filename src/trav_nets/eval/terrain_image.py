@@ -176,11 +176,20 @@ def _class_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str]
     return "\n".join(lines) + "\n"
 
 
-def _lighting_class_table(rows: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+def _lighting_class_table(
+    rows: Mapping[str, Mapping[str, Mapping[str, float]]], counts: bool = False
+) -> str:
+    """Accuracy / balanced accuracy of each method (row) in each group (column), with the
+    group's patch count (``n``) after them when ``counts``."""
     lights = list(dict.fromkeys(g for r in rows.values() for g in r))
     lines = ["| method | " + " | ".join(lights) + " |", "|---|" + "---|" * len(lights)]
     for name, r in rows.items():
-        cells = [f"{_fmt(r[g]['acc'])} / {_fmt(r[g]['bacc'])}" if g in r else "-" for g in lights]
+        cells = [
+            f"{_fmt(r[g]['acc'])} / {_fmt(r[g]['bacc'])}" + (f" ({r[g]['n']})" if counts else "")
+            if g in r
+            else "-"
+            for g in lights
+        ]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -278,13 +287,33 @@ def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[st
     return {**contract, **(json.loads(text) if isinstance(text, str) else dict(text))}
 
 
+def purity_groups(datamodule: Any) -> dict[str, torch.Tensor]:
+    """Masks of the test patches by class purity (:meth:`PatchDataModule.class_purity`):
+    ``pure`` (the patch's whole ground of its label's class) and ``mixed``, each also per
+    lighting (``pure/<lighting>``); {} where the data hold no class map."""
+    if not hasattr(datamodule, "class_purity"):
+        return {}
+    purity = datamodule.class_purity("test")
+    if not bool(torch.isfinite(purity).any()):
+        return {}
+    lights = datamodule.data["lighting_names"]
+    light = datamodule.split_field("test", "lighting")
+    out = {}
+    for name, m in (("pure", purity >= 1.0), ("mixed", purity < 1.0)):
+        out[name] = m
+        for i, lt in enumerate(lights):
+            out[f"{name}/{lt}"] = m & (light == i)
+    return out
+
+
 def _method_figures(
     methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
     datamodule: Any,
     classes: Sequence[str],
 ) -> dict[str, dict]:
-    """Cost rows, per-group cost rows, class rows, class rows per lighting and confusion
-    counts of each method's test predictions ``{name: (probs or None, cost or None)}``."""
+    """Cost rows, per-group cost rows, class rows, class rows per lighting and per class
+    purity (:func:`purity_groups`) and confusion counts of each method's test predictions
+    ``{name: (probs or None, cost or None)}``."""
     test = datamodule.datasets["test"]
     target, y = test.cost, test.classes
     lights = datamodule.data["lighting_names"]
@@ -293,7 +322,8 @@ def _method_figures(
     known = y >= 0
     k = len(classes)
     out: dict[str, dict] = {"cost": {}, "class": {}, "lighting": {}, "distance": {}}
-    out.update(classes={}, class_by_lighting={}, confusion={})
+    out.update(classes={}, class_by_lighting={}, class_by_purity={}, confusion={})
+    purity = purity_groups(datamodule) if any(p is not None for p, _ in methods.values()) else {}
     for n, (p, c) in methods.items():
         if c is not None:
             out["cost"][n] = cost_figures(c, target)
@@ -307,6 +337,11 @@ def _method_figures(
             lights[i]: multiclass_metrics(p[m], y[m], classes)
             for i in range(len(lights))
             if bool((m := (light == i) & known).any())
+        }
+        out["class_by_purity"][n] = {
+            g: {**multiclass_metrics(p[m], y[m], classes), "n": int(m.sum())}
+            for g, mask in purity.items()
+            if bool((m := mask & known).any())
         }
         pred = p[known].argmax(1)
         out["confusion"][n] = confusion_counts(pred, y[known], k)
@@ -328,6 +363,12 @@ def _report(figs: Mapping[str, dict], name: str, title: str, unit: str, classes:
         text += "\n## Terrain classes\n\n" + _class_table(figs["classes"], classes)
         text += "\n## Terrain classes per lighting (accuracy / balanced accuracy)\n\n"
         text += _lighting_class_table(figs["class_by_lighting"])
+        if any(figs["class_by_purity"].values()):
+            text += (
+                "\n## Terrain classes by class purity (accuracy / balanced accuracy, patches; "
+                "pure: the patch's whole ground is of its label's class)\n\n"
+            )
+            text += _lighting_class_table(figs["class_by_purity"], counts=True)
         for n, cm in figs["confusion"].items():
             text += "\n" + _confusion_markdown(cm, classes, n)
     return text
@@ -344,6 +385,10 @@ def _headline(figs: Mapping[str, dict], name: str) -> dict[str, float]:
     for lt, f in figs["class_by_lighting"].get(name, {}).items():
         out[f"test/class/acc/lighting/{lt}"] = f["acc"]
         out[f"test/class/bacc/lighting/{lt}"] = f["bacc"]
+    for g, f in figs["class_by_purity"].get(name, {}).items():
+        out[f"test/class/acc/purity/{g}"] = f["acc"]
+        out[f"test/class/bacc/purity/{g}"] = f["bacc"]
+        out[f"test/class/n/purity/{g}"] = float(f["n"])
     return out
 
 
