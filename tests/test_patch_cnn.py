@@ -1,5 +1,7 @@
 """The fully convolutional terrain patch CNN: shapes, stride, receptive field, training, export."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -100,6 +102,36 @@ def test_centre_pool_reads_the_class_map_at_the_patch_centre_pixel(side):
     np.testing.assert_allclose(patch_logits.numpy(), ref, atol=1e-5)
     # the cost is still the mean over the patch
     np.testing.assert_allclose(patch_cost.numpy(), cost.numpy().reshape(3, -1).mean(-1), atol=1e-6)
+
+
+def test_prob_mean_pool_gives_the_mean_of_the_cells_probabilities():
+    net = trained_bn_net(class_pool="prob_mean")
+    x = torch.randn(3, 3, 64, 64)
+    with torch.no_grad():
+        logits, cost = net(x)
+        patch_logits, patch_cost = net.patch_outputs(x)
+    z = logits.numpy().astype(np.float64).reshape(3, 4, -1)
+    p = np.exp(z - z.max(axis=1, keepdims=True))
+    p /= p.sum(axis=1, keepdims=True)  # softmax of each cell
+    ref = p.mean(axis=-1)
+    np.testing.assert_allclose(torch.softmax(patch_logits, 1).numpy(), ref, atol=1e-6)
+    np.testing.assert_allclose(patch_logits.exp().numpy(), ref, atol=1e-6)  # log-probabilities
+    np.testing.assert_allclose(patch_cost.numpy(), cost.numpy().reshape(3, -1).mean(-1), atol=1e-6)
+
+
+def test_one_confident_cell_outvotes_the_rest_in_the_logit_mean_only():
+    """63 cells mildly for class 0, one cell very sure of class 1: the mean of logits picks
+    class 1, the mean of probabilities class 0 (hand-computed)."""
+    maps = torch.zeros(1, 2, 8, 8)
+    maps[0, 0] = 1.0  # each cell: p(class 0) = sigmoid(1) = 0.73
+    maps[0, :, 0, 0] = torch.tensor([0.0, 200.0])
+    net = PatchCNN(2, width=8, class_pool="prob_mean")
+    net.forward = lambda x: (maps, torch.zeros(1, 1, 8, 8))
+    p = torch.softmax(net.patch_outputs(torch.zeros(1, 3, 64, 64))[0], 1)
+    assert float(p[0, 0]) == pytest.approx(63 / 64 * (1 / (1 + math.exp(-1))), rel=1e-6)
+    net.class_pool = "mean"
+    # mean logits: class 0 63/64, class 1 200/64
+    assert int(net.patch_outputs(torch.zeros(1, 3, 64, 64))[0].argmax()) == 1
 
 
 def test_centre_pool_ignores_the_patch_border_that_the_mean_pool_reads():

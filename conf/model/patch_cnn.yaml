@@ -13,7 +13,7 @@ net: patch_cnn
 net_kwargs:
   width: 32
   dropout: 0.1
-  class_pool: mean  # or centre: the class logits at the patch's centre pixel
+  class_pool: mean  # mean of the cells' logits; prob_mean: of their probabilities; centre: at the centre pixel
 cost_weight: 1.0
 class_weight: 1.0
 huber_delta: 1.0

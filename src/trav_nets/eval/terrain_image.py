@@ -428,7 +428,9 @@ def evaluate_terrain_image(
         raise ValueError(
             f"data.recordings_dir={datamodule.recordings_dir}: the test split holds no patches"
         )
-    class_pool = str(meta.get("class_pool", "mean"))
+    # a net trained on its patches' centre cells is read there; every other pooling of
+    # the net's (mean of logits, mean of probabilities) is read as the mean probability
+    class_pool = "centre" if meta.get("class_pool") == "centre" else "mean"
     probs, cost = patch_predictions(predict, test.patches, class_pool=class_pool)
     has_cost = bool(torch.isfinite(cost).any())
     methods = {name: (probs if learned else None, cost if has_cost else None)}

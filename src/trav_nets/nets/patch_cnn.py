@@ -25,12 +25,18 @@ pass (about 0.19 GMAC for 320 x 240 at the default width).
 
 Patch pooling of the class head (``class_pool``). The cost is always the mean of the
 cost map over the patch: its target is the vibration of a stretch of wheel track longer
-than the patch. A patch's class label is the class of the ground under its centre, so
-``class_pool="centre"`` reads the class logits at the patch's centre pixel instead
-(bilinear in the cell grid; every cell's receptive field still covers the whole patch).
-It is what the dense predictor is asked for, each cell the class at its own centre; the
-mean (``"mean"``, the default) also trains the cells near a patch's edge, which may lie
-on another class, to name the class at the centre.
+than the patch. The class logits of a patch are, by ``class_pool``:
+
+* ``"mean"`` (the default): the mean of the cells' logits;
+* ``"prob_mean"``: the log of the mean of the cells' class probabilities, so that a
+  patch's probabilities are the mean of its cells' (what ``evaluate.py`` reads from the
+  dense predictor, :func:`trav_nets.eval.terrain_image.patch_predictions`), and one
+  confident cell cannot outvote the rest as it can in a mean of logits;
+* ``"centre"``: the logits at the patch's centre pixel (bilinear in the cell grid; every
+  cell's receptive field still covers the whole patch). A patch's label is the class
+  under its centre, and each cell of the dense predictor is asked for the class at its
+  own centre; the means also train the cells near a patch's edge, which may lie on
+  another class, to name the class at the centre.
 
 Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
@@ -64,6 +70,7 @@ but a patch cut from a frame is not scored exactly like the same patch alone.
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import torch
@@ -79,7 +86,7 @@ RGB_STD = (0.229, 0.224, 0.225)
 #: offset added to RGB in [0, 1] before the log-chromaticity ratios (``chroma=True``): 5 grey levels
 CHROMA_EPS = 0.02
 #: how :meth:`PatchCNN.patch_outputs` reduces the class map of a patch (module docstring)
-CLASS_POOLS = ("mean", "centre")
+CLASS_POOLS = ("mean", "prob_mean", "centre")
 
 
 def normalise_rgb(
@@ -145,8 +152,8 @@ class PatchCNN(nn.Module):
         dropout: channel dropout before the heads (training only).
         chroma: add the two log-chromaticity channels to the input (module docstring).
         class_pool: one of :data:`CLASS_POOLS`, the class logits of a patch in
-            :meth:`patch_outputs`: the mean over the patch's cells, or the logits at its
-            centre pixel (module docstring).
+            :meth:`patch_outputs`: the mean of the cells' logits, the log of the mean of
+            their probabilities, or the logits at the centre pixel (module docstring).
         input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
             undone inside to compute the chromaticity (``chroma`` only).
     """
@@ -225,8 +232,8 @@ class PatchCNN(nn.Module):
         return torch.cat([log_rgb[:, 0:1] - log_rgb[:, 1:2], log_rgb[:, 2:3] - log_rgb[:, 1:2]], 1)
 
     def patch_outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One output per patch: the class logits pooled as ``class_pool`` says, and the
-        spatial mean of the cost map.
+        """One output per patch: the class logits pooled as ``class_pool`` says (with
+        ``"prob_mean"`` they are log-probabilities), and the spatial mean of the cost map.
 
         Args:
             x: (N, 3, S, S) normalised RGB patches (S = 64 in training).
@@ -239,6 +246,10 @@ class PatchCNN(nn.Module):
             wy = self.centre_weights(x.shape[-2], logits.shape[-2], logits)
             wx = self.centre_weights(x.shape[-1], logits.shape[-1], logits)
             pooled = torch.einsum("nkhw,h,w->nk", logits, wy, wx)
+        elif self.class_pool == "prob_mean":
+            cells = logits.shape[-2] * logits.shape[-1]
+            log_p = torch.log_softmax(logits.flatten(2), dim=1)  # (N, K, cells)
+            pooled = torch.logsumexp(log_p, dim=2) - math.log(cells)
         else:
             pooled = logits.mean(dim=(2, 3))
         return pooled, cost.mean(dim=(1, 2, 3))
