@@ -13,7 +13,7 @@ import torch
 
 from helpers import compose_config
 from trav_nets.run import evaluate, train
-from trav_nets.tasks import TerrainImageBaselineTask
+from trav_nets.tasks import TerrainImageBaselineTask, TerrainImageTask
 
 LAYOUT = {
     "classes": ["flat", "chequered"],
@@ -42,6 +42,25 @@ def _data(n: int = 40, seed: int = 0):
 
 def _dm(target: str):
     return SimpleNamespace(layout=lambda: dict(LAYOUT), hparams=SimpleNamespace(target=target))
+
+
+@pytest.mark.parametrize("weights", ["auto", None])
+def test_class_weights_auto_are_n_over_k_n_k_of_the_training_split_and_null_is_uniform(weights):
+    counts = [30, 10]  # flat, chequered
+    dm = _dm("class")
+    dm.class_counts = lambda split="train": list(counts)
+    dm.train_costs = lambda: torch.tensor([1.0, 2.0, 3.0])
+    task = TerrainImageTask(net_kwargs={"width": 8}, class_weights=weights)
+    task._trainer = SimpleNamespace(datamodule=dm)
+    task.setup("fit")
+    # by hand: 40 / (2 * 30) and 40 / (2 * 10)
+    expected = [2 / 3, 2.0] if weights == "auto" else [1.0, 1.0]
+    np.testing.assert_allclose(task.class_weight_.numpy(), expected, rtol=1e-6)
+
+
+def test_the_patch_cnn_config_learns_its_classes_unweighted():
+    cfg = compose_config("train", ["model=patch_cnn", "data=patches"])
+    assert cfg.model.class_weights is None
 
 
 def test_gp_per_tnud_class_is_fitted_on_that_class_only(monkeypatch):

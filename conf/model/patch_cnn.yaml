@@ -17,6 +17,6 @@ net_kwargs:
 cost_weight: 1.0
 class_weight: 1.0
 huber_delta: 1.0
-class_weights: auto
+class_weights: null  # or auto: N / (K n_k) of the training split (docs/vision.md section 7)
 lr: 2.0e-3
 weight_decay: 1.0e-4

@@ -253,8 +253,10 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         cost_mean, cost_std: the standardisation of the cost; None: from the training split.
         cost_weight, class_weight: weights of the two losses.
         huber_delta: the Huber loss's delta, in standard deviations of the cost.
-        class_weights: cross-entropy weights: "auto" (N / (K n_k) of the training split) or
-            None (uniform).
+        class_weights: cross-entropy weights: None (uniform, the default: seed 000's
+            AdaBoost too starts from a uniform distribution) or "auto" (N / (K n_k) of
+            the training split, which on the park data called gravel concrete, a class
+            rare in training; docs/vision.md section 7).
         lr, weight_decay: AdamW; warm-up, then cosine.
     """
 
@@ -274,7 +276,7 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         cost_weight: float = 1.0,
         class_weight: float = 1.0,
         huber_delta: float = 1.0,
-        class_weights: str | None = "auto",
+        class_weights: str | None = None,
         lr: float = 2e-3,
         weight_decay: float = 1e-4,
     ) -> None:
