@@ -11,7 +11,9 @@ the test split of the set-up patch data module:
 - the cost's RMSE, MAE and Pearson r, overall and per terrain class, per lighting and per
   camera-distance bin (:data:`DISTANCE_BINS_M`);
 - with classes learned (meta.json ``classes_learned``): accuracy, balanced accuracy, macro
-  F1 and the confusion matrix in seed 000's form (rows = true class, percent);
+  F1 and the confusion matrix in seed 000's form (rows = true class, percent), and where
+  the recordings have a class map the accuracy on pure and on mixed patches, per lighting
+  too (:func:`purity_groups`);
 - reference rows (``compare``): the training split's mean cost (what a model that sees
   nothing scores) and :func:`reference_rows` (the papers' learners on their features);
 - ``frames/<recording>_<frame>.png``: test frames with the predicted classes and cost over
