@@ -38,6 +38,8 @@ than the patch. The class logits of a patch are, by ``class_pool``:
   own centre; the means also train the cells near a patch's edge, which may lie on
   another class, to name the class at the centre.
 
+On held-out park worlds neither alternative beat the mean (docs/vision.md, section 7).
+
 Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
 change when a shadow or a cloud scales all three. A net of ReLU convolutions on RGB can
