@@ -62,3 +62,21 @@ def test_the_predictor_meta_says_how_the_net_pooled_its_classes(pool):
     )
     assert task.net.class_pool == pool
     assert task.predictor_meta()["class_pool"] == pool
+
+
+def test_purity_groups_are_empty_without_a_class_map_and_split_pure_mixed_per_lighting():
+    from types import SimpleNamespace
+
+    from trav_nets.eval.terrain_image import purity_groups
+
+    light = torch.tensor([0, 1, 0, 1])
+    no_map = SimpleNamespace(class_purity=lambda split: torch.full((4,), float("nan")))
+    assert purity_groups(no_map, light, ["uniform", "nonuniform"]) == {}
+    dm = SimpleNamespace(class_purity=lambda split: torch.tensor([1.0, 0.5, float("nan"), 1.0]))
+    groups = purity_groups(dm, light, ["uniform", "nonuniform"])
+    # the patch of unknown purity (NaN) is in neither group
+    expected = {
+        "pure": [1, 0, 0, 1], "pure/uniform": [1, 0, 0, 0], "pure/nonuniform": [0, 0, 0, 1],
+        "mixed": [0, 1, 0, 0], "mixed/uniform": [0, 0, 0, 0], "mixed/nonuniform": [0, 1, 0, 0],
+    }  # fmt: skip
+    assert {g: m.int().tolist() for g, m in groups.items()} == expected

@@ -52,8 +52,9 @@ DISTANCE_BINS_M = (1.0, 2.0, 3.0, 4.0, 6.0)
 Predict = Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]]
 
 
-#: how a patch's class probabilities are read from the dense maps (meta.json ``class_pool``)
-CLASS_POOLS = ("mean", "centre")
+#: how a patch's class probabilities are read from the dense predictor's maps (a net trained
+#: with PatchCNN ``class_pool="centre"`` is read at the centre, any other at the mean)
+DENSE_CLASS_POOLS = ("mean", "centre")
 
 
 def patch_predictions(
@@ -63,8 +64,8 @@ def patch_predictions(
     each patch's pixels, and the class probabilities' mean (``class_pool="mean"``) or their
     value at the patch's centre pixel (``"centre"``: ``((S - 1) / 2, (S' - 1) / 2)``, the mean
     of the central 2 x 2 pixels of an even side)."""
-    if class_pool not in CLASS_POOLS:
-        raise ValueError(f"class_pool={class_pool!r}: expected one of {list(CLASS_POOLS)}")
+    if class_pool not in DENSE_CLASS_POOLS:
+        raise ValueError(f"class_pool={class_pool!r}: expected one of {list(DENSE_CLASS_POOLS)}")
     probs, costs = [], []
     with torch.no_grad():
         for i in range(0, patches.shape[0], batch):
@@ -178,7 +179,7 @@ def _class_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str]
     return "\n".join(lines) + "\n"
 
 
-def _lighting_class_table(
+def _grouped_class_table(
     rows: Mapping[str, Mapping[str, Mapping[str, float]]], counts: bool = False
 ) -> str:
     """Accuracy / balanced accuracy of each method (row) in each group (column), with the
@@ -289,17 +290,18 @@ def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[st
     return {**contract, **(json.loads(text) if isinstance(text, str) else dict(text))}
 
 
-def purity_groups(datamodule: Any) -> dict[str, torch.Tensor]:
+def purity_groups(
+    datamodule: Any, light: torch.Tensor, lights: Sequence[str]
+) -> dict[str, torch.Tensor]:
     """Masks of the test patches by class purity (:meth:`PatchDataModule.class_purity`):
     ``pure`` (the patch's whole ground of its label's class) and ``mixed``, each also per
-    lighting (``pure/<lighting>``); {} where the data hold no class map."""
+    lighting (``pure/<lighting>``; ``light`` (N,) indexes ``lights``); {} where the data
+    hold no class map."""
     if not hasattr(datamodule, "class_purity"):
         return {}
     purity = datamodule.class_purity("test")
     if not bool(torch.isfinite(purity).any()):
         return {}
-    lights = datamodule.data["lighting_names"]
-    light = datamodule.split_field("test", "lighting")
     out = {}
     for name, m in (("pure", purity >= 1.0), ("mixed", purity < 1.0)):
         out[name] = m
@@ -325,7 +327,8 @@ def _method_figures(
     k = len(classes)
     out: dict[str, dict] = {"cost": {}, "class": {}, "lighting": {}, "distance": {}}
     out.update(classes={}, class_by_lighting={}, class_by_purity={}, confusion={})
-    purity = purity_groups(datamodule) if any(p is not None for p, _ in methods.values()) else {}
+    learned = any(p is not None for p, _ in methods.values())
+    purity = purity_groups(datamodule, light, lights) if learned else {}
     for n, (p, c) in methods.items():
         if c is not None:
             out["cost"][n] = cost_figures(c, target)
@@ -364,13 +367,13 @@ def _report(figs: Mapping[str, dict], name: str, title: str, unit: str, classes:
     if figs["classes"]:
         text += "\n## Terrain classes\n\n" + _class_table(figs["classes"], classes)
         text += "\n## Terrain classes per lighting (accuracy / balanced accuracy)\n\n"
-        text += _lighting_class_table(figs["class_by_lighting"])
+        text += _grouped_class_table(figs["class_by_lighting"])
         if any(figs["class_by_purity"].values()):
             text += (
                 "\n## Terrain classes by class purity (accuracy / balanced accuracy, patches; "
                 "pure: the patch's whole ground is of its label's class)\n\n"
             )
-            text += _lighting_class_table(figs["class_by_purity"], counts=True)
+            text += _grouped_class_table(figs["class_by_purity"], counts=True)
         for n, cm in figs["confusion"].items():
             text += "\n" + _confusion_markdown(cm, classes, n)
     return text
