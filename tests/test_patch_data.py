@@ -170,6 +170,20 @@ def test_bad_arguments_name_the_field(recordings):
         PatchDataModule(str(recordings), patch_px=4)
     with pytest.raises(FileNotFoundError, match="speed normalisation file .*testbot"):
         _dm(recordings, speed_normalisation="auto")
+    with pytest.raises(ValueError, match="data.border_paste_max"):
+        PatchDataModule(str(recordings), border_paste_p=0.5, border_paste_max=0.6)
+
+
+def test_border_paste_changes_training_batches_only(recordings):
+    dm = _dm(recordings, target="class", border_paste_p=1.0)
+    for split in ("train", "val", "test"):
+        ds = dm.datasets[split]
+        idx = list(range(min(len(ds), 16)))
+        torch.manual_seed(0)
+        x, cost, y = ds.__getitems__(idx)
+        assert torch.equal(cost, ds.cost[idx]) and torch.equal(y, ds.classes[idx])
+        same = torch.equal(x, ds.patches[idx])
+        assert same == (split != "train"), split
 
 
 def test_wheel_track_patches_lie_on_the_tracks_at_the_wheel_width(recordings):

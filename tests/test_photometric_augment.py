@@ -11,6 +11,7 @@ from trav_nets.data_modules.augment import (
     RandomIlluminant,
     RandomMirror,
     RandomZoom,
+    paste_borders,
     photometric_augmentation,
     zoom,
 )
@@ -267,3 +268,47 @@ def test_the_data_config_augmentation_is_the_function_default():
     for key, value in augment.items():
         expected = tuple(value) if isinstance(value, list) else value
         assert defaults[key] == expected, key
+
+
+def test_border_paste_replaces_one_side_strip_by_another_patchs_and_never_the_centre():
+    # patch i is the constant i: what lands in it, and where, is read off its values
+    n, h, w, max_frac = 40, 64, 48, 0.4
+    batch = torch.arange(n, dtype=torch.uint8).view(n, 1, 1, 1).expand(n, 3, h, w).clone()
+    torch.manual_seed(0)
+    out = paste_borders(batch, p=1.0, max_frac=max_frac)
+    assert torch.equal(batch, torch.arange(n, dtype=torch.uint8).view(n, 1, 1, 1).expand_as(batch))
+    widths = []
+    for i in range(n):
+        own = out[i, 0] == i
+        foreign = ~own
+        donors = out[i, 0][foreign].unique()
+        assert donors.numel() == 1 and int(donors) != i  # one other patch
+        assert torch.equal(out[i], out[i, :1].expand(3, h, w))  # all channels alike
+        rows, cols = foreign.any(1).nonzero().flatten(), foreign.any(0).nonzero().flatten()
+        # the foreign pixels are a full-width band of rows at the top or bottom, or a
+        # full-height band of columns at the left or right
+        if foreign.all(1)[rows].all() and len(rows) < h:
+            assert rows[0] == 0 or rows[-1] == h - 1
+            assert torch.equal(rows, torch.arange(int(rows[0]), int(rows[-1]) + 1))
+            widths.append(len(rows) / h)
+        else:
+            assert foreign.all(0)[cols].all()
+            assert cols[0] == 0 or cols[-1] == w - 1
+            widths.append(len(cols) / w)
+        assert own[(h - 1) // 2 : h // 2 + 1, (w - 1) // 2 : w // 2 + 1].all()  # the centre
+    assert min(widths) > 0 and max(widths) <= max_frac
+
+
+def test_border_paste_probability_zero_or_one_patch_is_the_identity_and_bad_values_name_the_key():
+    batch = patches(n=5)
+    assert torch.equal(paste_borders(batch, p=0.0), batch)
+    assert torch.equal(paste_borders(batch[:1], p=1.0), batch[:1])
+    torch.manual_seed(2)
+    big = patches(n=400, h=16, w=16)
+    changed = (paste_borders(big, p=0.3) != big).flatten(1).any(1).float().mean()
+    # the strip comes from another random patch: it differs from the own pixels almost surely
+    assert abs(float(changed) - 0.3) < 0.07  # binomial: 3 standard deviations of 400 draws
+    with pytest.raises(ValueError, match="data.border_paste_p"):
+        paste_borders(batch, p=1.5)
+    with pytest.raises(ValueError, match="data.border_paste_max"):
+        paste_borders(batch, p=0.5, max_frac=0.5)

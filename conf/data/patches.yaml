@@ -60,6 +60,8 @@ augment:                       # training patches only, per patch (lighting robu
   shadow_stripe_p: 0.3         # stripes: the shadows of trunks and poles
   scale: [0.7, 1.4]
   mirror_p: 0.0                # left-right mirror (about the forward axis)
+border_paste_p: 0.0            # mixed patches: a border strip from another training patch (augment.paste_borders)
+border_paste_max: 0.4          # its largest width, fraction of the side (< 0.5: never the centre)
 batch_size: 128
 num_workers: 0
 pin_memory: false

@@ -438,3 +438,51 @@ def photometric_augmentation(
         RandomCastShadow(shadow_p, shadow_strength, tint=shadow_tint, stripe_p=shadow_stripe_p)
     )
     return v2.Compose(steps)
+
+
+def check_border_paste(p: float, max_frac: float) -> tuple[float, float]:
+    """``(p, max_frac)`` of :func:`paste_borders` as floats, or a ValueError naming the
+    data config key (``data.border_paste_p``, ``data.border_paste_max``) and the range."""
+    p = _check_value(p, "data.border_paste_p", 0.0, 1.0)
+    if not 0.0 <= float(max_frac) < 0.5:
+        raise ValueError(f"data.border_paste_max: expected 0 <= value < 0.5, got {max_frac}")
+    return p, float(max_frac)
+
+
+def paste_borders(batch: torch.Tensor, p: float, max_frac: float = 0.4) -> torch.Tensor:
+    """Mixed-patch augmentation: a border strip of some patches replaced by the same strip
+    of another patch of the batch.
+
+    A patch's label is the terrain under its centre, but a patch cut near a class edge
+    also shows the other class. With probability ``p`` each patch gets one strip (a side
+    drawn uniformly: top, bottom, left or right) of a width drawn uniformly in
+    ``(0, max_frac]`` of its side (at least one pixel) from another patch of the batch
+    (drawn uniformly among the others), so the class under the centre, and with it the
+    label, stays the patch's own.
+
+    Args:
+        batch: (B, 3, H, W) images (any dtype); returned as a new tensor.
+        p: probability per patch, in [0, 1].
+        max_frac: largest strip width as a fraction of the side, in [0, 0.5): the strip
+            never reaches the centre pixel.
+    """
+    p, max_frac = check_border_paste(p, max_frac)
+    if batch.ndim != 4:
+        raise ValueError(
+            f"paste_borders: expected (B, C, H, W) images, got shape {tuple(batch.shape)}"
+        )
+    out = batch.clone()
+    b, _, h, w = batch.shape
+    if b < 2 or p == 0.0 or max_frac == 0.0:
+        return out
+    chosen = torch.rand(b) < p
+    donors = (torch.arange(b) + torch.randint(1, b, (b,))) % b  # never the patch itself
+    sides = torch.randint(4, (b,))
+    fracs = (1.0 - torch.rand(b)) * max_frac  # in (0, max_frac]
+    for i in chosen.nonzero().flatten().tolist():
+        side, d = int(sides[i]), int(donors[i])
+        n = max(1, int(fracs[i] * (h if side < 2 else w)))
+        rows = slice(0, n) if side == 0 else slice(h - n, h) if side == 1 else slice(0, h)
+        cols = slice(0, n) if side == 2 else slice(w - n, w) if side == 3 else slice(0, w)
+        out[i, :, rows, cols] = batch[d, :, rows, cols]
+    return out

@@ -55,6 +55,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from trav_nets.data_modules.augment import check_border_paste, paste_borders
 from trav_nets.data_modules.cache import fingerprint, load_or_build
 from trav_nets.data_modules.heightmap import ensure_recordings, split_worlds, world_of
 from trav_nets.data_modules.loaders import SplitLoaders
@@ -524,7 +525,8 @@ def _frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, An
 
 class PatchDataset(Dataset):
     """(patch (3, S, S') uint8, cost () float32, class () int64) triples, batched by
-    ``__getitems__``; ``transform`` (train only) maps a (B, 3, S, S') uint8 batch."""
+    ``__getitems__``; ``transform`` (train only) maps each (3, S, S') uint8 patch, after
+    ``batch_transform`` (train only) has mapped the (B, 3, S, S') batch."""
 
     def __init__(
         self,
@@ -532,9 +534,11 @@ class PatchDataset(Dataset):
         cost: torch.Tensor,
         classes: torch.Tensor,
         transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        batch_transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
     ) -> None:
         self.patches, self.cost, self.classes = patches, cost, classes
         self.transform = transform
+        self.batch_transform = batch_transform
 
     def __len__(self) -> int:
         return int(self.cost.shape[0])
@@ -542,6 +546,8 @@ class PatchDataset(Dataset):
     def __getitems__(self, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         ii = torch.as_tensor(idx)
         x = self.patches[ii]
+        if self.batch_transform is not None:
+            x = self.batch_transform(x)
         if self.transform is not None:  # per patch: each draws its own factors
             x = torch.stack([self.transform(p) for p in x])
         return x, self.cost[ii], self.classes[ii]
@@ -571,6 +577,9 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         augment: photometric augmentation of training batches (a callable on (B, 3, S, S)
             uint8, e.g. :func:`trav_nets.data_modules.augment.photometric_augmentation`
             via Hydra); None: none.
+        border_paste_p, border_paste_max: mixed-patch augmentation of training batches
+            (:func:`trav_nets.data_modules.augment.paste_borders`: probability per patch
+            and largest strip width as a fraction of the side); 0: off.
         batch_size, num_workers, pin_memory: DataLoader settings.
     """
 
@@ -606,6 +615,8 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         split_seed: int = 0,
         test_all_recordings: bool = False,
         augment: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        border_paste_p: float = 0.0,
+        border_paste_max: float = 0.4,
         batch_size: int = 128,
         num_workers: int = 0,
         pin_memory: bool = False,
@@ -634,6 +645,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         self.recordings_dir = Path(recordings_dir)
         self.simulate = dict(simulate or {})
         self.augment = augment
+        check_border_paste(border_paste_p, border_paste_max)
         self.data: dict[str, Any] | None = None
         self.normalisation: dict[str, Any] | None = None
         self.splits: dict[str, list[int]] = {}
@@ -759,7 +771,11 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                 data["cost"][mask],
                 y,
                 self.augment if name == "train" else None,
+                self._paste if name == "train" and self.hparams.border_paste_p > 0 else None,
             )
+
+    def _paste(self, batch: torch.Tensor) -> torch.Tensor:
+        return paste_borders(batch, self.hparams.border_paste_p, self.hparams.border_paste_max)
 
     def align_classes(self, classes: Sequence[str]) -> None:
         """Label the patches by ``classes`` (a model's, in its output order)."""
