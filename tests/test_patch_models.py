@@ -171,11 +171,39 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
         n = {g: results.get(f"test/class/n/purity/{g}", 0) for g in ("pure", "mixed")}
         assert n["pure"] > 0 and n["pure"] + n["mixed"] == sum(results[k] for k in results
                                                                if k.startswith("test/class/support/"))  # fmt: skip
+    _check_predictions_csv(out / "predictions.csv", model, results)  # every test patch
     if model == "patch_cnn":
         for table in ("seed000/table3.md", "seed000/table4.md", "seed001/table2.md"):
             assert (out / table).is_file(), table
         assert any(k.startswith("seed000/table4/") for k in results)
         assert any(k.startswith("seed001/table2/") for k in results)
+
+
+def _check_predictions_csv(path: Path, model: str, results) -> None:
+    """predictions.csv: one row per test patch, from which the table's figures follow."""
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    name = next(k[: -len("/cost")] for k in rows[0] if k.endswith("/cost"))  # the model's first
+    title = (path.parent / "table.md").read_text()
+    assert f"({len(rows)} patches of " in title
+    cost = np.array([float(r["cost"]) for r in rows])
+    pred = np.array([float(r[f"{name}/cost"]) for r in rows])
+    assert np.sqrt(np.mean((pred - cost) ** 2)) == pytest.approx(results["test/rmse"], rel=1e-5)
+    assert {r["lighting"] for r in rows} == {"uniform", "nonuniform"}
+    if model == "patch_cnn":
+        probs = [k for k in rows[0] if k.startswith(f"{name}/p_")]
+        total = np.array([[float(r[k]) for k in probs] for r in rows]).sum(1)
+        np.testing.assert_allclose(total, 1.0, atol=1e-5)
+        right = [r[f"{name}/class"] == r["class"] for r in rows if r["class"]]
+        assert np.mean(right) == pytest.approx(results["test/class/acc"], abs=1e-9)
+        for light in ("uniform", "nonuniform"):
+            sub = [r[f"{name}/class"] == r["class"] for r in rows if r["lighting"] == light]
+            assert np.mean(sub) == pytest.approx(results[f"test/class/acc/lighting/{light}"])
+        mixed = [r[f"{name}/class"] == r["class"] for r in rows if float(r["purity"]) < 1]
+        if mixed:
+            assert np.mean(mixed) == pytest.approx(results["test/class/acc/purity/mixed"])
 
 
 def _check_pixel_accuracy(run: Path, ecfg, results) -> None:

@@ -23,11 +23,16 @@ the test split of the set-up patch data module:
 - ``papers=[seed000, seed001]``: the papers' experiments on the same data with the model's
   row beside theirs (:func:`paper_experiments`).
 
-Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, the frames.
+Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, the frames,
+and ``predictions.csv``: one row per test patch with where and how it was seen, its label,
+class purity and measured cost, and each method's class, class probabilities and cost
+(:func:`predictions_csv`), for error analysis outside this module.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import logging
 from collections.abc import Callable, Mapping, Sequence
@@ -310,6 +315,65 @@ def purity_groups(
     return out
 
 
+def predictions_csv(
+    methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
+    datamodule: Any,
+    classes: Sequence[str],
+) -> str:
+    """The test patches as CSV text, one row each, in the test split's order.
+
+    Columns: ``recording``, ``frame`` (index in its camera stream), ``t_frame`` (s),
+    ``lighting``, ``distance_m`` (camera to patch centre), ``centre_x``, ``centre_y``
+    (world, m), ``heading_rad``, ``speed_m_s``, ``class`` (the label's name; empty where
+    unknown), ``purity`` (:meth:`PatchDataModule.class_purity`; empty without a class map)
+    and ``cost`` (measured); then for each method ``<name>/class`` and
+    ``<name>/p_<class>`` (where it has class probabilities) and ``<name>/cost`` (where it
+    predicts a cost). ``methods`` is ``{name: (probs (N, K) or None, cost (N,) or None)}``.
+    """
+    test = datamodule.datasets["test"]
+    field = lambda key: datamodule.split_field("test", key).numpy()  # noqa: E731
+    names, lights = datamodule.data["recordings"], datamodule.data["lighting_names"]
+    n = len(test)
+    purity = (
+        datamodule.class_purity("test").numpy()
+        if hasattr(datamodule, "class_purity")
+        else np.full(n, np.nan)
+    )
+    centre = field("center_world")
+    cols: dict[str, list] = {
+        "recording": [names[i] for i in field("recording")],
+        "frame": field("frame").tolist(),
+        "t_frame": field("t_frame").tolist(),
+        "lighting": [lights[i] for i in field("lighting")],
+        "distance_m": field("distance_m").tolist(),
+        "centre_x": centre[:, 0].tolist(),
+        "centre_y": centre[:, 1].tolist(),
+        "heading_rad": field("heading_rad").tolist(),
+        "speed_m_s": field("speed_m_s").tolist(),
+        "class": [classes[i] if i >= 0 else "" for i in test.classes.tolist()],
+        "purity": purity.tolist(),
+        "cost": test.cost.tolist(),
+    }
+    for name, (p, c) in methods.items():
+        if p is not None:
+            cols[f"{name}/class"] = [classes[i] for i in p.argmax(1).tolist()]
+            for k, cls in enumerate(classes):
+                cols[f"{name}/p_{cls}"] = p[:, k].tolist()
+        if c is not None:
+            cols[f"{name}/cost"] = c.tolist()
+
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return "" if not np.isfinite(v) else f"{v:.7g}"
+        return str(v)
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cols)
+    writer.writerows([cell(v) for v in row] for row in zip(*cols.values(), strict=True))
+    return buf.getvalue()
+
+
 def _method_figures(
     methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
     datamodule: Any,
@@ -474,6 +538,7 @@ def evaluate_terrain_image(
         cost_unit=unit,
     )
     write_json(out / "table.json", saved)
+    write_text(out / "predictions.csv", predictions_csv(methods, datamodule, classes))
     if name in figs["confusion"]:
         fig = class_confusion_figure(figs["confusion"][name], classes, f"{name}, test")
         fig.savefig(out / "confusion.png", dpi=120)
