@@ -65,15 +65,13 @@ def test_the_predictor_meta_says_how_the_net_pooled_its_classes(pool):
 
 
 def test_purity_groups_are_empty_without_a_class_map_and_split_pure_mixed_per_lighting():
-    from types import SimpleNamespace
-
     from trav_nets.eval.terrain_image import purity_groups
 
     light = torch.tensor([0, 1, 0, 1])
-    no_map = SimpleNamespace(class_purity=lambda split: torch.full((4,), float("nan")))
+    no_map = torch.full((4,), float("nan"))
     assert purity_groups(no_map, light, ["uniform", "nonuniform"]) == {}
-    dm = SimpleNamespace(class_purity=lambda split: torch.tensor([1.0, 0.5, float("nan"), 1.0]))
-    groups = purity_groups(dm, light, ["uniform", "nonuniform"])
+    purity = torch.tensor([1.0, 0.5, float("nan"), 1.0])
+    groups = purity_groups(purity, light, ["uniform", "nonuniform"])
     # the patch of unknown purity (NaN) is in neither group
     expected = {
         "pure": [1, 0, 0, 1], "pure/uniform": [1, 0, 0, 0], "pure/nonuniform": [0, 0, 0, 1],

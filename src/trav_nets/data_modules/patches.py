@@ -771,10 +771,10 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                 data["cost"][mask],
                 y,
                 self.augment if name == "train" else None,
-                self._paste if name == "train" and self.hparams.border_paste_p > 0 else None,
+                self._border_paste if name == "train" and self.hparams.border_paste_p > 0 else None,
             )
 
-    def _paste(self, batch: torch.Tensor) -> torch.Tensor:
+    def _border_paste(self, batch: torch.Tensor) -> torch.Tensor:
         return paste_borders(batch, self.hparams.border_paste_p, self.hparams.border_paste_max)
 
     def align_classes(self, classes: Sequence[str]) -> None:

@@ -295,16 +295,21 @@ def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[st
     return {**contract, **(json.loads(text) if isinstance(text, str) else dict(text))}
 
 
+def purity_of_test_patches(datamodule: Any) -> torch.Tensor:
+    """(N,) class purity of the test patches (:meth:`PatchDataModule.class_purity`); NaN
+    throughout for a data module without one."""
+    if hasattr(datamodule, "class_purity"):
+        return datamodule.class_purity("test")
+    return torch.full((len(datamodule.datasets["test"]),), float("nan"), dtype=torch.float64)
+
+
 def purity_groups(
-    datamodule: Any, light: torch.Tensor, lights: Sequence[str]
+    purity: torch.Tensor, light: torch.Tensor, lights: Sequence[str]
 ) -> dict[str, torch.Tensor]:
-    """Masks of the test patches by class purity (:meth:`PatchDataModule.class_purity`):
+    """Masks of the test patches by class purity (``purity`` (N,), NaN where unknown):
     ``pure`` (the patch's whole ground of its label's class) and ``mixed``, each also per
     lighting (``pure/<lighting>``; ``light`` (N,) indexes ``lights``); {} where the data
-    hold no class map."""
-    if not hasattr(datamodule, "class_purity"):
-        return {}
-    purity = datamodule.class_purity("test")
+    hold no class map (no purity known)."""
     if not bool(torch.isfinite(purity).any()):
         return {}
     out = {}
@@ -319,26 +324,24 @@ def predictions_csv(
     methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
     datamodule: Any,
     classes: Sequence[str],
+    purity: torch.Tensor,
 ) -> str:
     """The test patches as CSV text, one row each, in the test split's order.
 
     Columns: ``recording``, ``frame`` (index in its camera stream), ``t_frame`` (s),
     ``lighting``, ``distance_m`` (camera to patch centre), ``centre_x``, ``centre_y``
     (world, m), ``heading_rad``, ``speed_m_s``, ``class`` (the label's name; empty where
-    unknown), ``purity`` (:meth:`PatchDataModule.class_purity`; empty without a class map)
-    and ``cost`` (measured); then for each method ``<name>/class`` and
-    ``<name>/p_<class>`` (where it has class probabilities) and ``<name>/cost`` (where it
-    predicts a cost). ``methods`` is ``{name: (probs (N, K) or None, cost (N,) or None)}``.
+    unknown), ``purity`` (:func:`purity_of_test_patches`; empty without a class map) and
+    ``cost`` (measured); then for each method ``<name>/class`` and ``<name>/p_<class>``
+    (where it has class probabilities) and ``<name>/cost`` (where it predicts a cost).
+    ``methods`` is ``{name: (probs (N, K) or None, cost (N,) or None)}``.
     """
     test = datamodule.datasets["test"]
-    field = lambda key: datamodule.split_field("test", key).numpy()  # noqa: E731
+
+    def field(key: str) -> np.ndarray:
+        return datamodule.split_field("test", key).numpy()
+
     names, lights = datamodule.data["recordings"], datamodule.data["lighting_names"]
-    n = len(test)
-    purity = (
-        datamodule.class_purity("test").numpy()
-        if hasattr(datamodule, "class_purity")
-        else np.full(n, np.nan)
-    )
     centre = field("center_world")
     cols: dict[str, list] = {
         "recording": [names[i] for i in field("recording")],
@@ -378,9 +381,10 @@ def _method_figures(
     methods: Mapping[str, tuple[torch.Tensor | None, torch.Tensor | None]],
     datamodule: Any,
     classes: Sequence[str],
+    purity: torch.Tensor,
 ) -> dict[str, dict]:
     """Cost rows, per-group cost rows, class rows, class rows per lighting and per class
-    purity (:func:`purity_groups`) and confusion counts of each method's test predictions
+    purity (:func:`purity_groups` of ``purity``) and confusion counts of each method's test predictions
     ``{name: (probs or None, cost or None)}``."""
     test = datamodule.datasets["test"]
     target, y = test.cost, test.classes
@@ -392,7 +396,7 @@ def _method_figures(
     out: dict[str, dict] = {"cost": {}, "class": {}, "lighting": {}, "distance": {}}
     out.update(classes={}, class_by_lighting={}, class_by_purity={}, confusion={})
     learned = any(p is not None for p, _ in methods.values())
-    purity = purity_groups(datamodule, light, lights) if learned else {}
+    purity_masks = purity_groups(purity, light, lights) if learned else {}
     for n, (p, c) in methods.items():
         if c is not None:
             out["cost"][n] = cost_figures(c, target)
@@ -409,7 +413,7 @@ def _method_figures(
         }
         out["class_by_purity"][n] = {
             g: {**multiclass_metrics(p[m], y[m], classes), "n": int(m.sum())}
-            for g, mask in purity.items()
+            for g, mask in purity_masks.items()
             if bool((m := mask & known).any())
         }
         pred = p[known].argmax(1)
@@ -505,7 +509,8 @@ def evaluate_terrain_image(
     methods = {name: (probs if learned else None, cost if has_cost else None)}
     if options.get("compare", True):
         methods.update(reference_rows(datamodule, options))
-    figs = _method_figures(methods, datamodule, classes)
+    purity = purity_of_test_patches(datamodule)
+    figs = _method_figures(methods, datamodule, classes, purity)
     results.update(_headline(figs, name))
     title = (
         f"{name}: vibration cost of ground patches on the test split ({len(test)} patches "
@@ -538,7 +543,7 @@ def evaluate_terrain_image(
         cost_unit=unit,
     )
     write_json(out / "table.json", saved)
-    write_text(out / "predictions.csv", predictions_csv(methods, datamodule, classes))
+    write_text(out / "predictions.csv", predictions_csv(methods, datamodule, classes, purity))
     if name in figs["confusion"]:
         fig = class_confusion_figure(figs["confusion"][name], classes, f"{name}, test")
         fig.savefig(out / "confusion.png", dpi=120)
