@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, open_dict
 
 from trav_nets.configs import load_group
@@ -140,3 +141,17 @@ FAMILY_TASK_KWARGS: dict[str, dict[str, Any]] = {
         "window_samples": 100,
     },
 }
+
+
+class ParameterRecorder(Callback):
+    """A test callback (``+callbacks.rec._target_=helpers.ParameterRecorder``): the task's
+    parameters after every training step, in :attr:`steps` (the class's, so that a test can
+    read them after ``train`` instantiated the callback from its config)."""
+
+    steps: ClassVar[list[dict[str, torch.Tensor]]] = []
+
+    def __init__(self) -> None:
+        ParameterRecorder.steps.clear()
+
+    def on_train_batch_end(self, trainer: Any, pl_module: Any, *args: Any) -> None:
+        self.steps.append({k: p.detach().clone() for k, p in pl_module.named_parameters()})

@@ -10,7 +10,7 @@ import pytest
 import torch
 from hydra.utils import get_class
 
-from helpers import EXPERIMENTS, FAMILY_TEST_METRIC, ROOT, compose_config
+from helpers import EXPERIMENTS, FAMILY_TEST_METRIC, ROOT, ParameterRecorder, compose_config
 from trav_nets.run import evaluate, load_run, train
 
 
@@ -130,6 +130,57 @@ def test_resume_from_last_ckpt_ends_with_same_steps(tiny_data_overrides, tmp_pat
     _, resumed = _fit(tmp_path, [*common, "trainer.max_epochs=3", f"ckpt_path={last}"], "resumed")
     assert part["trainer/global_step"] == 3
     assert resumed["trainer/global_step"] == full["trainer/global_step"] == 9
+
+
+def _named(key: str):
+    """An ``assert_close`` message that names the tensor before torch's own message."""
+    return lambda message: f"{key}: {message}"
+
+
+#: EMA decay of the weight-averaging test: small, so that a few steps give an average
+#: that differs from the last step's weights
+EMA_DECAY = 0.5
+
+
+@pytest.mark.parametrize(
+    ("model", "data"),
+    [("heightmap_cnn", None), ("patch_cnn", "patches"), ("proprio_cnn", "proprio")],
+)
+def test_ema_weight_averaging_checkpoints_hold_the_moving_average_of_the_steps(
+    tiny_overrides_for, tmp_path, model, data
+):
+    """Lightning's EMAWeightAveraging as a config callback, for every net family (the
+    terrain_image and proprio ones build their net from the data's layout): the checkpoint
+    holds the exponential moving average of the weights after each step, computed here from
+    the recorded steps, and a run loaded from its best checkpoint has that one's weights."""
+    chosen = [f"model={model}", *([f"data={data}"] if data else [])]
+    target = compose_config("train", chosen, tmp_path).data._target_
+    overrides = [*chosen, "trainer.max_epochs=3", "logger=[]", "callbacks.lr_monitor=null",
+                 "test=false", "export.enabled=false",
+                 "+callbacks.ema._target_=lightning.pytorch.callbacks.EMAWeightAveraging",
+                 f"+callbacks.ema.decay={EMA_DECAY}",
+                 "+callbacks.rec._target_=helpers.ParameterRecorder",
+                 *tiny_overrides_for(target)]  # fmt: skip
+    cfg = compose_config("train", overrides, tmp_path / "ema")
+    train(cfg)
+    steps = ParameterRecorder.steps
+    assert len(steps) >= 3, "too few training steps to tell an average from the last weights"
+    expected = dict(steps[0])  # the average starts at the weights after the first step
+    for after in steps[1:]:
+        expected = {k: EMA_DECAY * v + (1.0 - EMA_DECAY) * after[k] for k, v in expected.items()}
+    run_dir = Path(cfg.paths.output_dir)
+    state = torch.load(run_dir / "checkpoints" / "last.ckpt", weights_only=False)["state_dict"]
+    missing = sorted(set(expected) - set(state))
+    assert not missing, f"the checkpoint lacks the net's weights: {missing[:3]}"
+    for k, v in expected.items():
+        torch.testing.assert_close(state[k], v, rtol=1e-5, atol=1e-6, msg=_named(k))
+    assert any(not torch.allclose(state[k], steps[-1][k]) for k in expected)
+    # the run's best checkpoint (an earlier epoch's average) is whole, and loads as saved
+    run = load_run(run_dir)
+    best = torch.load(run.checkpoint, weights_only=False)["state_dict"]
+    assert set(expected) <= set(best), f"{run.checkpoint.name} lacks the net's weights"
+    for k, p in run.task.named_parameters():
+        torch.testing.assert_close(p.detach(), best[k], rtol=0, atol=0, msg=_named(k))
 
 
 def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_overrides, tmp_path):

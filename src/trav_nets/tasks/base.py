@@ -90,6 +90,31 @@ class TaskBase(L.LightningModule):
         if states is not None and trainer is not None and trainer.state.fn == TrainerFn.FITTING:
             torch.set_rng_state(states["torch"])
 
+    def _datamodule(self) -> Any:
+        """The data module of the trainer the task is attached to, or None."""
+        trainer = getattr(self, "_trainer", None)
+        return getattr(trainer, "datamodule", None) if trainer is not None else None
+
+    def has_layout(self) -> bool:
+        """Whether the layers that depend on the data (classes, channels) exist: always,
+        unless the family builds them from its data module's layout (``adopt_layout``)."""
+        return True
+
+    def configure_model(self) -> None:
+        """Lightning's hook for creating layers, called before a fit or test begins, and
+        what the weight-averaging callbacks (``lightning.pytorch.callbacks.WeightAveraging``,
+        ``EMAWeightAveraging``) call before they copy the module.
+
+        A family whose layers depend on the data (terrain_image, proprio) builds them here
+        from the trainer's data module (``adopt_layout``). Built only in ``setup``, which
+        Lightning calls after the callbacks' ``setup``, the averaging callbacks would copy a
+        module without a net, and the checkpoints they write would hold no weights.
+        ``setup`` still takes (or checks) the layout, and raises when there is none.
+        """
+        dm = self._datamodule()
+        if not self.has_layout() and dm is not None and hasattr(dm, "layout"):
+            self.adopt_layout(dm)
+
     @property
     def model_name(self) -> str:
         """Name of the net or baseline (tables, meta.json)."""

@@ -96,8 +96,7 @@ class _ProprioLayout(TerrainClassificationTask):
         return False
 
     def setup(self, stage: str) -> None:
-        trainer = getattr(self, "_trainer", None)
-        dm = getattr(trainer, "datamodule", None) if trainer is not None else None
+        dm = self._datamodule()
         if dm is not None and hasattr(dm, "layout"):
             self.adopt_layout(dm)
         elif not self.has_layout():

@@ -152,10 +152,6 @@ class _TerrainImageBase(TaskBase):
             datamodule.align_classes(self.class_names)
         return False
 
-    def _datamodule(self) -> Any:
-        trainer = getattr(self, "_trainer", None)
-        return getattr(trainer, "datamodule", None) if trainer is not None else None
-
     def setup(self, stage: str) -> None:
         dm = self._datamodule()
         if dm is not None and hasattr(dm, "layout"):
