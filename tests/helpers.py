@@ -155,3 +155,16 @@ class ParameterRecorder(Callback):
 
     def on_train_batch_end(self, trainer: Any, pl_module: Any, *args: Any) -> None:
         self.steps.append({k: p.detach().clone() for k, p in pl_module.named_parameters()})
+
+
+class StopAfterEpochs(Callback):
+    """A test callback: stops the fit after ``epochs`` epochs, as an interruption would,
+    without changing the trainer's settings (``trainer.max_steps`` would change the
+    learning-rate schedule, which spans the run's planned steps)."""
+
+    def __init__(self, epochs: int) -> None:
+        self.epochs = int(epochs)
+
+    def on_train_epoch_end(self, trainer: Any, pl_module: Any) -> None:
+        if trainer.current_epoch + 1 >= self.epochs:
+            trainer.should_stop = True

@@ -183,6 +183,40 @@ def test_ema_weight_averaging_checkpoints_hold_the_moving_average_of_the_steps(
         torch.testing.assert_close(p.detach(), best[k], rtol=0, atol=0, msg=_named(k))
 
 
+def test_a_resumed_fit_with_weight_averaging_ends_as_an_uninterrupted_one(
+    tiny_overrides_for, tmp_path
+):
+    """EMAWeightAveraging on the patch CNN (a net built from the data's layout), stopped
+    after its first epoch and resumed from last.ckpt: the final average and the final
+    current weights equal those of an uninterrupted run."""
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    common = ["model=patch_cnn", "data=patches", "trainer.max_epochs=3", "logger=[]",
+              "callbacks.lr_monitor=null", "callbacks.figures=null", "test=false",
+              "export.enabled=false",
+              "+callbacks.ema._target_=lightning.pytorch.callbacks.EMAWeightAveraging",
+              "+callbacks.ema.decay=0.9",  # the average before the stop still counts at the end
+              "+callbacks.rec._target_=helpers.ParameterRecorder",
+              *tiny_overrides_for(target)]  # fmt: skip
+    full_cfg, full = _fit(tmp_path, common, "full")
+    per_epoch = len(ParameterRecorder.steps) // 3
+    assert per_epoch >= 1 and full["trainer/global_step"] == 3 * per_epoch
+    stop = ["+callbacks.stop._target_=helpers.StopAfterEpochs", "+callbacks.stop.epochs=1"]
+    part_cfg, part = _fit(tmp_path, [*common, *stop], "part")
+    assert part["trainer/global_step"] == per_epoch
+    last = Path(part_cfg.paths.output_dir) / "checkpoints" / "last.ckpt"
+    resumed_cfg, resumed = _fit(tmp_path, [*common, f"ckpt_path={last}"], "resumed")
+    assert resumed["trainer/global_step"] == full["trainer/global_step"]
+    ends = [
+        torch.load(Path(c.paths.output_dir) / "checkpoints" / "last.ckpt", weights_only=False)
+        for c in (full_cfg, resumed_cfg)
+    ]
+    for key in ("current_model_state", "state_dict"):  # the current weights, the average
+        a, b = (e[key] for e in ends)
+        assert set(a) == set(b) and any(k.startswith("net.") for k in a), key
+        for k in a:
+            torch.testing.assert_close(b[k], a[k], rtol=0, atol=1e-6, msg=_named(f"{key}/{k}"))
+
+
 def test_evaluate_checkpoint_reproduces_training_test_metrics(tiny_data_overrides, tmp_path):
     cfg, results = _fit(
         tmp_path,

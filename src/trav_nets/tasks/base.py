@@ -154,9 +154,12 @@ def warmup_cosine_schedule(
 ) -> torch.optim.lr_scheduler.LambdaLR:
     """Linear warm-up over the first 10 % of the steps, then a cosine down to 2 % of the rate.
 
-    The schedule spans ``max_epochs`` (not ``max_steps``) when the trainer has an epoch
-    limit, so a run stopped early and resumed from last.ckpt follows exactly the schedule of
-    an uninterrupted one.
+    The schedule spans the run's planned steps, fixed by the trainer's settings:
+    ``max_epochs`` times the batches per epoch, or ``max_steps`` where that is fewer
+    (Lightning's ``estimated_stepping_batches``: the batches per epoch are not known yet
+    when the optimiser is configured). So a run killed and resumed from last.ckpt with the
+    same settings follows exactly the schedule of an uninterrupted one, while a run given
+    another ``max_steps`` has another schedule.
     """
     t = trainer
     if t.max_epochs is not None and t.max_epochs > 0 and math.isfinite(t.num_training_batches):
