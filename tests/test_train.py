@@ -137,6 +137,15 @@ def _named(key: str):
     return lambda message: f"{key}: {message}"
 
 
+def _ema_overrides(decay: float) -> list[str]:
+    """Overrides adding Lightning's EMAWeightAveraging (``decay``) and the step recorder."""
+    return [
+        "+callbacks.ema._target_=lightning.pytorch.callbacks.EMAWeightAveraging",
+        f"+callbacks.ema.decay={decay}",
+        "+callbacks.rec._target_=helpers.ParameterRecorder",
+    ]
+
+
 #: EMA decay of the weight-averaging test: small, so that a few steps give an average
 #: that differs from the last step's weights
 EMA_DECAY = 0.5
@@ -157,10 +166,7 @@ def test_ema_weight_averaging_checkpoints_hold_the_moving_average_of_the_steps(
     target = compose_config("train", chosen, tmp_path).data._target_
     overrides = [*chosen, "trainer.max_epochs=3", "logger=[]", "callbacks.lr_monitor=null",
                  "test=false", "export.enabled=false",
-                 "+callbacks.ema._target_=lightning.pytorch.callbacks.EMAWeightAveraging",
-                 f"+callbacks.ema.decay={EMA_DECAY}",
-                 "+callbacks.rec._target_=helpers.ParameterRecorder",
-                 *tiny_overrides_for(target)]  # fmt: skip
+                 *_ema_overrides(EMA_DECAY), *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "ema")
     train(cfg)
     steps = ParameterRecorder.steps
@@ -193,9 +199,7 @@ def test_a_resumed_fit_with_weight_averaging_ends_as_an_uninterrupted_one(
     common = ["model=patch_cnn", "data=patches", "trainer.max_epochs=3", "logger=[]",
               "callbacks.lr_monitor=null", "callbacks.figures=null", "test=false",
               "export.enabled=false",
-              "+callbacks.ema._target_=lightning.pytorch.callbacks.EMAWeightAveraging",
-              "+callbacks.ema.decay=0.9",  # the average before the stop still counts at the end
-              "+callbacks.rec._target_=helpers.ParameterRecorder",
+              *_ema_overrides(0.9),  # the average before the stop still counts at the end
               *tiny_overrides_for(target)]  # fmt: skip
     full_cfg, full = _fit(tmp_path, common, "full")
     per_epoch = len(ParameterRecorder.steps) // 3

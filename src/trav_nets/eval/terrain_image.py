@@ -384,8 +384,8 @@ def _method_figures(
     purity: torch.Tensor,
 ) -> dict[str, dict]:
     """Cost rows, per-group cost rows, class rows, class rows per lighting and per class
-    purity (:func:`purity_groups` of ``purity``) and confusion counts of each method's test predictions
-    ``{name: (probs or None, cost or None)}``."""
+    purity (:func:`purity_groups` of ``purity``) and confusion counts of each method's test
+    predictions ``{name: (probs or None, cost or None)}``."""
     test = datamodule.datasets["test"]
     target, y = test.cost, test.classes
     lights = datamodule.data["lighting_names"]
