@@ -411,3 +411,45 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
             cam,
             np.eye(4),
         )
+
+
+def test_a_patch_grown_by_a_margin_samples_the_ground_around_it_and_fills_what_is_out_of_view():
+    cam = PinholeCamera.from_fovy(60.0, 320, 240)
+    yaw, start = 0.7, (1.0, 2.0, 0.0)
+    poses = _straight_poses(yaw=yaw, start=start)
+    T_base_cam = _T_base_cam(0.55, 25.0, 0.18)
+    T_world_cam = camera_pose(poses, 0.0, T_base_cam)
+    T_world_base = _pose_matrix(np.array(start), yaw)
+    frame = _render_ground(cam, T_world_cam, T_world_base)
+    cells = ground_cell_patches(poses, 0.0, ROBOT, T_base_cam, cell_m=0.3, lookahead_m=4.0)
+    core, m, fill = 40, 12, (7, 11, 13)
+    grown = cells.with_margin((core, core), m)
+    r = rectify_patches(frame, grown, cam, T_world_cam, size_px=(core + 2 * m,) * 2,
+                        border_value=fill)  # fmt: skip
+    side = core + 2 * m
+    # every pixel's ground by hand: (side - 1) / 2 - i pixels of 0.3 m / 40 px from the
+    # centre, forward (rows, far edge first) and left (columns)
+    off = ((side - 1) / 2 - np.arange(side)) * 0.3 / core
+    fwd = cells.R_world_patch[:, None, None, :, 0] * off[None, :, None, None]
+    left = cells.R_world_patch[:, None, None, :, 1] * off[None, None, :, None]
+    world = cells.center_world[:, None, None, :] + fwd + left  # (P, side, side, 3)
+    T_cam_world = np.linalg.inv(T_world_cam)
+    pc = world.reshape(-1, 3) @ T_cam_world[:3, :3].T + T_cam_world[:3, 3]
+    uv, front = cam.project(pc)
+    seen = (front & cam.in_image(uv)).reshape(world.shape[:3])
+    inner = (front & (uv[:, 0] > 1) & (uv[:, 0] < cam.width - 2) & (uv[:, 1] > 1)
+             & (uv[:, 1] < cam.height - 2)).reshape(world.shape[:3])  # fmt: skip
+    assert inner.sum() > 1000 and (~seen).sum() > 1000  # the near cells' margins leave the view
+    b = (world - T_world_base[:3, 3]) @ T_world_base[:3, :3]
+    img = r.images.astype(np.float64)
+    err_g = np.abs(img[..., 1] - np.clip(40.0 * b[..., 0], 0, 255))[inner]
+    err_b = np.abs(img[..., 2] - np.clip(128.0 + 150.0 * b[..., 1], 0, 255))[inner]
+    assert np.percentile(err_g, 99) < 1.5 and np.percentile(err_b, 99) < 2.0
+    assert (r.images[~seen] == np.array(fill, np.uint8)).all()
+    # the inside of the grown patch is the patch cut at its own size
+    alone = rectify_patches(frame, cells, cam, T_world_cam, size_px=(core, core))
+    both = inner[:, m:-m, m:-m]  # (at the image edge the two blend in their own fill)
+    diff = np.abs(r.images[:, m:-m, m:-m].astype(int) - alone.images.astype(int))[both]
+    assert diff.max() <= 1
+    with pytest.raises(ValueError, match="margin_px must be >= 0"):
+        cells.with_margin((core, core), -1)

@@ -8,7 +8,15 @@ import torch
 
 from trav_nets.export import quiet_jit, script_quietly
 from trav_nets.nets import NETS, PatchCNN, normalise_rgb
-from trav_nets.nets.patch_cnn import CHROMA_EPS, RECEPTIVE_FIELD_PX, RGB_MEAN, RGB_STD, STRIDE
+from trav_nets.nets.patch_cnn import (
+    CHROMA_EPS,
+    RECEPTIVE_FIELD_PX,
+    RGB_MEAN,
+    RGB_STD,
+    STRIDE,
+    crop_margin,
+    margin_cells,
+)
 
 
 def trained_bn_net(
@@ -261,3 +269,44 @@ def test_torchscript_and_export_match_eager_at_several_sizes(chroma):
                 for a, b in zip(got, ref):
                     assert a.shape == b.shape
                     assert (a - b).abs().max() <= 1e-5
+
+
+# (input side, margin): the cells whose centres 8 u lie in [m, side - m), by hand
+MARGIN_CELLS = {(64, 0): (0, 8), (96, 16): (2, 10), (100, 10): (2, 12), (80, 8): (1, 9)}
+
+
+@pytest.mark.parametrize(("side", "margin"), sorted(MARGIN_CELLS))
+def test_margin_cells_are_those_centred_inside_the_patch(side, margin):
+    cells = margin_cells(side, margin)
+    assert (cells.start, cells.stop) == MARGIN_CELLS[side, margin]
+
+
+def test_patch_outputs_with_a_margin_pool_only_the_patch_cells():
+    net = trained_bn_net()
+    x = torch.randn(3, 3, 96, 96)
+    with torch.no_grad():
+        logits, cost = net(x)
+        patch_logits, patch_cost = net.patch_outputs(x, margin_px=16)
+    inner = (slice(None), slice(None), slice(2, 10), slice(2, 10))  # MARGIN_CELLS[96, 16]
+    np.testing.assert_allclose(
+        patch_logits.numpy(), logits[inner].numpy().reshape(3, 4, -1).mean(-1), atol=1e-6
+    )
+    np.testing.assert_allclose(
+        patch_cost.numpy(), cost[inner].numpy().reshape(3, -1).mean(-1), atol=1e-6
+    )
+    # the centre pool reads the same centre with or without the margin's cells
+    centre = trained_bn_net(class_pool="centre")
+    with torch.no_grad():
+        a = centre.patch_outputs(x, margin_px=16)[0]
+        b = centre.patch_outputs(x)[0]
+    np.testing.assert_allclose(a.numpy(), b.numpy(), atol=1e-6)
+
+
+def test_crop_margin_returns_the_inside_and_names_a_margin_too_wide():
+    x = torch.arange(2 * 3 * 10 * 12).reshape(2, 3, 10, 12)
+    assert torch.equal(crop_margin(x, 2), x[:, :, 2:8, 2:10])
+    assert crop_margin(x, 0) is x
+    with pytest.raises(ValueError, match="margin_px=5"):
+        crop_margin(x, 5)
+    with pytest.raises(ValueError, match="margin_px=-1"):
+        crop_margin(x, -1)

@@ -172,6 +172,9 @@ def test_bad_arguments_name_the_field(recordings):
         _dm(recordings, speed_normalisation="auto")
     with pytest.raises(ValueError, match="data.border_paste_max"):
         PatchDataModule(str(recordings), border_paste_p=0.5, border_paste_max=0.6)
+    for margin in (-1, 2.5, True):
+        with pytest.raises(ValueError, match=f"data.margin_px={margin!r}: expected a whole"):
+            PatchDataModule(str(recordings), margin_px=margin)
 
 
 def test_border_paste_changes_training_batches_only(recordings):
@@ -238,3 +241,55 @@ def test_ground_class_purity_turns_the_rectangle_with_the_heading():
     np.testing.assert_allclose(got, [4 / 6, 1.0])
     with pytest.raises(ValueError, match="grid must be >= 1"):
         ground_class_purity(class_at, centre, heading, (0.3, 0.1), grid=0)
+
+
+def test_patches_with_a_margin_are_the_patches_cut_without_one_with_ground_around_them(
+    recordings,
+):
+    plain = _dm(recordings, target="class")
+    m = 16
+    dm = _dm(recordings, target="class", margin_px=m)
+    # the same patches are kept, with the same targets
+    for key in ("center_world", "cost", "terrain_class", "frame"):
+        assert torch.equal(dm.data[key], plain.data[key]), key
+    images = dm.data["patches"]
+    assert images.shape[1:] == (3, 64 + 2 * m, 64 + 2 * m)
+    # inside the margin: the patch itself (bilinear samples at the same ground points)
+    inner = images[:, :, m:-m, m:-m].int()
+    assert (inner - plain.data["patches"].int()).abs().max() <= 1
+    ds = dm.datasets["test"]
+    assert torch.equal(ds.patches, ds.images[:, :, m:-m, m:-m])
+    x, _, _ = ds.__getitems__([0, 1])  # batches carry the margin
+    assert torch.equal(x, ds.images[:2])
+    assert dm.layout()["margin_px"] == m and plain.layout()["margin_px"] == 0
+    # the margin shows the ground around the patch: a band of 16 rows (0.075 m) beyond the
+    # far edge (rows 0-15) and before the near edge; the drive is along +x. Where a band lies
+    # wholly on one side of the class boundary, its mean colour is that class's
+    colours = np.array([c for c, _ in CLASSES.values()], dtype=np.float64)
+    names = [dm.data["recordings"][i] for i in dm.data["recording"].tolist()]
+    boundary = np.array([_boundary(n) for n in names])
+    cx = dm.data["center_world"][:, 0].numpy()
+    dist = dm.data["distance_m"].numpy()
+    step = 0.3 / 64
+    checked, other = 0, 0
+    for rows, lo, hi in ((slice(0, m), 0.15, 0.15 + m * step),
+                         (slice(-m, None), -0.15 - m * step, -0.15)):  # fmt: skip
+        one_side = ((cx + lo > boundary + step) | (cx + hi < boundary - step)) & (dist < 5)
+        want = (cx + lo > boundary).astype(int)[one_side]
+        band = images[one_side][:, :, rows].double().mean(dim=(2, 3)).numpy()
+        got = np.argmin(np.abs(band[:, None, :] - colours[None]).sum(-1), axis=1)
+        np.testing.assert_array_equal(got, want)
+        checked += int(one_side.sum())
+        other += int((want != dm.data["terrain_class"].numpy()[one_side]).sum())
+    assert checked > 200 and other > 5  # some bands show the class beyond the patch's
+
+
+def test_a_margin_is_part_of_the_cache_fingerprint(recordings, tmp_path, caplog):
+    cache = tmp_path / "cache"
+    _dm(recordings, cache_dir=str(cache))
+    with caplog.at_level(logging.INFO):
+        caplog.clear()
+        _dm(recordings, cache_dir=str(cache), margin_px=0)
+        assert "building patches" not in caplog.text
+        _dm(recordings, cache_dir=str(cache), margin_px=8)
+        assert "building patches" in caplog.text

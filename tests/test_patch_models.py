@@ -243,3 +243,84 @@ def _check_pixel_accuracy(run: Path, ecfg, results) -> None:
             assert results[f"test/frames/pixel_recall/{c}"] == pytest.approx(hits[i] / count[i])
         else:
             assert f"test/frames/pixel_recall/{c}" not in results
+
+
+def _with_margin(x: torch.Tensor, m: int) -> torch.Tensor:
+    """The patches inside a margin of m pixels of random ground."""
+    g = torch.Generator().manual_seed(1)
+    n, c, h, w = x.shape
+    out = torch.randint(0, 256, (n, c, h + 2 * m, w + 2 * m), generator=g, dtype=torch.uint8)
+    out[:, :, m:-m, m:-m] = x
+    return out
+
+
+@pytest.mark.parametrize("baseline", ["AdaBoost", "GaussianProcess"])
+def test_baselines_describe_the_patch_without_its_margin(baseline):
+    x, cost, y = _data(n=12)
+    kwargs = {"baseline_kwargs": {"n_rounds": 5}} if baseline == "AdaBoost" else {
+        "baseline_kwargs": {"restarts": 1}, "tnud": True, "min_per_class": 5}  # fmt: skip
+    features = "seed000" if baseline == "AdaBoost" else "sfta"
+    plain = TerrainImageBaselineTask(baseline=baseline, features=features, **kwargs)
+    plain.fit_baseline([(x, cost, y)], _dm("class"))
+    margin = TerrainImageBaselineTask(baseline=baseline, features=features, **kwargs)
+    layout = {**LAYOUT, "margin_px": 6}
+    dm = SimpleNamespace(layout=lambda: dict(layout), hparams=SimpleNamespace(target="class"))
+    wide = _with_margin(x, 6)
+    margin.fit_baseline([(wide, cost, y)], dm)
+    assert margin.margin_px == 6
+    if baseline == "GaussianProcess":  # the TNUD classes are those of the patches alone
+        assert set(margin.learners) == {"all", "uniform", "non_uniform"}
+    for got, want in zip(margin.patch_outputs(wide), plain.patch_outputs(x)):
+        torch.testing.assert_close(got, want, equal_nan=True)
+
+
+def test_a_model_trained_with_a_margin_refuses_data_cut_without_one():
+    task = TerrainImageTask(net_kwargs={"width": 8}, **{**LAYOUT, "margin_px": 16},
+                            learn_classes=True, cost_mean=1.0, cost_std=1.0)  # fmt: skip
+    with pytest.raises(ValueError, match="trained with margin_px=16, but .* gives margin_px=0"):
+        task.adopt_layout(_dm("class"))
+    old = TerrainImageTask(net_kwargs={"width": 8}, **LAYOUT, learn_classes=True,
+                           cost_mean=1.0, cost_std=1.0)  # fmt: skip
+    assert old.has_layout() and old.margin_px == 0  # a checkpoint from before the margin
+    old.adopt_layout(_dm("class"))
+
+
+def test_a_net_trained_with_a_margin_is_evaluated_on_its_patches_own_pixels(
+    tiny_overrides_for, tmp_path
+):
+    from trav_nets.data_modules import PatchDataModule
+    from trav_nets.export import load_predictor
+
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
+                 "data.target=class", "data.margin_px=8", "trainer.max_epochs=1",
+                 *tiny_overrides_for(target)]  # fmt: skip
+    cfg = compose_config("train", overrides, tmp_path / "train")
+    train(cfg)
+    run = Path(cfg.paths.output_dir)
+    predict, meta = load_predictor(run / "predictor.ts")
+    assert meta["margin_px"] == 8
+    ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=0", "compare=false"],
+                          tmp_path / "eval")  # fmt: skip
+    results = evaluate(ecfg)
+    # the same test patches cut here with their margin; the predictor's maps read by hand
+    # at the patch's own 64 x 64 pixels
+    dm = PatchDataModule(cfg.data.recordings_dir, generate=False, target="class", margin_px=8,
+                         speed_normalisation="none", val_worlds=1, test_worlds=1,
+                         split_seed=int(cfg.data.split_seed))  # fmt: skip
+    dm.setup()
+    dm.align_classes(meta["classes"])
+    images = dm.datasets["test"].images
+    assert images.shape[-2:] == (80, 80)
+    with torch.no_grad():
+        probs = predict(images)[0][..., 8:72, 8:72].mean(dim=(2, 3))
+    import csv
+
+    with open(Path(ecfg.paths.output_dir) / "predictions.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    name = next(k[: -len("/cost")] for k in rows[0] if k.endswith("/cost"))
+    got = np.array([[float(r[f"{name}/p_{c}"]) for c in meta["classes"]] for r in rows])
+    np.testing.assert_allclose(got, probs.numpy(), atol=1e-4)
+    y = dm.datasets["test"].classes.numpy()
+    acc = float((probs.argmax(1).numpy() == y)[y >= 0].mean())
+    assert results["test/class/acc"] == pytest.approx(acc, abs=1e-9)

@@ -78,3 +78,32 @@ def test_purity_groups_are_empty_without_a_class_map_and_split_pure_mixed_per_li
         "mixed": [0, 1, 0, 0], "mixed/uniform": [0, 0, 0, 0], "mixed/nonuniform": [0, 1, 0, 0],
     }  # fmt: skip
     assert {g: m.int().tolist() for g, m in groups.items()} == expected
+
+
+@pytest.mark.parametrize("pool", ["mean", "centre"])
+def test_patches_with_a_margin_are_read_at_their_own_pixels_only(pool):
+    m = 8
+    patches = torch.zeros(2, 3, 64 + 2 * m, 64 + 2 * m, dtype=torch.uint8)
+    predict = _maps_predictor()
+    probs, cost = patch_predictions(predict, patches, class_pool=pool, margin_px=m)
+    maps, cost_maps = (t.numpy()[:, :, 8:72, 8:72] for t in predict.last)  # by hand
+    # the centre: rows and columns 31, 32 of the 64 px patch (39, 40 of the whole image)
+    read = maps if pool == "mean" else maps[:, :, 31:33, 31:33]
+    np.testing.assert_allclose(probs.numpy(), read.mean(axis=(2, 3)), rtol=1e-6)
+    np.testing.assert_allclose(cost.numpy(), cost_maps.mean(axis=(1, 2, 3)), rtol=1e-6)
+
+
+def test_the_predictor_meta_states_the_training_margin():
+    task = TerrainImageTask(
+        net_kwargs={"width": 8},
+        classes=["grass", "gravel"],
+        patch_px=64,
+        patch_m=0.3,
+        margin_px=16,
+        cost="amplitude_distance",
+        cost_unit="m/s^2",
+        learn_classes=True,
+        cost_mean=1.0,
+        cost_std=1.0,
+    )
+    assert task.predictor_meta()["margin_px"] == 16

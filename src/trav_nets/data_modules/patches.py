@@ -16,7 +16,13 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
    at most ``patches_per_frame`` per frame, spread evenly over distance.
 3. **Rectified top-down patches** of ``patch_px`` x ``patch_px`` pixels over the patch's
    ``patch_m`` (seed 000's cell: ``patch_m`` x ``patch_m``), so the scale does not change
-   with distance.
+   with distance. With ``margin_px`` > 0 each image holds, at the same scale, a margin of
+   that many pixels of the ground around the patch on every side (where that ground is out
+   of view: the mean colour, :data:`MARGIN_FILL`): the patch CNN then trains with real
+   neighbours under its receptive field, as the dense predictor sees them in a frame, and
+   pools only the patch's own cells. Which patches are kept does not change (the patch
+   itself must be in view), nor does the patch inside the margin: pixel for pixel it is
+   the image cut without a margin.
 4. **Vibration target** (the previous issue's): the vertical acceleration in a window of
    ``window_s`` centred on the time the patch's wheel crossed its centre, its cost
    (:func:`trav_nets.features.vibration_cost`, ``cost``) and that cost normalised for the
@@ -37,7 +43,7 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
 
 ``target`` selects what the batches carry as ``y``: ``vibration`` (self-supervised: the
 normalised cost, the default) or ``class``. Every batch is ``(patches, cost, class)``:
-``patches (B, 3, S, S)`` uint8 RGB, ``cost (B,)`` float32 (NaN: none), ``class (B,)`` int64
+``patches (B, 3, S + 2 margin_px, S' + 2 margin_px)`` uint8 RGB, ``cost (B,)`` float32 (NaN: none), ``class (B,)`` int64
 (-1: none); the task picks what it learns from.
 """
 
@@ -78,6 +84,7 @@ from trav_nets.labels.vibration import (
     resolve_rate_hz,
     speed_normalised_cost,
 )
+from trav_nets.nets.patch_cnn import RGB_MEAN, crop_margin
 from trav_nets.recordings import Recording, RecordingError, open_recording
 from trav_nets.recordings.format import read_json
 
@@ -119,6 +126,7 @@ class PatchSettings:
     cost: str = "amplitude_distance"
     min_speed_m_s: float = 0.2
     wheels: tuple[str, ...] = ("fl", "fr")
+    margin_px: int = 0
 
     def __post_init__(self) -> None:
         if self.patch_kind not in PATCH_KINDS:
@@ -148,10 +156,15 @@ class PatchSettings:
                 raise ValueError(f"data.{name}={v!r}: expected a whole number >= 1")
         if self.patch_px < 8:
             raise ValueError(f"data.patch_px={self.patch_px}: expected at least 8 pixels")
+        m = self.margin_px
+        if isinstance(m, bool) or not isinstance(m, int) or m < 0:
+            raise ValueError(f"data.margin_px={m!r}: expected a whole number of pixels >= 0")
 
     def to_json(self) -> dict[str, Any]:
         d = dict(self.__dict__)
         d["wheels"] = list(self.wheels)
+        if not self.margin_px:  # the fingerprint of patches cut before the margin existed
+            del d["margin_px"]
         return d
 
 
@@ -250,6 +263,11 @@ def spread_over_distance(distance_m: np.ndarray, n: int) -> np.ndarray:
     return order[picks]
 
 
+#: RGB of the margin's pixels whose ground is out of view: the nets' mean input colour
+#: (:data:`trav_nets.nets.patch_cnn.RGB_MEAN`), which normalises to zero, as zero padding
+MARGIN_FILL = tuple(round(255 * c) for c in RGB_MEAN)
+
+
 def _frame_patches(
     rec: Recording,
     i: int,
@@ -293,7 +311,15 @@ def _frame_patches(
     picked = _select(gp, chosen)
     px = (s.patch_px, s.patch_px if s.patch_kind == "cell" else max(8, round(
         s.patch_px * robot.wheel_width_m / s.patch_m)))  # fmt: skip
-    rect = rectify_patches(frame.rgb(), picked, cam, T_world_cam, size_px=px)
+    m = s.margin_px
+    if m:
+        grown = picked.with_margin(px, m)
+        size = (px[0] + 2 * m, px[1] + 2 * m)
+        rect = rectify_patches(
+            frame.rgb(), grown, cam, T_world_cam, size_px=size, border_value=MARGIN_FILL
+        )
+    else:
+        rect = rectify_patches(frame.rgb(), picked, cam, T_world_cam, size_px=px)
     return picked, rect.images
 
 
@@ -367,7 +393,8 @@ def recording_patches(
             heading_rad=gp.heading_rad,
         )
     if not got.patches:
-        return np.zeros((0, 3, s.patch_px, s.patch_px), np.uint8), {}
+        side = s.patch_px + 2 * s.margin_px
+        return np.zeros((0, 3, side, side), np.uint8), {}
     cols = {k: np.concatenate(v) for k, v in got.columns.items()}
     images = np.concatenate(got.patches)
     raw, cost, speed, inside, accel = _vibration_targets(rec, cols["t_center"], s, rate_hz, fit)
@@ -524,28 +551,40 @@ def _frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, An
 
 
 class PatchDataset(Dataset):
-    """(patch (3, S, S') uint8, cost () float32, class () int64) triples, batched by
-    ``__getitems__``; ``transform`` (train only) maps each (3, S, S') uint8 patch, after
-    ``batch_transform`` (train only) has mapped the (B, 3, S, S') batch."""
+    """(image (3, S + 2 m, S' + 2 m) uint8, cost () float32, class () int64) triples,
+    batched by ``__getitems__``; ``transform`` (train only) maps each image, after
+    ``batch_transform`` (train only) has mapped the batch.
+
+    ``images`` are the patches with their margin of ``margin_px`` = m pixels of ground on
+    every side (none by default), what the batches carry; ``patches`` are the patches
+    alone, (N, 3, S, S') (a view of ``images``: what the hand-made features describe).
+    """
 
     def __init__(
         self,
-        patches: torch.Tensor,
+        images: torch.Tensor,
         cost: torch.Tensor,
         classes: torch.Tensor,
         transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
         batch_transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        margin_px: int = 0,
     ) -> None:
-        self.patches, self.cost, self.classes = patches, cost, classes
+        self.images, self.cost, self.classes = images, cost, classes
+        self.margin_px = int(margin_px)
         self.transform = transform
         self.batch_transform = batch_transform
+
+    @property
+    def patches(self) -> torch.Tensor:
+        """(N, 3, S, S') uint8: the patches without their margin."""
+        return crop_margin(self.images, self.margin_px)
 
     def __len__(self) -> int:
         return int(self.cost.shape[0])
 
     def __getitems__(self, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         ii = torch.as_tensor(idx)
-        x = self.patches[ii]
+        x = self.images[ii]
         if self.batch_transform is not None:
             x = self.batch_transform(x)
         if self.transform is not None:  # per patch: each draws its own factors
@@ -569,6 +608,8 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         patch_kind, patch_m, patch_px, lookahead_m, min_distance_m, max_distance_m,
             patches_per_frame, frame_stride, ground, pose_stream, window_s, rate_hz, cost,
             min_speed_m_s, wheels: :class:`PatchSettings` (module docstring).
+        margin_px: pixels of the ground around each patch, at its scale, that its image
+            also holds (module docstring, step 3); 0: none.
         speed_normalisation: ``"auto"`` (``conf/vibration/<robot>.yaml`` of the recordings'
             robot), a file, or ``"none"`` (raw costs).
         val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out.
@@ -609,6 +650,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         cost: str = "amplitude_distance",
         min_speed_m_s: float = 0.2,
         wheels: Sequence[str] = ("fl", "fr"),
+        margin_px: int = 0,
         speed_normalisation: str = "auto",
         val_worlds: float = 0.15,
         test_worlds: float = 0.2,
@@ -640,6 +682,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             cost=cost,
             min_speed_m_s=float(min_speed_m_s),
             wheels=tuple(wheels),
+            margin_px=margin_px,
         )
         self.save_hyperparameters(logger=False, ignore=["augment"])
         self.recordings_dir = Path(recordings_dir)
@@ -772,6 +815,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                 y,
                 self.augment if name == "train" else None,
                 self._border_paste if name == "train" and self.hparams.border_paste_p > 0 else None,
+                margin_px=self.settings.margin_px,
             )
 
     def _border_paste(self, batch: torch.Tensor) -> torch.Tensor:
@@ -798,6 +842,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             "classes": list(data["class_names"]),
             "patch_px": int(s.patch_px),
             "patch_m": float(s.patch_m),
+            "margin_px": int(s.margin_px),
             "cost": s.cost,
             "cost_unit": "m/s^2" if s.cost == "amplitude_distance" else "(m/s^2)^2",
             "speed_normalisation": self.normalisation,
@@ -809,7 +854,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         return c[torch.isfinite(c)]
 
     def train_patches(self) -> torch.Tensor:
-        """(N, 3, S, S') uint8 patches of the training split (not augmented)."""
+        """(N, 3, S, S') uint8 patches of the training split (not augmented, no margin)."""
         return self.datasets["train"].patches
 
     def class_counts(self, split: str = "train") -> list[int]:
@@ -850,7 +895,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         rec = self.data["recording"][mask].numpy()
         centre = self.data["center_world"][mask].numpy()
         heading = self.data["heading_rad"][mask].numpy()
-        s_px, w_px = self.data["patches"].shape[-2:]
+        s_px, w_px = (n - 2 * self.settings.margin_px for n in self.data["patches"].shape[-2:])
         size = (self.settings.patch_m, self.settings.patch_m * w_px / s_px)
         out = np.full(rec.shape, np.nan)
         for r in np.unique(rec):

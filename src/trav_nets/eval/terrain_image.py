@@ -48,6 +48,7 @@ from trav_nets.eval.figures import class_confusion_figure, terrain_frame_figure
 from trav_nets.eval.metrics import confusion_counts, confusion_percent, multiclass_metrics
 from trav_nets.eval.seed000 import seed000_experiments
 from trav_nets.eval.seed001 import seed001_experiments
+from trav_nets.nets.patch_cnn import crop_margin
 
 log = logging.getLogger(__name__)
 
@@ -63,18 +64,27 @@ DENSE_CLASS_POOLS = ("mean", "centre")
 
 
 def patch_predictions(
-    predict: Predict, patches: torch.Tensor, batch: int = 256, class_pool: str = "mean"
+    predict: Predict,
+    patches: torch.Tensor,
+    batch: int = 256,
+    class_pool: str = "mean",
+    margin_px: int = 0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """(probs (N, K), cost (N,)) of (N, 3, S, S') uint8 patches: the dense cost's mean over
     each patch's pixels, and the class probabilities' mean (``class_pool="mean"``) or their
     value at the patch's centre pixel (``"centre"``: ``((S - 1) / 2, (S' - 1) / 2)``, the mean
-    of the central 2 x 2 pixels of an even side)."""
+    of the central 2 x 2 pixels of an even side).
+
+    With ``margin_px`` = m > 0 the patches come with m pixels of the ground around them
+    (``PatchDataset.images``): the predictor sees the whole image and only the patch's own
+    pixels are read (:func:`trav_nets.nets.patch_cnn.crop_margin`)."""
     if class_pool not in DENSE_CLASS_POOLS:
         raise ValueError(f"class_pool={class_pool!r}: expected one of {list(DENSE_CLASS_POOLS)}")
     probs, costs = [], []
     with torch.no_grad():
         for i in range(0, patches.shape[0], batch):
             p, c = predict(patches[i : i + batch])
+            p, c = crop_margin(p, margin_px), crop_margin(c, margin_px)
             if class_pool == "centre":
                 h, w = p.shape[-2:]
                 rows = slice((h - 1) // 2, h // 2 + 1)
@@ -504,7 +514,13 @@ def evaluate_terrain_image(
     # a net trained on its patches' centre cells is read there; every other pooling of
     # the net's (mean of logits, mean of probabilities) is read as the mean probability
     class_pool = "centre" if meta.get("class_pool") == "centre" else "mean"
-    probs, cost = patch_predictions(predict, test.patches, class_pool=class_pool)
+    margin = int(datamodule.settings.margin_px)
+    if margin != int(meta.get("margin_px") or 0):
+        log.warning(
+            "evaluate.py: the model was trained on patches with margin_px=%s, the test "
+            "patches have data.margin_px=%s", meta.get("margin_px") or 0, margin,
+        )  # fmt: skip
+    probs, cost = patch_predictions(predict, test.images, class_pool=class_pool, margin_px=margin)
     has_cost = bool(torch.isfinite(cost).any())
     methods = {name: (probs if learned else None, cost if has_cost else None)}
     if options.get("compare", True):
@@ -592,7 +608,9 @@ def paper_experiments(
             probs = None
             if learned:  # the model's class probabilities for every split's patches
                 probs = {
-                    split: patch_predictions(predict, ds.patches, class_pool=class_pool)[0]
+                    split: patch_predictions(
+                        predict, ds.images, class_pool=class_pool, margin_px=ds.margin_px
+                    )[0]
                     for split, ds in datamodule.datasets.items()
                     if len(ds)
                 }

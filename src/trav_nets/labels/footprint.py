@@ -36,7 +36,7 @@ is the robot's own (``pose`` or ``odometry``), never the simulator's truth.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import cv2
 import numpy as np
@@ -564,6 +564,17 @@ class GroundPatches:
             "pij,pkj->pki", self.R_world_patch[:, :, :2], local
         )
 
+    def with_margin(self, size_px: tuple[int, int], margin_px: int) -> GroundPatches:
+        """The patches grown by ``margin_px`` pixels of their own scale (``size_px`` (h, w)
+        pixels over ``size_m``) on every side: the (h + 2 m) x (w + 2 m) grid of the grown
+        patches (:meth:`grid_world`) holds the h x w grid of these at its inner pixels."""
+        h, w = _check_size_px(size_px)
+        m = int(margin_px)
+        if m < 0:
+            raise ValueError(f"with_margin: margin_px must be >= 0, got {margin_px}")
+        grow = np.array([(h + 2 * m) / h, (w + 2 * m) / w])
+        return replace(self, size_m=self.size_m * grow[None, :])
+
     def grid_world(self, size_px: tuple[int, int] = (64, 64)) -> np.ndarray:
         """(P, h, w, 3) ground points at the centres of a top-down h x w pixel grid, m.
 
@@ -865,7 +876,7 @@ def rectify_patches(
     T_world_cam: np.ndarray,
     *,
     size_px: tuple[int, int] = (64, 64),
-    border_value: float = 0,
+    border_value: float | tuple[float, ...] = 0,
 ) -> RectifiedPatches:
     """Warp each patch of a frame to a rectified top-down image (``cv2.remap``, bilinear).
 
@@ -878,7 +889,8 @@ def rectify_patches(
         camera: intrinsics and distortion.
         T_world_cam: (4, 4) the frame's camera pose (:func:`camera_pose`).
         size_px: (h, w) output size, pixels: h along the patch length, w across.
-        border_value: value where a ground point is out of view.
+        border_value: value where a ground point is out of view (one per channel, or one
+            for all).
 
     Returns:
         :class:`RectifiedPatches`.

@@ -67,7 +67,11 @@ Padding. Zero padding of the normalised input is the mean colour. A training pat
 cells all see some padding (the receptive field is wider than the patch), while the
 cells inside a frame see their real neighbours; the photometric/scale augmentation
 (:mod:`trav_nets.data_modules.augment`) and the spatial mean keep that difference small,
-but a patch cut from a frame is not scored exactly like the same patch alone.
+but a patch cut from a frame is not scored exactly like the same patch alone. Patches cut
+with a margin of real ground (``data.margin_px``; :meth:`PatchCNN.patch_outputs` pools
+only the cells centred inside the patch, :func:`margin_cells`) remove most of that
+difference: with a margin of 16 px the outermost cells of a patch see 19 px of padding,
+against 35 px without.
 """
 
 from __future__ import annotations
@@ -115,6 +119,31 @@ def normalise_rgb(
     m = torch.tensor(mean, dtype=torch.float32, device=x.device).reshape(3, 1, 1)
     s = torch.tensor(std, dtype=torch.float32, device=x.device).reshape(3, 1, 1)
     return (x - m) / s
+
+
+def crop_margin(images: torch.Tensor, margin_px: int) -> torch.Tensor:
+    """The ``(..., H - 2 m, W - 2 m)`` inside of images with a margin of ``m`` pixels on
+    every side (a view; the images themselves for ``m`` = 0).
+
+    Raises:
+        ValueError: ``m`` < 0, or the images are not larger than ``2 m`` both ways.
+    """
+    m = int(margin_px)
+    h, w = images.shape[-2:]
+    if m < 0 or h <= 2 * m or w <= 2 * m:
+        raise ValueError(
+            f"crop_margin: margin_px={margin_px} must be >= 0 and leave pixels of images {h} x {w}"
+        )
+    return images[..., m : h - m, m : w - m] if m else images
+
+
+def margin_cells(pixels: int, margin_px: int) -> slice:
+    """The cells of a dense map (cell ``u`` centred on input pixel ``STRIDE * u``) whose
+    centres lie inside an input ``pixels`` wide without its ``margin_px`` on both sides."""
+    m = int(margin_px)
+    if m < 0 or pixels <= 2 * m:
+        raise ValueError(f"margin_cells: margin_px={margin_px} must leave pixels of {pixels}")
+    return slice(-(-m // STRIDE), -(-(pixels - m) // STRIDE))
 
 
 def check_rgb_normalisation(mean, std, owner: str) -> None:
@@ -233,26 +262,38 @@ class PatchCNN(nn.Module):
         log_rgb = torch.log(rgb + self.chroma_eps)
         return torch.cat([log_rgb[:, 0:1] - log_rgb[:, 1:2], log_rgb[:, 2:3] - log_rgb[:, 1:2]], 1)
 
-    def patch_outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def patch_outputs(
+        self, x: torch.Tensor, margin_px: int = 0
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """One output per patch: the class logits pooled as ``class_pool`` says (with
-        ``"prob_mean"`` they are log-probabilities), and the spatial mean of the cost map.
+        ``"prob_mean"`` they are log-probabilities), and the spatial mean of the cost map,
+        both over the cells of the patch itself (:func:`margin_cells`).
 
         Args:
-            x: (N, 3, S, S) normalised RGB patches (S = 64 in training).
+            x: (N, 3, S + 2 m, S' + 2 m) normalised RGB patches (S = 64 in training) with
+                a margin of ``margin_px`` = m pixels of the ground around them: its cells
+                are left out of the pooling (the centre, for ``"centre"``, is the same).
 
         Returns:
             logits: (N, K); cost: (N,) normalised vibration cost.
         """
         logits, cost = self(x)
-        if self.class_pool == "centre":
+        if margin_px:
+            rows = margin_cells(x.shape[-2], margin_px)
+            cols = margin_cells(x.shape[-1], margin_px)
+            cost = cost[..., rows, cols]
+        else:
+            rows = cols = slice(None)
+        if self.class_pool == "centre":  # the centre of the whole input is the patch's
             wy = self.centre_weights(x.shape[-2], logits.shape[-2], logits)
             wx = self.centre_weights(x.shape[-1], logits.shape[-1], logits)
-            pooled = torch.einsum("nkhw,h,w->nk", logits, wy, wx)
-        elif self.class_pool == "prob_mean":
+            return torch.einsum("nkhw,h,w->nk", logits, wy, wx), cost.mean(dim=(1, 2, 3))
+        logits = logits[..., rows, cols]
+        if self.class_pool == "prob_mean":
             cells = logits.shape[-2] * logits.shape[-1]
             log_p = torch.log_softmax(logits.flatten(2), dim=1)  # (N, K, cells)
             pooled = torch.logsumexp(log_p, dim=2) - math.log(cells)
-        else:
+        else:  # "mean"
             pooled = logits.mean(dim=(2, 3))
         return pooled, cost.mean(dim=(1, 2, 3))
 

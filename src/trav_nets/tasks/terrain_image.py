@@ -11,7 +11,10 @@ convolutional patch CNN) on rectified ground patches (``data=patches``,
   the recordings: ``meta.terrain``, or the simulator's class map), cross-entropy weighted by
   the training split's class counts.
 
-Batches are ``(patches (B, 3, S, S) uint8, cost (B,), class (B,))`` (NaN / -1: none).
+Batches are ``(patches (B, 3, S, S) uint8, cost (B,), class (B,))`` (NaN / -1: none); with
+the data's ``margin_px`` = m > 0 each patch comes with m pixels of the ground around it
+(``(B, 3, S + 2 m, S + 2 m)``): the net pools only the cells of the patch itself, and the
+baselines' features see the patch alone.
 Every split logs ``<split>/rmse``, ``mae`` and ``r`` (Pearson) of the cost in its units,
 ``rmse/<class>`` per terrain class, ``loss``; with classes learned also ``acc``, ``bacc``,
 ``f1`` and the per-class figures of :func:`trav_nets.eval.metrics.confusion_metrics`.
@@ -47,7 +50,7 @@ from trav_nets.features.visual import seed000_visual_features
 from trav_nets.features.visual_contrast import tnud_is_uniform
 from trav_nets.features.visual_sfta import sfta_features
 from trav_nets.nets import NETS
-from trav_nets.nets.patch_cnn import normalise_rgb
+from trav_nets.nets.patch_cnn import crop_margin, normalise_rgb
 from trav_nets.tasks.base import GradientTrained, TaskBase
 
 #: what a terrain_image task learns from its data module
@@ -55,6 +58,7 @@ LAYOUT_KEYS = (
     "classes",
     "patch_px",
     "patch_m",
+    "margin_px",
     "cost",
     "cost_unit",
     "speed_normalisation",
@@ -62,6 +66,8 @@ LAYOUT_KEYS = (
 )
 #: the class list of data without terrain classes (a single, uninformative class)
 NO_CLASSES = ("ground",)
+#: layout keys a checkpoint may lack (older ones lack margin_px: no margin)
+OPTIONAL_LAYOUT_KEYS = ("speed_normalisation", "margin_px")
 
 
 def regression_metrics(pred: torch.Tensor, target: torch.Tensor, prefix: str) -> dict[str, float]:
@@ -101,8 +107,13 @@ class _TerrainImageBase(TaskBase):
     # ------------------------------------------------------------------ layout
     def has_layout(self) -> bool:
         return all(
-            self.hparams.get(k) is not None for k in LAYOUT_KEYS if k != "speed_normalisation"
+            self.hparams.get(k) is not None for k in LAYOUT_KEYS if k not in OPTIONAL_LAYOUT_KEYS
         )
+
+    @property
+    def margin_px(self) -> int:
+        """Pixels of ground around each patch in the images the task is given (layout)."""
+        return int(self.hparams.get("margin_px") or 0)
 
     @property
     def n_classes(self) -> int:
@@ -133,13 +144,15 @@ class _TerrainImageBase(TaskBase):
                     f"data.target=class: {where} has classes {data['classes']}; learning "
                     "classes needs at least two"
                 )
-            self.hparams.update({k: data[k] for k in LAYOUT_KEYS})
+            self.hparams.update({k: data.get(k) for k in LAYOUT_KEYS})
             self._build()
             return True
-        for key in ("patch_px", "patch_m", "cost"):
-            if data[key] != self.hparams[key]:
+        data["margin_px"] = int(data.get("margin_px") or 0)
+        for key in ("patch_px", "patch_m", "margin_px", "cost"):
+            mine = self.margin_px if key == "margin_px" else self.hparams[key]
+            if data[key] != mine:
                 raise ValueError(
-                    f"{type(self).__name__}: trained with {key}={self.hparams[key]}, but {where} "
+                    f"{type(self).__name__}: trained with {key}={mine}, but {where} "
                     f"gives {key}={data[key]}"
                 )
         unknown = sorted(set(data["classes"]) - set(self.class_names))
@@ -244,8 +257,8 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
     Args:
         net: name in :data:`trav_nets.nets.NETS` (a net of the terrain_image family).
         net_kwargs: arguments of the net besides ``num_classes``.
-        classes, patch_px, patch_m, cost, cost_unit, speed_normalisation, learn_classes: the
-            layout; None: taken from the data module.
+        classes, patch_px, patch_m, margin_px, cost, cost_unit, speed_normalisation,
+            learn_classes: the layout; None: taken from the data module.
         cost_mean, cost_std: the standardisation of the cost; None: from the training split.
         cost_weight, class_weight: weights of the two losses.
         huber_delta: the Huber loss's delta, in standard deviations of the cost.
@@ -263,6 +276,7 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         classes: Sequence[str] | None = None,
         patch_px: int | None = None,
         patch_m: float | None = None,
+        margin_px: int | None = None,
         cost: str | None = None,
         cost_unit: str | None = None,
         speed_normalisation: dict[str, Any] | None = None,
@@ -298,6 +312,9 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         # class_pool): "mean" over the patch, or at its "centre" pixel; evaluate.py reads
         # the patches' classes from the predictor's maps the same way
         meta["class_pool"] = str(getattr(self.net, "class_pool", "mean"))
+        # the margin of ground around each training patch (data.margin_px): what the net's
+        # cells at a patch's edge saw beyond it; evaluate.py cuts test patches with the same
+        meta["margin_px"] = self.margin_px
         return meta
 
     def _build_model(self) -> None:
@@ -331,7 +348,7 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
     def _net_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if self.net is None:
             raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
-        logits, z = self.net.patch_outputs(normalise_rgb(patches))
+        logits, z = self.net.patch_outputs(normalise_rgb(patches), self.margin_px)
         return logits[:, : self.n_classes], z
 
     def forward(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -445,8 +462,8 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         min_per_class: training patches a TNUD class needs for a learner of its own.
         max_train: at most this many training patches (a seeded random subset); None: all.
         seed: seed of that subset.
-        classes, patch_px, patch_m, cost, cost_unit, speed_normalisation, learn_classes: the
-            layout; None: taken from the data module.
+        classes, patch_px, patch_m, margin_px, cost, cost_unit, speed_normalisation,
+            learn_classes: the layout; None: taken from the data module.
     """
 
     fitted_by_trainer: ClassVar[bool] = False
@@ -466,6 +483,7 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         classes: Sequence[str] | None = None,
         patch_px: int | None = None,
         patch_m: float | None = None,
+        margin_px: int | None = None,
         cost: str | None = None,
         cost_unit: str | None = None,
         speed_normalisation: dict[str, Any] | None = None,
@@ -503,16 +521,22 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         return f"{hp.baseline} ({hp.features}{tnud})"
 
     def features(self, patches: torch.Tensor) -> torch.Tensor:
-        """(N, D) float64 standardised features of (N, 3, S, S) uint8 patches."""
-        f = PATCH_FEATURES[self.hparams.features](patches.cpu())
+        """(N, D) float64 standardised features of (N, 3, S + 2 m, S' + 2 m) uint8 patches
+        with their margin of m = ``margin_px`` pixels: the features describe the patch alone
+        (the papers' patches have no margin)."""
+        f = PATCH_FEATURES[self.hparams.features](self._patch_alone(patches).cpu())
         if self.feature_mean.numel():
             f = (f - self.feature_mean) / self.feature_std
         return f
 
+    def _patch_alone(self, images: torch.Tensor) -> torch.Tensor:
+        return crop_margin(images, self.margin_px)
+
     def _groups(self, patches: torch.Tensor) -> list[str]:
         if not self.hparams.tnud:
             return ["all"] * patches.shape[0]
-        uniform = tnud_is_uniform(patches.cpu(), float(self.hparams.tnud_threshold))
+        alone = self._patch_alone(patches).cpu()
+        uniform = tnud_is_uniform(alone, float(self.hparams.tnud_threshold))
         return ["uniform" if bool(u) else "non_uniform" for u in uniform]
 
     def _training_set(self, batches: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -546,7 +570,7 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         elif not self.has_layout():
             raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a patch data module")
         x, c, y = self._training_set(batches)
-        raw = PATCH_FEATURES[self.hparams.features](x)
+        raw = PATCH_FEATURES[self.hparams.features](self._patch_alone(x))
         self.feature_mean = raw.mean(0)
         self.feature_std = raw.std(0).clamp_min(1e-9)
         f = (raw - self.feature_mean) / self.feature_std
