@@ -308,8 +308,9 @@ def _render_ground(cam: PinholeCamera, T_world_cam: np.ndarray, T_world_base: np
     return np.rint(rgb).astype(np.uint8).reshape(cam.height, cam.width, 3)
 
 
-@pytest.mark.parametrize("distortion", [None, D_STRONG * 0.5], ids=["pinhole", "plumb_bob"])
-def test_rectified_patches_of_a_painted_wheel_track_land_where_expected(distortion):
+def _painted_drive(distortion=None):
+    """(cam, poses, T_base_cam, T_world_cam, T_world_base, frame): a 320 x 240 camera on a
+    robot driving at yaw 0.7 from (1, 2), its first frame ray-cast by :func:`_render_ground`."""
     base = PinholeCamera.from_fovy(60.0, 320, 240)
     cam = PinholeCamera(K=base.K, width=320, height=240, D=distortion)
     yaw, start = 0.7, (1.0, 2.0, 0.0)
@@ -318,6 +319,12 @@ def test_rectified_patches_of_a_painted_wheel_track_land_where_expected(distorti
     T_world_cam = camera_pose(poses, 0.0, T_base_cam)
     T_world_base = _pose_matrix(np.array(start), yaw)
     frame = _render_ground(cam, T_world_cam, T_world_base)
+    return cam, poses, T_base_cam, T_world_cam, T_world_base, frame
+
+
+@pytest.mark.parametrize("distortion", [None, D_STRONG * 0.5], ids=["pinhole", "plumb_bob"])
+def test_rectified_patches_of_a_painted_wheel_track_land_where_expected(distortion):
+    cam, poses, T_base_cam, T_world_cam, T_world_base, frame = _painted_drive(distortion)
 
     rois = wheel_track_patches(poses, 0.0, ROBOT, T_base_cam, start_m=0.6, length_m=0.3, count=3)
     assert rois.wheel.tolist() == [0, 0, 0, 1, 1, 1]  # fl, fr
@@ -414,13 +421,7 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
 
 
 def test_a_patch_grown_by_a_margin_samples_the_ground_around_it_and_fills_what_is_out_of_view():
-    cam = PinholeCamera.from_fovy(60.0, 320, 240)
-    yaw, start = 0.7, (1.0, 2.0, 0.0)
-    poses = _straight_poses(yaw=yaw, start=start)
-    T_base_cam = _T_base_cam(0.55, 25.0, 0.18)
-    T_world_cam = camera_pose(poses, 0.0, T_base_cam)
-    T_world_base = _pose_matrix(np.array(start), yaw)
-    frame = _render_ground(cam, T_world_cam, T_world_base)
+    cam, poses, T_base_cam, T_world_cam, T_world_base, frame = _painted_drive()
     cells = ground_cell_patches(poses, 0.0, ROBOT, T_base_cam, cell_m=0.3, lookahead_m=4.0)
     core, m, fill = 40, 12, (7, 11, 13)
     grown = cells.with_margin((core, core), m)

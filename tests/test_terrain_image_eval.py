@@ -47,19 +47,17 @@ def test_patch_predictions_names_a_bad_class_pool():
                           class_pool="middle")  # fmt: skip
 
 
+def _small_task(**kwargs) -> TerrainImageTask:
+    """A width-8 patch CNN task with its layout given (no data module)."""
+    layout = {"classes": ["grass", "gravel"], "patch_px": 64, "patch_m": 0.3,
+              "cost": "amplitude_distance", "cost_unit": "m/s^2", "learn_classes": True,
+              "cost_mean": 1.0, "cost_std": 1.0}  # fmt: skip
+    return TerrainImageTask(**{**layout, **kwargs})
+
+
 @pytest.mark.parametrize("pool", ["mean", "centre"])
 def test_the_predictor_meta_says_how_the_net_pooled_its_classes(pool):
-    task = TerrainImageTask(
-        net_kwargs={"width": 8, "class_pool": pool},
-        classes=["grass", "gravel"],
-        patch_px=64,
-        patch_m=0.3,
-        cost="amplitude_distance",
-        cost_unit="m/s^2",
-        learn_classes=True,
-        cost_mean=1.0,
-        cost_std=1.0,
-    )
+    task = _small_task(net_kwargs={"width": 8, "class_pool": pool})
     assert task.net.class_pool == pool
     assert task.predictor_meta()["class_pool"] == pool
 
@@ -94,16 +92,5 @@ def test_patches_with_a_margin_are_read_at_their_own_pixels_only(pool):
 
 
 def test_the_predictor_meta_states_the_training_margin():
-    task = TerrainImageTask(
-        net_kwargs={"width": 8},
-        classes=["grass", "gravel"],
-        patch_px=64,
-        patch_m=0.3,
-        margin_px=16,
-        cost="amplitude_distance",
-        cost_unit="m/s^2",
-        learn_classes=True,
-        cost_mean=1.0,
-        cost_std=1.0,
-    )
+    task = _small_task(net_kwargs={"width": 8}, margin_px=16)
     assert task.predictor_meta()["margin_px"] == 16
