@@ -43,8 +43,8 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
 
 ``target`` selects what the batches carry as ``y``: ``vibration`` (self-supervised: the
 normalised cost, the default) or ``class``. Every batch is ``(patches, cost, class)``:
-``patches (B, 3, S + 2 margin_px, S' + 2 margin_px)`` uint8 RGB, ``cost (B,)`` float32 (NaN: none), ``class (B,)`` int64
-(-1: none); the task picks what it learns from.
+``patches (B, 3, S + 2 m, S' + 2 m)`` uint8 RGB (m = ``margin_px``), ``cost (B,)`` float32
+(NaN: none), ``class (B,)`` int64 (-1: none); the task picks what it learns from.
 """
 
 from __future__ import annotations

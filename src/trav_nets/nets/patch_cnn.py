@@ -68,10 +68,11 @@ cells all see some padding (the receptive field is wider than the patch), while 
 cells inside a frame see their real neighbours; the photometric/scale augmentation
 (:mod:`trav_nets.data_modules.augment`) and the spatial mean keep that difference small,
 but a patch cut from a frame is not scored exactly like the same patch alone. Patches cut
-with a margin of real ground (``data.margin_px``; :meth:`PatchCNN.patch_outputs` pools
-only the cells centred inside the patch, :func:`margin_cells`) remove most of that
+with a margin of real ground (``data.margin_px``; :meth:`PatchCNN.patch_outputs` then
+pools only the cells centred inside the patch, :func:`margin_cells`) narrow that
 difference: with a margin of 16 px the outermost cells of a patch see 19 px of padding,
-against 35 px without.
+against 35 px without. On the park data that raised neither the class accuracy under
+non-uniform light nor the whole-frame pixel accuracy (docs/vision.md, section 7).
 """
 
 from __future__ import annotations
