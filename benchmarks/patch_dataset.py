@@ -1,7 +1,7 @@
 """Patch data set build rate: frames and patches per second, and where the time goes.
 
     PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py DIR [--recordings 4]
-        [--patch-kind cell] [--threads 1]
+        [--patch-kind cell] [--threads 1] [--margin-px 0]
 
 Builds the patches of the first ``--recordings`` recordings of ``DIR`` (recordings with
 camera frames, e.g. ``data/patches_park`` made by ``python train.py data=patches`` or
@@ -10,7 +10,9 @@ in the same run, the stages of one frame on a sample of frames: decoding the fra
 and depth), cutting the ground patches along the future path
 (``trav_nets.labels.footprint``), projecting their corners and centres (against the depth image), and
 rectifying the ``patches_per_frame`` kept (``cv2.remap``). Prints the whole build's frames/s and patches/s and the
-per-frame stage times.
+per-frame stage times. With ``--margin-px M`` > 0 the patches are cut with a margin of M
+pixels (``data.margin_px``) and the same recordings are also built without one, in the
+same run, for the ratio of the two build times.
 """
 
 from __future__ import annotations
@@ -52,7 +54,9 @@ def _stage_times(path: Path, s: PatchSettings, n: int) -> dict[str, float]:
         t3 = time.perf_counter()
         # the build rectifies only the patches it keeps (at most patches_per_frame)
         keep = _select(gp, np.arange(min(len(gp), s.patches_per_frame)))
-        rectify_patches(rgb, keep, rec.camera, T, size_px=(s.patch_px, s.patch_px))
+        m, side = s.margin_px, s.patch_px
+        grown = keep.with_margin((side, side), m) if m else keep
+        rectify_patches(rgb, grown, rec.camera, T, size_px=(side + 2 * m, side + 2 * m))
         t4 = time.perf_counter()
         for k, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
             times[k] += dt / len(idx)
@@ -66,12 +70,13 @@ def main() -> None:
     ap.add_argument("--patch-kind", default="cell")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--sample-frames", type=int, default=40)
+    ap.add_argument("--margin-px", type=int, default=0)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     paths = list_recordings(args.dir)[: args.recordings]
     if not paths:
         raise SystemExit(f"{args.dir}: no recordings")
-    s = PatchSettings(patch_kind=args.patch_kind)
+    s = PatchSettings(patch_kind=args.patch_kind, margin_px=args.margin_px)
     robot = open_recording(paths[0]).robot.get("name", "")
     try:
         fit = load_speed_normalisation(robot).fits[s.cost]
@@ -84,7 +89,12 @@ def main() -> None:
     n = int(data["patches"].shape[0])
     print(f"{len(paths)} recordings of {args.dir}, {frames} frames, {args.threads} thread(s)")
     print(f"whole build: {dt:.1f} s, {frames / dt:.1f} frames/s, {n / dt:.1f} patches/s kept")
-    print(f"kept {n} patches; dropped {data['dropped']}")
+    print(f"kept {n} patches of {tuple(data['patches'].shape[-2:])} px; dropped {data['dropped']}")
+    if args.margin_px:
+        t0 = time.perf_counter()
+        build_patch_dataset(paths, PatchSettings(patch_kind=args.patch_kind), fit)
+        ref = time.perf_counter() - t0
+        print(f"without the margin: {ref:.1f} s; with it {dt / ref:.2f} x the time")
     stages = _stage_times(paths[0], s, args.sample_frames)
     total = sum(stages.values())
     print(f"per frame (mean of {args.sample_frames} frames of {paths[0].name}):")
