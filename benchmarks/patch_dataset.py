@@ -30,6 +30,7 @@ from trav_nets.data_modules.patches import (
     _pose_track,
     _select,
     build_patch_dataset,
+    patch_size_px,
 )
 from trav_nets.data_modules.vibration import load_speed_normalisation
 from trav_nets.labels.footprint import RobotGeometry, camera_pose, project_points, rectify_patches
@@ -54,13 +55,19 @@ def _stage_times(path: Path, s: PatchSettings, n: int) -> dict[str, float]:
         t3 = time.perf_counter()
         # the build rectifies only the patches it keeps (at most patches_per_frame)
         keep = _select(gp, np.arange(min(len(gp), s.patches_per_frame)))
-        m, side = s.margin_px, s.patch_px
-        grown = keep.with_margin((side, side), m) if m else keep
-        rectify_patches(rgb, grown, rec.camera, T, size_px=(side + 2 * m, side + 2 * m))
+        m, (h, w) = s.margin_px, patch_size_px(s, robot)
+        grown = keep.with_margin((h, w), m) if m else keep
+        rectify_patches(rgb, grown, rec.camera, T, size_px=(h + 2 * m, w + 2 * m))
         t4 = time.perf_counter()
         for k, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
             times[k] += dt / len(idx)
     return times
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def main() -> None:
@@ -83,6 +90,10 @@ def main() -> None:
     except FileNotFoundError:
         fit = None
     frames = sum(len(open_recording(p).frames) for p in paths)
+    reference = PatchSettings(patch_kind=args.patch_kind)  # the same without a margin
+    ref = float("inf")
+    if args.margin_px:  # the reference first: it also brings the files into the page cache
+        ref = _timed(lambda: build_patch_dataset(paths, reference, fit))
     t0 = time.perf_counter()
     data = build_patch_dataset(paths, s, fit)
     dt = time.perf_counter() - t0
@@ -90,11 +101,11 @@ def main() -> None:
     print(f"{len(paths)} recordings of {args.dir}, {frames} frames, {args.threads} thread(s)")
     print(f"whole build: {dt:.1f} s, {frames / dt:.1f} frames/s, {n / dt:.1f} patches/s kept")
     print(f"kept {n} patches of {tuple(data['patches'].shape[-2:])} px; dropped {data['dropped']}")
-    if args.margin_px:
-        t0 = time.perf_counter()
-        build_patch_dataset(paths, PatchSettings(patch_kind=args.patch_kind), fit)
-        ref = time.perf_counter() - t0
-        print(f"without the margin: {ref:.1f} s; with it {dt / ref:.2f} x the time")
+    if args.margin_px:  # a second build of each, both from a warm page cache: the best of 2
+        ref = min(ref, _timed(lambda: build_patch_dataset(paths, reference, fit)))
+        dt = min(dt, _timed(lambda: build_patch_dataset(paths, s, fit)))
+        print(f"best of 2: without the margin {ref:.1f} s, with it {dt:.1f} s: "
+              f"{dt / ref:.2f} x the time")  # fmt: skip
     stages = _stage_times(paths[0], s, args.sample_frames)
     total = sum(stages.values())
     print(f"per frame (mean of {args.sample_frames} frames of {paths[0].name}):")

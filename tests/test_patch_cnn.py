@@ -281,6 +281,13 @@ def test_margin_cells_are_those_centred_inside_the_patch(side, margin):
     assert (cells.start, cells.stop) == MARGIN_CELLS[side, margin]
 
 
+def test_margin_cells_name_a_margin_that_leaves_no_cell():
+    with pytest.raises(ValueError, match="margin_px=9 must leave a cell centred inside 20 px"):
+        margin_cells(20, 9)  # pixels 9-10 of 20: no cell centre 8 u among them
+    with pytest.raises(ValueError, match="margin_px=-1"):
+        margin_cells(64, -1)
+
+
 def test_patch_outputs_with_a_margin_pool_only_the_patch_cells():
     net = trained_bn_net()
     x = torch.randn(3, 3, 96, 96)
@@ -294,12 +301,18 @@ def test_patch_outputs_with_a_margin_pool_only_the_patch_cells():
     np.testing.assert_allclose(
         patch_cost.numpy(), cost[inner].numpy().reshape(3, -1).mean(-1), atol=1e-6
     )
-    # the centre pool reads the same centre with or without the margin's cells
+    # the centre pool reads the centre of the whole input, the patch's (cells 5 and 6 of
+    # 12, pixel 47.5: weights 0.0625 and 0.9375, by hand), and the cost over its cells
     centre = trained_bn_net(class_pool="centre")
     with torch.no_grad():
-        a = centre.patch_outputs(x, margin_px=16)[0]
-        b = centre.patch_outputs(x)[0]
-    np.testing.assert_allclose(a.numpy(), b.numpy(), atol=1e-6)
+        logits, cost = centre(x)
+        got_logits, got_cost = centre.patch_outputs(x, margin_px=16)
+    w = {5: 0.0625, 6: 0.9375}
+    ref = sum(w[i] * w[j] * logits[:, :, i, j] for i in w for j in w)
+    np.testing.assert_allclose(got_logits.numpy(), ref.numpy(), atol=1e-5)
+    np.testing.assert_allclose(
+        got_cost.numpy(), cost[inner].numpy().reshape(3, -1).mean(-1), atol=1e-6
+    )
 
 
 def test_crop_margin_returns_the_inside_and_names_a_margin_too_wide():

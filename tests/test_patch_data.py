@@ -194,6 +194,11 @@ def test_wheel_track_patches_lie_on_the_tracks_at_the_wheel_width(recordings):
     p = dm.data["patches"]
     # seed 001's ROI: the tyre's width (0.08 m) over 0.3 m, at the patch scale of 64 px / 0.3 m
     assert p.shape[1:] == (3, 64, round(64 * ROBOT["wheel_width_m"] / 0.3))
+    # with a margin: 4 px more on every side, of both the length and the width
+    wide = _dm(recordings, patch_kind="wheel_track", patch_m=0.3, patch_px=64, margin_px=4)
+    assert wide.data["patches"].shape[1:] == (3, 72, p.shape[-1] + 8)
+    inner = wide.data["patches"][:, :, 4:-4, 4:-4].int()
+    assert inner.shape == p.shape and (inner - p.int()).abs().max() <= 1
     y = dm.data["center_world"][:, 1].numpy()
     np.testing.assert_allclose(np.abs(y), ROBOT["track_m"] / 2, atol=1e-9)
 

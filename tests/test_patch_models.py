@@ -272,6 +272,9 @@ def test_baselines_describe_the_patch_without_its_margin(baseline):
         assert set(margin.learners) == {"all", "uniform", "non_uniform"}
     for got, want in zip(margin.patch_outputs(wide), plain.patch_outputs(x)):
         torch.testing.assert_close(got, want, equal_nan=True)
+    # evaluate.py reads the margin from the predictor's meta, the baselines' too
+    assert json.loads(margin.build_predictor().meta())["margin_px"] == 6
+    assert margin.predictor_meta()["margin_px"] == 6
 
 
 def test_a_model_trained_with_a_margin_refuses_data_cut_without_one():

@@ -270,12 +270,13 @@ def test_the_data_config_augmentation_is_the_function_default():
         assert defaults[key] == expected, key
 
 
-def test_border_paste_replaces_one_side_strip_by_another_patchs_and_never_the_centre():
+@pytest.mark.parametrize("margin", [0, 8])
+def test_border_paste_replaces_one_side_strip_by_another_patchs_and_never_the_centre(margin):
     # patch i is the constant i: what lands in it, and where, is read off its values
-    n, h, w, max_frac = 40, 64, 48, 0.4
+    n, h, w, max_frac, m = 40, 64 + 2 * margin, 48 + 2 * margin, 0.4, margin
     batch = torch.arange(n, dtype=torch.uint8).view(n, 1, 1, 1).expand(n, 3, h, w).clone()
     torch.manual_seed(0)
-    out = paste_borders(batch, p=1.0, max_frac=max_frac)
+    out = paste_borders(batch, p=1.0, max_frac=max_frac, margin_px=m)
     assert torch.equal(batch, torch.arange(n, dtype=torch.uint8).view(n, 1, 1, 1).expand_as(batch))
     widths = []
     for i in range(n):
@@ -290,11 +291,11 @@ def test_border_paste_replaces_one_side_strip_by_another_patchs_and_never_the_ce
         if foreign.all(1)[rows].all() and len(rows) < h:
             assert rows[0] == 0 or rows[-1] == h - 1
             assert torch.equal(rows, torch.arange(int(rows[0]), int(rows[-1]) + 1))
-            widths.append(len(rows) / h)
+            widths.append((len(rows) - m) / (h - 2 * m))  # into the patch past its margin
         else:
             assert foreign.all(0)[cols].all()
             assert cols[0] == 0 or cols[-1] == w - 1
-            widths.append(len(cols) / w)
+            widths.append((len(cols) - m) / (w - 2 * m))
         assert own[(h - 1) // 2 : h // 2 + 1, (w - 1) // 2 : w // 2 + 1].all()  # the centre
     assert min(widths) > 0 and max(widths) <= max_frac
 
@@ -312,3 +313,5 @@ def test_border_paste_probability_zero_or_one_patch_is_the_identity_and_bad_valu
         paste_borders(batch, p=1.5)
     with pytest.raises(ValueError, match="data.border_paste_max"):
         paste_borders(batch, p=0.5, max_frac=0.5)
+    with pytest.raises(ValueError, match="margin_px=8 must leave pixels of 16 x 16"):
+        paste_borders(patches(n=2, h=16, w=16), p=0.5, margin_px=8)

@@ -449,7 +449,9 @@ def check_border_paste(p: float, max_frac: float) -> tuple[float, float]:
     return p, float(max_frac)
 
 
-def paste_borders(batch: torch.Tensor, p: float, max_frac: float = 0.4) -> torch.Tensor:
+def paste_borders(
+    batch: torch.Tensor, p: float, max_frac: float = 0.4, margin_px: int = 0
+) -> torch.Tensor:
     """Mixed-patch augmentation: a border strip of some patches replaced by the same strip
     of another patch of the batch.
 
@@ -460,11 +462,17 @@ def paste_borders(batch: torch.Tensor, p: float, max_frac: float = 0.4) -> torch
     (drawn uniformly among the others), so the class under the centre, and with it the
     label, stays the patch's own.
 
+    Images with a margin of ground around the patch (``margin_px`` = m, ``data.margin_px``)
+    get the strip over the margin on that side plus the width drawn as a fraction of the
+    patch's own side, so that the patch shows the other class as often and as deep as
+    without a margin.
+
     Args:
         batch: (B, 3, H, W) images (any dtype); returned as a new tensor.
         p: probability per patch, in [0, 1].
-        max_frac: largest strip width as a fraction of the side, in [0, 0.5): the strip
-            never reaches the centre pixel.
+        max_frac: largest strip width as a fraction of the patch's side, in [0, 0.5): the
+            strip never reaches the centre pixel.
+        margin_px: pixels of margin around the patch on every side of each image.
     """
     p, max_frac = check_border_paste(p, max_frac)
     if batch.ndim != 4:
@@ -473,6 +481,9 @@ def paste_borders(batch: torch.Tensor, p: float, max_frac: float = 0.4) -> torch
         )
     out = batch.clone()
     b, _, h, w = batch.shape
+    m = int(margin_px)
+    if m < 0 or h <= 2 * m or w <= 2 * m:
+        raise ValueError(f"paste_borders: margin_px={margin_px} must leave pixels of {h} x {w}")
     if b < 2 or p == 0.0 or max_frac == 0.0:
         return out
     chosen = torch.rand(b) < p
@@ -481,7 +492,7 @@ def paste_borders(batch: torch.Tensor, p: float, max_frac: float = 0.4) -> torch
     fracs = (1.0 - torch.rand(b)) * max_frac  # in (0, max_frac]
     for i in chosen.nonzero().flatten().tolist():
         side, d = int(sides[i]), int(donors[i])
-        n = max(1, int(fracs[i] * (h if side < 2 else w)))
+        n = m + max(1, int(fracs[i] * ((h if side < 2 else w) - 2 * m)))
         rows = slice(0, n) if side == 0 else slice(h - n, h) if side == 1 else slice(0, h)
         cols = slice(0, n) if side == 2 else slice(w - n, w) if side == 3 else slice(0, w)
         out[i, :, rows, cols] = batch[d, :, rows, cols]

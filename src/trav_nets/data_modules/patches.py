@@ -268,6 +268,15 @@ def spread_over_distance(distance_m: np.ndarray, n: int) -> np.ndarray:
 MARGIN_FILL = tuple(round(255 * c) for c in RGB_MEAN)
 
 
+def patch_size_px(s: PatchSettings, robot: RobotGeometry) -> tuple[int, int]:
+    """(h, w) pixels of a rectified patch without its margin: ``patch_px`` square for a
+    cell; for a wheel-track ROI ``patch_px`` along the track by the tyre's width across it
+    at the same scale (at least 8)."""
+    if s.patch_kind == "cell":
+        return s.patch_px, s.patch_px
+    return s.patch_px, max(8, round(s.patch_px * robot.wheel_width_m / s.patch_m))
+
+
 def _frame_patches(
     rec: Recording,
     i: int,
@@ -309,8 +318,7 @@ def _frame_patches(
     chosen = idx[spread_over_distance(d[idx], s.patches_per_frame)]
     dropped["over_per_frame"] += int(idx.size - chosen.size)
     picked = _select(gp, chosen)
-    px = (s.patch_px, s.patch_px if s.patch_kind == "cell" else max(8, round(
-        s.patch_px * robot.wheel_width_m / s.patch_m)))  # fmt: skip
+    px = patch_size_px(s, robot)
     m = s.margin_px
     if m:
         grown = picked.with_margin(px, m)
@@ -393,8 +401,8 @@ def recording_patches(
             heading_rad=gp.heading_rad,
         )
     if not got.patches:
-        side = s.patch_px + 2 * s.margin_px
-        return np.zeros((0, 3, side, side), np.uint8), {}
+        h, w = patch_size_px(s, robot)
+        return np.zeros((0, 3, h + 2 * s.margin_px, w + 2 * s.margin_px), np.uint8), {}
     cols = {k: np.concatenate(v) for k, v in got.columns.items()}
     images = np.concatenate(got.patches)
     raw, cost, speed, inside, accel = _vibration_targets(rec, cols["t_center"], s, rate_hz, fit)
@@ -819,7 +827,8 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             )
 
     def _border_paste(self, batch: torch.Tensor) -> torch.Tensor:
-        return paste_borders(batch, self.hparams.border_paste_p, self.hparams.border_paste_max)
+        hp = self.hparams
+        return paste_borders(batch, hp.border_paste_p, hp.border_paste_max, self.settings.margin_px)
 
     def align_classes(self, classes: Sequence[str]) -> None:
         """Label the patches by ``classes`` (a model's, in its output order)."""

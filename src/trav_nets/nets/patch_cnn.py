@@ -142,9 +142,12 @@ def margin_cells(pixels: int, margin_px: int) -> slice:
     """The cells of a dense map (cell ``u`` centred on input pixel ``STRIDE * u``) whose
     centres lie inside an input ``pixels`` wide without its ``margin_px`` on both sides."""
     m = int(margin_px)
-    if m < 0 or pixels <= 2 * m:
-        raise ValueError(f"margin_cells: margin_px={margin_px} must leave pixels of {pixels}")
-    return slice(-(-m // STRIDE), -(-(pixels - m) // STRIDE))
+    cells = slice(-(-m // STRIDE), -(-(pixels - m) // STRIDE))
+    if m < 0 or cells.stop <= cells.start:
+        raise ValueError(
+            f"margin_cells: margin_px={margin_px} must leave a cell centred inside {pixels} px"
+        )
+    return cells
 
 
 def check_rgb_normalisation(mean, std, owner: str) -> None:

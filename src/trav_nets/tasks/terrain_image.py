@@ -144,7 +144,8 @@ class _TerrainImageBase(TaskBase):
                     f"data.target=class: {where} has classes {data['classes']}; learning "
                     "classes needs at least two"
                 )
-            self.hparams.update({k: data.get(k) for k in LAYOUT_KEYS})
+            data.setdefault("margin_px", 0)  # a data module of patches without margins
+            self.hparams.update({k: data[k] for k in LAYOUT_KEYS})
             self._build()
             return True
         data["margin_px"] = int(data.get("margin_px") or 0)
@@ -248,6 +249,9 @@ class _TerrainImageBase(TaskBase):
     def predictor_meta(self) -> dict[str, Any]:
         meta = super().predictor_meta()
         meta["classes_learned"] = bool(self.hparams.learn_classes)
+        # the margin of ground around each training patch (data.margin_px): what the net's
+        # cells at a patch's edge saw beyond it; evaluate.py cuts test patches with the same
+        meta["margin_px"] = self.margin_px
         return meta
 
 
@@ -312,9 +316,6 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         # class_pool): "mean" over the patch, or at its "centre" pixel; evaluate.py reads
         # the patches' classes from the predictor's maps the same way
         meta["class_pool"] = str(getattr(self.net, "class_pool", "mean"))
-        # the margin of ground around each training patch (data.margin_px): what the net's
-        # cells at a patch's edge saw beyond it; evaluate.py cuts test patches with the same
-        meta["margin_px"] = self.margin_px
         return meta
 
     def _build_model(self) -> None:
@@ -669,6 +670,7 @@ class TerrainImageBaselineTask(_TerrainImageBase):
             classes=list(self.class_names),
             classes_learned=bool(self.hparams.learn_classes) and self.target == "class",
             cost_unit=str(self.hparams.cost_unit),
+            margin_px=self.margin_px,
         )
         return PatchwisePredictor(self, json.dumps(meta))
 
