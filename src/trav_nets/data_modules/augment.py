@@ -27,6 +27,8 @@ import torch.nn.functional as F
 from torchvision import tv_tensors
 from torchvision.transforms import v2
 
+from trav_nets.nets.patch_cnn import check_margin
+
 
 def _check_images(images: torch.Tensor, name: str) -> None:
     if images.dim() not in (3, 4) or images.shape[-3] != 3:
@@ -481,9 +483,7 @@ def paste_borders(
         )
     out = batch.clone()
     b, _, h, w = batch.shape
-    m = int(margin_px)
-    if m < 0 or h <= 2 * m or w <= 2 * m:
-        raise ValueError(f"paste_borders: margin_px={margin_px} must leave pixels of {h} x {w}")
+    m = check_margin(batch, margin_px, "paste_borders")
     if b < 2 or p == 0.0 or max_frac == 0.0:
         return out
     chosen = torch.rand(b) < p

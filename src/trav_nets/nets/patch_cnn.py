@@ -122,6 +122,18 @@ def normalise_rgb(
     return (x - m) / s
 
 
+def check_margin(images: torch.Tensor, margin_px: int, owner: str) -> int:
+    """``margin_px`` as an int, or a ValueError naming ``owner`` unless it is >= 0 and
+    leaves pixels of the ``(..., H, W)`` images on both axes."""
+    m = int(margin_px)
+    h, w = images.shape[-2:]
+    if m < 0 or h <= 2 * m or w <= 2 * m:
+        raise ValueError(
+            f"{owner}: margin_px={margin_px} must leave pixels of {h} x {w} images (and be >= 0)"
+        )
+    return m
+
+
 def crop_margin(images: torch.Tensor, margin_px: int) -> torch.Tensor:
     """The ``(..., H - 2 m, W - 2 m)`` inside of images with a margin of ``m`` pixels on
     every side (a view; the images themselves for ``m`` = 0).
@@ -129,12 +141,8 @@ def crop_margin(images: torch.Tensor, margin_px: int) -> torch.Tensor:
     Raises:
         ValueError: ``m`` < 0, or the images are not larger than ``2 m`` both ways.
     """
-    m = int(margin_px)
+    m = check_margin(images, margin_px, "crop_margin")
     h, w = images.shape[-2:]
-    if m < 0 or h <= 2 * m or w <= 2 * m:
-        raise ValueError(
-            f"crop_margin: margin_px={margin_px} must be >= 0 and leave pixels of images {h} x {w}"
-        )
     return images[..., m : h - m, m : w - m] if m else images
 
 
@@ -282,12 +290,9 @@ class PatchCNN(nn.Module):
             logits: (N, K); cost: (N,) normalised vibration cost.
         """
         logits, cost = self(x)
-        if margin_px:
-            rows = margin_cells(x.shape[-2], margin_px)
-            cols = margin_cells(x.shape[-1], margin_px)
-            cost = cost[..., rows, cols]
-        else:
-            rows = cols = slice(None)
+        rows = margin_cells(x.shape[-2], margin_px)  # every cell without a margin
+        cols = margin_cells(x.shape[-1], margin_px)
+        cost = cost[..., rows, cols]
         if self.class_pool == "centre":  # the centre of the whole input is the patch's
             wy = self.centre_weights(x.shape[-2], logits.shape[-2], logits)
             wx = self.centre_weights(x.shape[-1], logits.shape[-1], logits)

@@ -138,17 +138,16 @@ class _TerrainImageBase(TaskBase):
         if not data["classes"]:
             data["classes"] = list(NO_CLASSES)
         where = f"data.recordings_dir={getattr(datamodule, 'recordings_dir', '?')}"
+        data["margin_px"] = int(data.get("margin_px") or 0)  # 0: a data module without margins
         if not self.has_layout():
             if data["learn_classes"] and len(data["classes"]) < 2:
                 raise ValueError(
                     f"data.target=class: {where} has classes {data['classes']}; learning "
                     "classes needs at least two"
                 )
-            data.setdefault("margin_px", 0)  # a data module of patches without margins
             self.hparams.update({k: data[k] for k in LAYOUT_KEYS})
             self._build()
             return True
-        data["margin_px"] = int(data.get("margin_px") or 0)
         for key in ("patch_px", "patch_m", "margin_px", "cost"):
             mine = self.margin_px if key == "margin_px" else self.hparams[key]
             if data[key] != mine:
