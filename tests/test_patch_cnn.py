@@ -194,6 +194,55 @@ def test_log_chromaticity_ignores_a_shadow_and_offsets_an_illuminant():
     np.testing.assert_allclose(offset.numpy(), np.log([1.1, 0.9]), atol=0.01)
 
 
+def test_log_input_is_the_log_of_the_uint8_image_centred_on_the_mean_colour():
+    rgb = torch.randint(0, 256, (2, 3, 9, 11), dtype=torch.uint8)
+    net = PatchCNN(3, width=8, log_input=True)
+    got = net.log_rgb(normalise_rgb(rgb)).numpy()
+    e = CHROMA_EPS
+    mean = np.array(RGB_MEAN)[None, :, None, None]
+    ref = np.log(rgb.numpy().astype(np.float64) / 255.0 + e) - np.log(mean + e)
+    np.testing.assert_allclose(got, ref, atol=2e-5)
+    # the mean colour is zero, so zero padding stays the mean colour
+    grey = torch.tensor(RGB_MEAN).reshape(1, 3, 1, 1).expand(1, 3, 4, 4)
+    assert float(net.log_rgb(normalise_rgb(grey)).abs().max()) < 1e-6
+
+
+def test_log_input_turns_a_shadow_into_one_shift_and_keeps_the_contrast_of_shaded_texture():
+    torch.manual_seed(0)
+    rgb = 0.4 + 0.6 * torch.rand(1, 3, 16, 16)  # well above CHROMA_EPS
+    net = PatchCNN(3, width=8, log_input=True)
+    sun = net.log_rgb(normalise_rgb(rgb))
+    shade = net.log_rgb(normalise_rgb(rgb * 0.5))
+    shift = shade - sun
+    # log(0.5 r + e) - log(r + e) lies between log(0.5) and log((0.2 + e) / (0.4 + e))
+    lo, hi = np.log(0.5), np.log((0.2 + CHROMA_EPS) / (0.4 + CHROMA_EPS))
+    assert lo - 1e-6 < float(shift.min()) <= float(shift.max()) < hi + 1e-6
+
+    # a horizontal difference (a zero-sum filter) of shaded texture keeps most of its
+    # contrast, where on linear RGB it halves
+    def dx(t: torch.Tensor) -> torch.Tensor:
+        return (t[..., 1:] - t[..., :-1]).abs().mean()
+
+    assert float(dx(shade) / dx(sun)) > 0.9
+    lin = normalise_rgb(rgb * 0.5), normalise_rgb(rgb)
+    np.testing.assert_allclose(float(dx(lin[0]) / dx(lin[1])), 0.5, rtol=1e-4)
+
+
+def test_a_log_input_net_keeps_three_channels_and_its_output_changes_with_the_option():
+    torch.manual_seed(0)
+    plain = PatchCNN(3, width=8).eval()
+    logged = PatchCNN(3, width=8, log_input=True).eval()
+    logged.load_state_dict(plain.state_dict())
+    assert logged.trunk[0][0].in_channels == 3
+    both = PatchCNN(3, width=8, log_input=True, chroma=True)
+    assert both.trunk[0][0].in_channels == 5
+    x = normalise_rgb(torch.randint(0, 256, (1, 3, 32, 32), dtype=torch.uint8))
+    with torch.no_grad():
+        got, _ = logged(x)
+        ref, _ = plain(logged.log_rgb(x))
+    torch.testing.assert_close(got, ref)
+
+
 def test_chroma_net_reads_five_channels_and_keeps_stride_and_field():
     net = PatchCNN(3, width=8, chroma=True).eval()
     assert net.trunk[0][0].in_channels == 5

@@ -199,9 +199,14 @@ def test_example_frames_are_uint8_rgb():
     assert torch.equal(frames, example_frames(3, 70, 90, seed=5))
 
 
-def test_a_chroma_net_exports_and_its_probs_at_cell_centres_are_the_eager_softmax(tmp_path):
+@pytest.mark.parametrize(
+    "kwargs", [{"chroma": True}, {"log_input": True}], ids=["chroma", "log_input"]
+)
+def test_a_chroma_or_log_input_net_exports_and_its_probs_at_cell_centres_are_the_eager_softmax(
+    tmp_path, kwargs
+):
     torch.manual_seed(0)
-    net = PatchCNN(len(CLASSES), width=8, chroma=True)
+    net = PatchCNN(len(CLASSES), width=8, **kwargs)
     net.train()
     with torch.no_grad():
         net(normalise_rgb(example_frames(8, 64, 64, seed=9)))

@@ -51,6 +51,17 @@ A shadow of any depth leaves them unchanged on pixels well above ``e``; a change
 illuminant's colour (von Kries) adds a constant to each. Nothing changes outside the net:
 the input is still normalised RGB, and the exported predictor still takes uint8 frames.
 
+Log input (``log_input=True``). Light falls on the ground as a factor: a shadow, a cloud
+or the exposure multiplies a pixel's RGB, and the ground's own texture is another factor
+(its albedo). In ``log(RGB)`` both factors are terms of a sum, so that a shadow shifts
+every channel of the pixels it covers by the same amount and a zero-sum filter (an edge,
+a texture) reads the same contrast in shade as in sun, where on linear RGB the contrast
+of shaded ground is as many times smaller as the shadow is dark. With ``log_input`` the
+net replaces its input by ``log(rgb + e) - log(input_mean + e)`` per channel (RGB in
+[0, 1] recovered from the normalised input, ``e`` = :data:`CHROMA_EPS`), so the mean
+colour is still zero and zero padding still the mean colour; the first convolution reads
+three channels (five with ``chroma``, whose ratios are then computed from the same RGB).
+
 Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
 
     3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 |
@@ -194,11 +205,14 @@ class PatchCNN(nn.Module):
             ``2 * width``); compute grows as ``width ** 2``.
         dropout: channel dropout before the heads (training only).
         chroma: add the two log-chromaticity channels to the input (module docstring).
+        log_input: replace the input by its log RGB, centred on the mean colour (module
+            docstring).
         class_pool: one of :data:`CLASS_POOLS`, the class logits of a patch in
             :meth:`patch_outputs`: the mean of the cells' logits, the log of the mean of
             their probabilities, or the logits at the centre pixel (module docstring).
         input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
-            undone inside to compute the chromaticity (``chroma`` only).
+            undone inside for the chromaticity and the log input (``chroma``,
+            ``log_input``).
     """
 
     family: ClassVar[str] = "terrain_image"
@@ -212,6 +226,7 @@ class PatchCNN(nn.Module):
         dropout: float = 0.1,
         chroma: bool = False,
         class_pool: str = "mean",
+        log_input: bool = False,
         input_mean: tuple[float, float, float] = RGB_MEAN,
         input_std: tuple[float, float, float] = RGB_STD,
     ) -> None:
@@ -219,6 +234,7 @@ class PatchCNN(nn.Module):
         self.num_classes = int(num_classes)
         self.width = int(width)
         self.chroma = bool(chroma)
+        self.log_input = bool(log_input)
         self.chroma_eps = float(CHROMA_EPS)  # an attribute: TorchScript reads no globals
         if self.num_classes < 2:
             raise ValueError(f"PatchCNN: num_classes must be >= 2, got {num_classes}")
@@ -262,10 +278,17 @@ class PatchCNN(nn.Module):
             logits: (N, K, ceil(H / 8), ceil(W / 8)) class logits.
             cost: (N, 1, ceil(H / 8), ceil(W / 8)) normalised vibration cost.
         """
+        h = self.log_rgb(x) if self.log_input else x
         if self.chroma:
-            x = torch.cat([x, self.log_chromaticity(x)], dim=1)
-        h = self.dropout(self.trunk(x))
+            h = torch.cat([h, self.log_chromaticity(x)], dim=1)
+        h = self.dropout(self.trunk(h))
         return self.class_head(h), self.cost_head(h)
+
+    def log_rgb(self, x: torch.Tensor) -> torch.Tensor:
+        """``(N, 3, H, W)``: ``log(rgb + e) - log(input_mean + e)`` of the RGB in [0, 1] that
+        normalised ``x`` came from (``e`` = CHROMA_EPS): zero at the mean colour."""
+        rgb = (x * self.input_std + self.input_mean).clamp(0.0, 1.0)
+        return torch.log(rgb + self.chroma_eps) - torch.log(self.input_mean + self.chroma_eps)
 
     def log_chromaticity(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 2, H, W)``: ``log((R + e) / (G + e))``, ``log((B + e) / (G + e))`` of the
