@@ -61,6 +61,8 @@ net replaces its input by ``log(rgb + e) - log(input_mean + e)`` per channel (RG
 [0, 1] recovered from the normalised input, ``e`` = :data:`CHROMA_EPS`), so the mean
 colour is still zero and zero padding still the mean colour; the first convolution reads
 three channels (five with ``chroma``, whose ratios are then computed from the same RGB).
+On held-out park worlds it moved the class accuracy under non-uniform light inside the
+noise and lowered it under uniform light (docs/vision.md, section 7).
 
 Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
 
