@@ -534,8 +534,10 @@ def build_patch_dataset(
     return out
 
 
-def _frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any]:
-    """``rgb``, ``truth_class`` and ``ground`` of frame ``i`` (:meth:`PatchDataModule.example_frames`)."""
+def frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any]:
+    """``rgb``, ``truth_class`` and ``ground`` of frame ``i`` of a simulated recording, as
+    :meth:`PatchDataModule.example_frames` gives them (``classes``: the class names whose
+    indices ``truth_class`` holds)."""
     frame = rec.frames[i]
     rgb = frame.rgb()
     depth = frame.depth()
@@ -979,9 +981,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             if count == 0:
                 continue
             i = int(round((k + 1) * count / (n // len(recs) + 2))) % count
-            out.append(
-                {"recording": rec.name, "frame": i, **_frame_truth(rec, i, self.class_names)}
-            )
+            out.append({"recording": rec.name, "frame": i, **frame_truth(rec, i, self.class_names)})
         return out
 
     def example_inputs(self, split: str = "test", n: int = 2) -> torch.Tensor | None:
