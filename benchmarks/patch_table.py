@@ -16,7 +16,7 @@ per lighting), the accuracy on pure and mixed patches (``class_by_purity``, per 
 too) and the whole-frame pixel accuracy (``frames pixel_acc``, ``frames pixel_bacc``).
 The last lines give, for each method, its difference to ``--paired-with`` over the seeds
 both have (paired by the folder's seed, read from the name ``..._s<seed>...``): mean, std
-and the per-seed values.
+and the per-seed values in the order of the seeds.
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def main() -> None:
             continue
         parts = []
         for c in columns:
-            seeds = sorted(set(cols.get(c, {})) & set(ref.get(c, {})))
+            seeds = sorted(set(cols.get(c, {})) & set(ref.get(c, {})), key=lambda s: (len(s), s))
             d = np.array([cols[c][s] - ref[c][s] for s in seeds])
             d = d[np.isfinite(d)]
             if d.size:
