@@ -61,8 +61,8 @@ def measure(path: Path, recordings: list[Path], scales: list[float], every: int,
         rec = open_recording(rec_path)
         for i in range(every // 2, len(rec.frames), every):
             truth = frame_truth(rec, i, classes)
-            depth = rec.frames[i].depth()
-            if truth["ground"] is None or depth is None:
+            depth = truth["depth"]
+            if truth["ground"] is None:  # no depth image or no simulator truth
                 continue
             known = truth["ground"] & (truth["truth_class"] >= 0)
             t = truth["truth_class"][known]

@@ -179,9 +179,14 @@ def test_log_chromaticity_matches_numpy_ratios_of_the_uint8_image():
     np.testing.assert_allclose(got, ref, atol=2e-5)
 
 
-def test_log_chromaticity_ignores_a_shadow_and_offsets_an_illuminant():
+def _sunlit_texture() -> torch.Tensor:
+    """(1, 3, 16, 16) RGB in [0.4, 1]: well above CHROMA_EPS, so a halving shadow stays above it."""
     torch.manual_seed(0)
-    rgb = 0.4 + 0.6 * torch.rand(1, 3, 16, 16)  # well above CHROMA_EPS
+    return 0.4 + 0.6 * torch.rand(1, 3, 16, 16)
+
+
+def test_log_chromaticity_ignores_a_shadow_and_offsets_an_illuminant():
+    rgb = _sunlit_texture()
     net = PatchCNN(3, width=8, chroma=True)
     chroma = net.log_chromaticity(normalise_rgb(rgb))
     shade = net.log_chromaticity(normalise_rgb(rgb * 0.5))
@@ -208,8 +213,7 @@ def test_log_input_is_the_log_of_the_uint8_image_centred_on_the_mean_colour():
 
 
 def test_log_input_turns_a_shadow_into_one_shift_and_keeps_the_contrast_of_shaded_texture():
-    torch.manual_seed(0)
-    rgb = 0.4 + 0.6 * torch.rand(1, 3, 16, 16)  # well above CHROMA_EPS
+    rgb = _sunlit_texture()
     net = PatchCNN(3, width=8, log_input=True)
     sun = net.log_rgb(normalise_rgb(rgb))
     shade = net.log_rgb(normalise_rgb(rgb * 0.5))

@@ -535,7 +535,7 @@ def build_patch_dataset(
 
 
 def frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any]:
-    """``rgb``, ``truth_class`` and ``ground`` of frame ``i`` of a simulated recording, as
+    """``rgb``, ``depth``, ``truth_class`` and ``ground`` of frame ``i`` of a simulated recording, as
     :meth:`PatchDataModule.example_frames` gives them (``classes``: the class names whose
     indices ``truth_class`` holds)."""
     frame = rec.frames[i]
@@ -544,7 +544,8 @@ def frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any
     truth = rec.truth
     h, w = rgb.shape[:2]
     if depth is None or truth is None:
-        return {"rgb": rgb, "truth_class": np.full((h, w), -1, np.int64), "ground": None}
+        unknown = np.full((h, w), -1, np.int64)
+        return {"rgb": rgb, "depth": depth, "truth_class": unknown, "ground": None}
     cam = rec.camera
     p_cam = cam.rays() * depth[..., None]
     T = rec.T_world_cam(float(rec.frame_times[i]))
@@ -557,7 +558,12 @@ def frame_truth(rec: Recording, i: int, classes: Sequence[str]) -> dict[str, Any
     for cid, name in truth.classes.items():
         if name in classes:
             ids[raw == cid] = list(classes).index(name)
-    return {"rgb": rgb, "truth_class": ids.reshape(h, w), "ground": ground.reshape(h, w)}
+    return {
+        "rgb": rgb,
+        "depth": depth,
+        "truth_class": ids.reshape(h, w),
+        "ground": ground.reshape(h, w),
+    }
 
 
 class PatchDataset(Dataset):
@@ -962,7 +968,8 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         ground truth a figure shows beside the predictions.
 
         Returns:
-            dicts with ``rgb`` (H, W, 3) uint8; ``truth_class`` (H, W) int64 class ids
+            dicts with ``rgb`` (H, W, 3) uint8; ``depth`` (H, W) float32 metres (None
+            without a depth image); ``truth_class`` (H, W) int64 class ids
             (the split's classes) of the ground each pixel sees (from depth and the
             simulator's class map; -1 where unknown); ``ground`` (H, W) bool, pixels whose
             depth point lies within 0.15 m of the true terrain (None without depth or

@@ -286,17 +286,20 @@ class PatchCNN(nn.Module):
         h = self.dropout(self.trunk(h))
         return self.class_head(h), self.cost_head(h)
 
+    def _log_unnormalised(self, x: torch.Tensor) -> torch.Tensor:
+        """``log(rgb + e)`` of the RGB in [0, 1] that normalised ``x`` came from."""
+        rgb = (x * self.input_std + self.input_mean).clamp(0.0, 1.0)
+        return torch.log(rgb + self.chroma_eps)
+
     def log_rgb(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 3, H, W)``: ``log(rgb + e) - log(input_mean + e)`` of the RGB in [0, 1] that
         normalised ``x`` came from (``e`` = CHROMA_EPS): zero at the mean colour."""
-        rgb = (x * self.input_std + self.input_mean).clamp(0.0, 1.0)
-        return torch.log(rgb + self.chroma_eps) - torch.log(self.input_mean + self.chroma_eps)
+        return self._log_unnormalised(x) - torch.log(self.input_mean + self.chroma_eps)
 
     def log_chromaticity(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 2, H, W)``: ``log((R + e) / (G + e))``, ``log((B + e) / (G + e))`` of the
         RGB in [0, 1] that normalised ``x`` (N, 3, H, W) came from (``e`` = CHROMA_EPS)."""
-        rgb = (x * self.input_std + self.input_mean).clamp(0.0, 1.0)
-        log_rgb = torch.log(rgb + self.chroma_eps)
+        log_rgb = self._log_unnormalised(x)
         return torch.cat([log_rgb[:, 0:1] - log_rgb[:, 1:2], log_rgb[:, 2:3] - log_rgb[:, 1:2]], 1)
 
     def patch_outputs(
