@@ -2,6 +2,7 @@
 
     PYTHONPATH=src .venv/bin/python benchmarks/dense_predictor.py [--height 240] [--width 320]
         [--threads 2,1] [--seconds 3] [--classes 5] [--net-width 32] [--no-sliding]
+        [--frame-calibration data/patches_park] [--frame-factors 1,2,3]
 
 One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`` entry
 (``torch.set_num_threads``):
@@ -16,7 +17,12 @@ One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`
   on the same normalised frame;
 * reference **sliding window**: the naive design the fully convolutional net replaces:
   every 64 x 64 px patch of the frame at stride 8 cut out and classified on its own
-  (``PatchCNN.patch_outputs``, batches of 256 patches).
+  (``PatchCNN.patch_outputs``, batches of 256 patches);
+* with ``--frame-calibration`` (a calibration.json, a recording or a folder of recordings):
+  **distance-matched** ``eager`` and ``.ts``, the same predictor reading the frame in bands
+  enlarged by ``--frame-factors`` as that camera's plan says
+  (:mod:`trav_nets.export.frame_scales`); the frame then has the camera's size, whatever
+  ``--height`` and ``--width`` say.
 
 The cases are called in turn, one call each per round, for about ``--seconds`` per case
 (after a warm-up call each; the sliding window stops after 3 calls), so that load from other
@@ -51,6 +57,7 @@ from trav_nets.export import (
     load_predictor,
     predictor_meta,
     quiet_jit,
+    read_camera,
 )
 from trav_nets.nets import PatchCNN, normalise_rgb
 
@@ -106,8 +113,15 @@ def gemm_flops_per_s(seconds: float, n: int = 1024) -> float:
     return 2.0 * n**3 / best
 
 
-def build(classes: int, width: int, out: Path) -> tuple[PatchCNN, dict[str, Callable]]:
-    """The net and the predictor's three forms (eager, .ts, .pt2), exported into ``out``."""
+def build(
+    classes: int,
+    width: int,
+    out: Path,
+    calibration: Path | None = None,
+    factors: tuple[float, ...] = (),
+) -> tuple[PatchCNN, dict[str, Callable]]:
+    """The net and the predictor's three forms (eager, .ts, .pt2), exported into ``out``;
+    with ``calibration``, also its distance-matched eager and .ts forms."""
     torch.manual_seed(0)
     net = PatchCNN(classes, width=width).eval()
     args = dict(
@@ -125,6 +139,12 @@ def build(classes: int, width: int, out: Path) -> tuple[PatchCNN, dict[str, Call
     forms: dict[str, Callable] = {"predictor eager": predictor}
     for fmt, path in report["paths"].items():
         forms[f"predictor .{fmt}"] = load_predictor(path)[0]
+    if calibration is not None:
+        matched = predictor.matched_to(calibration, factors)
+        matched.meta_json = json.dumps(predictor_meta(matched))
+        forms["matched eager"] = matched
+        path = export_predictor(matched, out, "matched", formats=("ts",))["paths"]["ts"]
+        forms["matched .ts"] = load_predictor(path)[0]
     return net, forms
 
 
@@ -153,12 +173,18 @@ def main() -> None:
     ap.add_argument("--classes", type=int, default=5)
     ap.add_argument("--net-width", type=int, default=32)
     ap.add_argument("--no-sliding", action="store_true", help="skip the sliding-window row")
+    ap.add_argument("--frame-calibration", type=Path, default=None)
+    ap.add_argument("--frame-factors", default="1,2,3")
     args = ap.parse_args()
 
+    factors = tuple(float(f) for f in args.frame_factors.split(","))
+    if args.frame_calibration is not None:
+        camera = read_camera(args.frame_calibration)[0]
+        args.height, args.width = camera.height, camera.width
     frame = example_frames(1, args.height, args.width, seed=0)
     x = normalise_rgb(frame)
     with tempfile.TemporaryDirectory() as tmp, quiet_jit():
-        net, forms = build(args.classes, args.net_width, Path(tmp))
+        net, forms = build(args.classes, args.net_width, Path(tmp), args.frame_calibration, factors)
         trunk = resnet18_layer2()
         cases: dict[str, Callable[[], object]] = {
             name: (lambda m=m: m(frame)) for name, m in forms.items()
@@ -170,6 +196,14 @@ def main() -> None:
         flops = {name: flops_of(fn) for name, fn in cases.items() if ".ts" not in name}
         flops["predictor .ts"] = flops["predictor eager"]  # the counter does not see inside
         flops["predictor .pt2"] = flops["predictor eager"]
+        if "matched eager" in flops:
+            flops["matched .ts"] = flops["matched eager"]
+            plan = forms["matched eager"].frame_scales
+            print(
+                f"# distance-matched to {args.frame_calibration}: bands "
+                + ", ".join(f"rows {b.row_start}-{b.row_end} x{b.factor:g}" for b in plan.bands)
+                + f"; {plan.relative_cost():.2f}x the net input pixels of one x1 reading"
+            )
         print(
             f"# frame {args.width} x {args.height} uint8, batch 1; PatchCNN(width="
             f"{args.net_width}, K={args.classes}); torch {torch.__version__}; niceness "

@@ -14,8 +14,10 @@ pixels that see ground of a known class (``frame_truth``: depth and the simulato
 map) it prints, per predictor and factor, the pixel accuracy, the balanced accuracy, the
 accuracy in bands of true distance from the camera (``--bins``, m) and each class's recall,
 and the median latency of one predictor call against the factor 1 call of the same frames
-(the reference, timed in the same loop). The predictor itself is not changed: this is a
-measurement of test-time enlargement, not an option of the exported predictor.
+(the reference, timed in the same loop). The predictor itself is not changed. A predictor
+exported distance-matched (``export.py frame_factors=[1,2,3]``: ``frame_predictor.ts``,
+which enlarges each band of rows by its own factor) is measured with ``--scales 1``; give
+the plain one beside it for the comparison in the same run.
 """
 
 from __future__ import annotations

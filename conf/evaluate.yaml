@@ -25,6 +25,9 @@ headings: 8
 # terrain_image models: whole test frames drawn with the predicted classes and cost over them
 frames: 4
 pixel_frames: 20   # terrain_image models with classes: per-pixel accuracy over this many whole test frames
+# terrain_image checkpoints: also read the whole frames distance-matched to the test
+# recordings' camera, enlarging far rows by these factors, e.g. [1,2,3] (docs/vision.md)
+frame_factors: null
 # terrain_image models: the papers' experiments on the same data, the model beside them
 # (seed000: Tables 3-5, eq. 15 re-training, k-means regions; seed001: Tables 2-4); a few minutes each
 papers: []

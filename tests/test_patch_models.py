@@ -206,14 +206,16 @@ def _check_predictions_csv(path: Path, model: str, results) -> None:
             assert np.mean(mixed) == pytest.approx(results["test/class/acc/purity/mixed"])
 
 
-def _check_pixel_accuracy(run: Path, ecfg, results) -> None:
+def _check_pixel_accuracy(run: Path, ecfg, results, predictor=None, prefix="test/frames") -> None:
+    """``results``' pixel figures under ``prefix`` recomputed from the frames with
+    ``predictor`` (default: the run's own)."""
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
     from trav_nets.run import load_run
 
     loaded = load_run(run)
-    predictor = loaded.task.build_predictor()
+    predictor = loaded.task.build_predictor() if predictor is None else predictor
     data_cfg = OmegaConf.create(OmegaConf.to_container(loaded.config.data, resolve=True))
     dm = instantiate(data_cfg)
     dm.setup()
@@ -231,18 +233,18 @@ def _check_pixel_accuracy(run: Path, ecfg, results) -> None:
         total += int(m.sum())
         np.add.at(hits, truth[pred[m] == truth], 1)
         np.add.at(count, truth, 1)
-    assert total > 1000 and results["test/frames/pixels"] == total
-    assert results["test/frames/pixel_acc"] == pytest.approx(right / total)
+    assert total > 1000 and results[f"{prefix}/pixels"] == total
+    assert results[f"{prefix}/pixel_acc"] == pytest.approx(right / total)
     present = count > 0
-    assert results["test/frames/pixel_bacc"] == pytest.approx(
+    assert results[f"{prefix}/pixel_bacc"] == pytest.approx(
         float(np.mean(hits[present] / count[present]))
     )
     for i, c in enumerate(classes):
-        assert results[f"test/frames/pixel_support/{c}"] == count[i]
+        assert results[f"{prefix}/pixel_support/{c}"] == count[i]
         if count[i]:
-            assert results[f"test/frames/pixel_recall/{c}"] == pytest.approx(hits[i] / count[i])
+            assert results[f"{prefix}/pixel_recall/{c}"] == pytest.approx(hits[i] / count[i])
         else:
-            assert f"test/frames/pixel_recall/{c}" not in results
+            assert f"{prefix}/pixel_recall/{c}" not in results
 
 
 def _with_margin(x: torch.Tensor, m: int) -> torch.Tensor:
@@ -327,3 +329,60 @@ def test_a_net_trained_with_a_margin_is_evaluated_on_its_patches_own_pixels(
     y = dm.datasets["test"].classes.numpy()
     acc = float((probs.argmax(1).numpy() == y)[y >= 0].mean())
     assert results["test/class/acc"] == pytest.approx(acc, abs=1e-9)
+
+
+def _first_test_frame(cfg):
+    from hydra.utils import instantiate
+
+    dm = instantiate(cfg.data)
+    dm.setup()
+    return dm.example_frames("test", 1)[0]["rgb"]
+
+
+def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
+    tiny_overrides_for, tmp_path
+):
+    """A checkpoint evaluated with frame_factors, and its export distance-matched: the test
+    patches are read at x1 (the figures of the plain predictor), the whole frames through
+    the camera's bands (recomputed here with the exported .ts) and at x1 beside them."""
+    from trav_nets.export import load_predictor
+    from trav_nets.run import export_checkpoint
+
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
+                 "data.target=class", "trainer.max_epochs=1", *tiny_overrides_for(target)]  # fmt: skip
+    cfg = compose_config("train", overrides, tmp_path / "train")
+    train(cfg)
+    run = Path(cfg.paths.output_dir)
+    xcfg = compose_config("export", [f"ckpt_path={run}", "frame_factors=[1,2,3]"], tmp_path / "x")
+    report = export_checkpoint(xcfg)
+    assert Path(report["paths"]["ts"]).name == "frame_predictor.ts"
+    matched, meta = load_predictor(report["paths"]["ts"])
+    bands = meta["frame_scales"]["bands"]
+    assert max(b["factor"] for b in bands) > 1  # the tiny camera sees ground beyond x1
+
+    def _eval(name, *args):
+        ecfg = compose_config("evaluate", ["frames=1", "compare=false", *args], tmp_path / name)
+        return ecfg, evaluate(ecfg)
+
+    ecfg, plain = _eval("plain", f"predictor_path={run / 'predictor.ts'}")
+    _, exported = _eval("ts", f"predictor_path={report['paths']['ts']}")
+    _, ckpt = _eval("ckpt", f"ckpt_path={run}", "frame_factors=[1,2,3]")
+    for results in (exported, ckpt):
+        for key in ("test/rmse", "test/class/acc", "test/class/bacc"):
+            assert results[key] == pytest.approx(plain[key], abs=1e-6), key
+        _check_pixel_accuracy(run, ecfg, results, predictor=matched)
+        for key, value in plain.items():
+            if key.startswith("test/frames/"):
+                assert results["test/frames_x1/" + key[len("test/frames/") :]] == pytest.approx(
+                    value
+                )
+    # the two readings differ (a one-epoch net may still score alike on both)
+    x = torch.from_numpy(np.ascontiguousarray(_first_test_frame(cfg).transpose(2, 0, 1)))[None]
+    plain_predict = load_predictor(run / "predictor.ts")[0]
+    with torch.no_grad():
+        assert (matched(x)[0] - plain_predict(x)[0]).abs().max() > 1e-3
+    with pytest.raises(ValueError, match="distance-matched .* no unscaled"):
+        _eval("pt2", f"predictor_path={report['paths']['pt2']}")
+    with pytest.raises(ValueError, match="already distance-matched"):
+        _eval("twice", f"predictor_path={report['paths']['ts']}", "frame_factors=[1,2]")

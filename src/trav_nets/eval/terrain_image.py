@@ -296,6 +296,83 @@ def frame_pixel_figures(
     return out
 
 
+def _readers(
+    predict: Predict, meta: Mapping[str, Any], datamodule: Any, options: Mapping[str, Any]
+) -> tuple[Predict, Predict, Predict | None]:
+    """What reads the test patches, what reads whole frames, and (when the frames are read
+    distance-matched) the plain x1 reading of frames to compare with.
+
+    A predictor exported distance-matched (meta.json ``frame_scales``) reads frames in its
+    forward and patches in ``unscaled``; ``frame_factors`` (an eager predictor, i.e. a
+    checkpoint) matches it to the camera of the test recordings here."""
+    factors = options.get("frame_factors")
+    matched = meta.get("frame_scales")
+    if matched:
+        if factors:
+            raise ValueError(
+                f"evaluate.py frame_factors={list(factors)}: the predictor is already "
+                "distance-matched (meta.json frame_scales); leave frame_factors out"
+            )
+        unscaled = getattr(predict, "unscaled", None)
+        if unscaled is None:
+            size = "x".join(str(v) for v in matched.get("frame_size", []))
+            raise ValueError(
+                f"evaluate.py: the predictor is distance-matched to {size} frames (meta.json "
+                "frame_scales) and has no unscaled() to read patches with (a .pt2 holds only "
+                "forward); evaluate its .ts or its checkpoint"
+            )
+        return unscaled, predict, unscaled
+    if not factors:
+        return predict, predict, None
+    if not hasattr(predict, "matched_to"):
+        raise ValueError(
+            f"evaluate.py frame_factors={list(factors)}: needs a checkpoint (ckpt_path=); an "
+            "exported predictor is distance-matched when exported (export.py frame_factors=)"
+        )
+    frames = predict.matched_to(datamodule.recordings_dir, [float(f) for f in factors])
+    return predict, frames, predict
+
+
+def _pixel_text(pixels: Mapping[str, float], classes: Sequence[str], what: str, n: int) -> str:
+    return (
+        f"\n## Whole test frames, pixel by pixel, {what} ({int(pixels['pixels'])} ground "
+        f"pixels of known class in up to {n} frames)\n\naccuracy {pixels['pixel_acc']:.4f}, "
+        f"balanced accuracy {pixels['pixel_bacc']:.4f}\n\n"
+        "| class | pixels | recall |\n|---|---|---|\n"
+        + "".join(
+            f"| {c} | {int(pixels[f'pixel_support/{c}'])} | {pixels[f'pixel_recall/{c}']:.4f} |\n"
+            for c in classes
+            if f"pixel_recall/{c}" in pixels
+        )
+    )
+
+
+def _pixel_section(
+    read_frames: Predict,
+    read_x1: Predict | None,
+    datamodule: Any,
+    classes: Sequence[str],
+    n: int,
+    results: dict[str, Any],
+) -> str:
+    """:func:`frame_pixel_figures` of the frames as the predictor reads them
+    (``test/frames/*``) and, when that is distance-matched, read as they are
+    (``test/frames_x1/*``); their sections of table.md."""
+    text = ""
+    readers = [("test/frames", read_frames, "read as they are")]
+    if read_x1 is not None:
+        readers = [
+            ("test/frames", read_frames, "read distance-matched"),
+            ("test/frames_x1", read_x1, "read as they are (x1)"),
+        ]
+    for prefix, read, what in readers:
+        pixels = frame_pixel_figures(read, datamodule, classes, n)
+        results.update({f"{prefix}/{k}": v for k, v in pixels.items()})
+        if pixels:
+            text += _pixel_text(pixels, classes, what, n)
+    return text
+
+
 def _predictor_meta(predict: Predict, meta: Mapping[str, Any] | None) -> dict[str, Any]:
     """meta.json of a loaded predictor, or an eager one's contract and task fields."""
     if meta:
@@ -520,7 +597,10 @@ def evaluate_terrain_image(
             "evaluate.py: the model was trained on patches with margin_px=%s, the test "
             "patches have data.margin_px=%s", meta.get("margin_px") or 0, margin,
         )  # fmt: skip
-    probs, cost = patch_predictions(predict, test.images, class_pool=class_pool, margin_px=margin)
+    read_patches, read_frames, read_x1 = _readers(predict, meta, datamodule, options)
+    probs, cost = patch_predictions(
+        read_patches, test.images, class_pool=class_pool, margin_px=margin
+    )
     has_cost = bool(torch.isfinite(cost).any())
     methods = {name: (probs if learned else None, cost if has_cost else None)}
     if options.get("compare", True):
@@ -535,21 +615,7 @@ def evaluate_terrain_image(
     text = _report(figs, name, title, unit, classes)
     n_pixel = int(options.get("pixel_frames", 20))
     if learned and getattr(predict, "dense", True) and n_pixel > 0:
-        pixels = frame_pixel_figures(predict, datamodule, classes, n_pixel)
-        results.update({f"test/frames/{k}": v for k, v in pixels.items()})
-        if pixels:
-            text += (
-                f"\n## Whole test frames, pixel by pixel ({int(pixels['pixels'])} ground pixels "
-                f"of known class in up to {n_pixel} frames)\n\naccuracy {pixels['pixel_acc']:.4f}, "
-                f"balanced accuracy {pixels['pixel_bacc']:.4f}\n\n"
-                "| class | pixels | recall |\n|---|---|---|\n"
-                + "".join(
-                    f"| {c} | {int(pixels[f'pixel_support/{c}'])} | "
-                    f"{pixels[f'pixel_recall/{c}']:.4f} |\n"
-                    for c in classes
-                    if f"pixel_recall/{c}" in pixels
-                )
-            )
+        text += _pixel_section(read_frames, read_x1, datamodule, classes, n_pixel, results)
     print(text)
     write_text(out / "table.md", text)
     saved = {k: v for k, v in figs.items() if k != "confusion"}
@@ -565,14 +631,17 @@ def evaluate_terrain_image(
         fig.savefig(out / "confusion.png", dpi=120)
         plt.close(fig)
     n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0
-    for _, fig in frame_figures(predict, datamodule, classes, n_frames, out, name, learned, unit):
+    figs_of_frames = frame_figures(
+        read_frames, datamodule, classes, n_frames, out, name, learned, unit
+    )
+    for _, fig in figs_of_frames:
         plt.close(fig)
     papers = [str(p) for p in (options.get("papers") or [])]
     if papers:
         model_cost = cost if has_cost else None
         results.update(
             paper_experiments(
-                predict, datamodule, options, out, papers, learned, model_cost, class_pool
+                read_patches, datamodule, options, out, papers, learned, model_cost, class_pool
             )
         )
     return results

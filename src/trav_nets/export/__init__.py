@@ -2,7 +2,8 @@
 
 One module per model family holds its predictor (``heightmap``: heightmap patches;
 ``proprio``: proprioceptive windows -> terrain-class probabilities; ``terrain_image``: RGB
-frames -> per-pixel terrain-class probabilities and vibration cost);
+frames -> per-pixel terrain-class probabilities and vibration cost, read distance-matched
+to a camera with :mod:`trav_nets.export.frame_scales`);
 :data:`PREDICTORS` maps each meta.json ``kind`` to its class, so that loading a file can
 say what it holds. :mod:`trav_nets.export.exporter` writes any of them as TorchScript and
 ``torch.export`` programs with parity checks.
@@ -20,6 +21,7 @@ from trav_nets.export.exporter import (
     read_meta,
     script_quietly,
 )
+from trav_nets.export.frame_scales import FrameBand, FrameScales, frame_plan, read_camera
 from trav_nets.export.heightmap import HeightmapPatchPredictor, example_patches
 from trav_nets.export.proprio import ProprioWindowPredictor, example_windows
 from trav_nets.export.terrain_image import TerrainImagePredictor, example_frames, fold_batch_norm
@@ -28,6 +30,8 @@ __all__ = [
     "META_FORMAT_VERSION",
     "PREDICTORS",
     "ExportParityError",
+    "FrameBand",
+    "FrameScales",
     "HeightmapPatchPredictor",
     "PredictorFormatError",
     "ProprioWindowPredictor",
@@ -37,9 +41,11 @@ __all__ = [
     "example_windows",
     "export_predictor",
     "fold_batch_norm",
+    "frame_plan",
     "load_predictor",
     "predictor_meta",
     "quiet_jit",
+    "read_camera",
     "read_meta",
     "script_quietly",
 ]

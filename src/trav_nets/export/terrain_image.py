@@ -23,10 +23,20 @@ lands on its centre pixel ``(8 u, 8 v)`` (edge-replicated beyond the last cell),
 softmax over classes (upsampling the logits and then taking the softmax keeps every
 pixel's probabilities summing to 1).
 
+Distance-matched frames (``frame_scales``, :mod:`trav_nets.export.frame_scales`): built
+with a camera's plan, the predictor reads each band of rows of a frame enlarged by its
+band's factor (the band with its context rows, bilinear, after normalisation), runs the net
+on it and samples the maps at the band's own pixels, so that far ground reaches the net at
+about the scale it was trained at; the output contract is unchanged, but frames must then
+have exactly the calibrated size (meta.json ``frame_scales.frame_size``). Its ``unscaled``
+method (eager and ``.ts``) is the plain x1 reading of any size, for patches and rectified
+images.
+
 The same module is scripted (``.ts``) and exported (``.pt2``, with dynamic batch, height
-and width, height and width >= 64). It checks its input and fails with a message naming
-``frames`` and what was expected: rank other than 4, channels other than 3, dtype other
-than uint8, height or width below 64.
+and width, height and width >= 64; only the batch is dynamic when distance-matched). It
+checks its input and fails with a message naming ``frames`` and what was expected: rank
+other than 4, channels other than 3, dtype other than uint8, height or width below 64 (or,
+distance-matched, another size than the calibrated one).
 """
 
 from __future__ import annotations
@@ -34,13 +44,15 @@ from __future__ import annotations
 import copy
 import json
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, List, Tuple  # noqa: UP035 (TorchScript's attribute types)
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
+from trav_nets.export.frame_scales import DEFAULT_FACTORS, FrameScales, frame_plan, read_camera
 from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE, check_rgb_normalisation
 
 KIND = "terrain_image"
@@ -103,6 +115,8 @@ class TerrainImagePredictor(nn.Module):
         patch_size_px, patch_size_m: side of the training patches, pixels and metres.
         input_mean, input_std: per-channel RGB normalisation the net was trained with.
         meta_json: the meta.json text stored in the artifact.
+        frame_scales: a distance-matched plan for one camera's frames (module docstring),
+            or None: every frame is read once as it is.
     """
 
     kind = KIND
@@ -111,6 +125,8 @@ class TerrainImagePredictor(nn.Module):
     output_name = "probs"
     output_names = ("probs", "cost")
     input_dtype = torch.uint8
+    #: (row_start, row_end, crop_start, crop_end, factor) per band; empty: not distance-matched
+    bands: list[tuple[int, int, int, int, float]]
 
     def __init__(
         self,
@@ -125,6 +141,7 @@ class TerrainImagePredictor(nn.Module):
         input_mean: Sequence[float] = RGB_MEAN,
         input_std: Sequence[float] = RGB_STD,
         meta_json: str = "{}",
+        frame_scales: FrameScales | None = None,
     ) -> None:
         super().__init__()
         self.classes = [str(c) for c in classes]
@@ -163,10 +180,50 @@ class TerrainImagePredictor(nn.Module):
         self.register_buffer("scale", (1.0 / (255.0 * std)).reshape(1, 3, 1, 1))
         self.register_buffer("shift", (-mean / std).reshape(1, 3, 1, 1))
         self.meta_json = str(meta_json)
+        self._set_frame_scales(frame_scales)
         # a deployed predictor is inference only: outputs carry no autograd graph
         self.requires_grad_(False)
 
-    def _check(self, frames: torch.Tensor) -> None:
+    def _set_frame_scales(self, frame_scales: FrameScales | None) -> None:
+        self.frame_scales = frame_scales
+        self.bands = [] if frame_scales is None else [b.as_tuple() for b in frame_scales.bands]
+        self.frame_height = 0 if frame_scales is None else int(frame_scales.height)
+        self.frame_width = 0 if frame_scales is None else int(frame_scales.width)
+        if frame_scales is not None and min(self.frame_height, self.frame_width) < MIN_SIDE_PX:
+            raise ValueError(
+                f"TerrainImagePredictor: frame_scales is for {self.frame_height}x"
+                f"{self.frame_width} frames; the predictor reads frames of >= {MIN_SIDE_PX} px"
+            )
+
+    def with_frame_scales(self, plan: FrameScales | None) -> TerrainImagePredictor:
+        """A copy of this predictor that reads frames as ``plan`` says (None: x1)."""
+        other = copy.deepcopy(self)
+        other._set_frame_scales(plan)
+        return other
+
+    def matched_to(
+        self, calibration: str | Path, factors: Sequence[float] = DEFAULT_FACTORS
+    ) -> TerrainImagePredictor:
+        """A copy distance-matched to the camera of ``calibration`` (a calibration.json, a
+        recording or a folder of recordings sharing one camera), enlarging by ``factors``
+        (:func:`trav_nets.export.frame_scales.frame_plan`)."""
+        camera, T_base_cam, source = read_camera(calibration)
+        rf = int(getattr(self.net, "receptive_field_px", 0)) or 2 * self.min_side_px
+        plan = frame_plan(
+            camera,
+            T_base_cam,
+            self.patch_size_px / self.patch_size_m,
+            factors,
+            context_px=(rf + 1) // 2,
+            min_side_px=self.min_side_px,
+            calibration=source,
+            stride=self.stride,
+        )
+        return self.with_frame_scales(plan)
+
+    def _check(self, frames: torch.Tensor, calibrated: bool) -> None:
+        """The contract's input checks; ``calibrated``: also the frame size of a
+        distance-matched predictor."""
         if frames.dim() != 4:
             raise ValueError(
                 "frames: expected a rank-4 tensor (N, 3, H, W) of uint8 RGB, got rank "
@@ -194,6 +251,18 @@ class TerrainImagePredictor(nn.Module):
                 + "x"
                 + str(w)
             )
+        if calibrated and len(self.bands) > 0 and (h != self.frame_height or w != self.frame_width):
+            raise ValueError(
+                "frames: this predictor is distance-matched to its camera's "
+                + str(self.frame_height)
+                + "x"
+                + str(self.frame_width)
+                + " frames (meta.json frame_scales), got "
+                + str(h)
+                + "x"
+                + str(w)
+                + "; give frames of that size, or call unscaled() for any size"
+            )
 
     def _grid(self, maps: torch.Tensor, height: int, width: int) -> torch.Tensor:
         """(N, H, W, 2) ``grid_sample`` grid putting cell (u, v) at pixel (s u, s v)."""
@@ -212,19 +281,66 @@ class TerrainImagePredictor(nn.Module):
         (slicing an upsampled map instead would tie torch.export to sizes divisible by 8)."""
         return F.grid_sample(maps, grid, mode="bilinear", padding_mode="border", align_corners=True)
 
-    def forward(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        self._check(frames)
+    def _band(
+        self, x: torch.Tensor, band: tuple[int, int, int, int, float], width: int
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Logits and cost (N, C, rows, W) of one band's rows: its crop enlarged by its
+        factor, the net on it, and its maps sampled at the band's pixel centres."""
+        r0, r1, c0, c1, f = band
+        crop = x[:, :, c0:c1]
+        if f != 1.0:
+            crop = F.interpolate(crop, scale_factor=f, mode="bilinear", align_corners=False)
+        logits, cost = self.net(crop)
+        h, w = logits.shape[2], logits.shape[3]
+        s = float(self.stride)
+        # pixel centre y of the frame -> (y - c0 + 0.5) f - 0.5 in the enlarged crop -> / s in
+        # cells -> [-1, 1] over the cells' centres (align_corners=True)
+        ys = torch.arange(r0, r1, dtype=x.dtype, device=x.device) - float(c0)
+        xs = torch.arange(width, dtype=x.dtype, device=x.device)
+        gy = ((ys + 0.5) * f - 0.5) * (2.0 / (s * (h - 1))) - 1.0
+        gx = ((xs + 0.5) * f - 0.5) * (2.0 / (s * (w - 1))) - 1.0
+        grid = torch.stack(
+            [gx[None, :].expand(r1 - r0, width), gy[:, None].expand(r1 - r0, width)], dim=-1
+        )
+        grid = grid[None].expand(x.shape[0], r1 - r0, width, 2)
+        return self._upsample(logits, grid), self._upsample(cost, grid)
+
+    def _read(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if not torch.jit.is_scripting() and torch.compiler.is_compiling():
-            # torch.export drops the dtype test above (decided while tracing); an explicit
+            # torch.export drops the dtype test of _check (decided while tracing); an explicit
             # cast makes the program check the dtype at run time instead
             frames = frames.to(torch.uint8, copy=True)
+        return frames, frames.to(torch.float32) * self.scale + self.shift
+
+    def _unscaled(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        frames, x = self._read(frames)
         height, width = frames.shape[2], frames.shape[3]
-        x = frames.to(torch.float32) * self.scale + self.shift
         logits, cost = self.net(x)
         grid = self._grid(logits, height, width)
         probs = torch.softmax(self._upsample(logits, grid), dim=1)
         cost = self.cost_mean + self.cost_std * self._upsample(cost, grid)
         return probs, cost
+
+    def forward(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        self._check(frames, True)
+        if len(self.bands) == 0:
+            return self._unscaled(frames)
+        frames, x = self._read(frames)
+        logits: list[torch.Tensor] = []
+        costs: list[torch.Tensor] = []
+        for band in self.bands:
+            band_logits, band_cost = self._band(x, band, frames.shape[3])
+            logits.append(band_logits)
+            costs.append(band_cost)
+        probs = torch.softmax(torch.cat(logits, dim=2), dim=1)
+        return probs, self.cost_mean + self.cost_std * torch.cat(costs, dim=2)
+
+    @torch.jit.export
+    def unscaled(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The frames read once as they are (any size >= 64): the forward of a predictor
+        without ``frame_scales``; for patches and rectified top-down images."""
+        self._check(frames, False)
+        return self._unscaled(frames)
 
     @torch.jit.export
     def meta(self) -> str:
@@ -234,6 +350,8 @@ class TerrainImagePredictor(nn.Module):
     def contract(self) -> dict[str, Any]:
         """The family-specific fields of meta.json (docs/predictors.md)."""
         k = self.num_classes
+        matched = self.frame_scales is not None
+        size = [self.frame_height, self.frame_width] if matched else ["H", "W"]
         return {
             "kind": KIND,
             "classes": list(self.classes),
@@ -245,9 +363,10 @@ class TerrainImagePredictor(nn.Module):
             "patch_size_m": self.patch_size_m,
             "dense_stride": self.stride,
             "receptive_field_px": int(getattr(self.net, "receptive_field_px", 0)) or None,
+            "frame_scales": self.frame_scales.to_json() if matched else None,
             "input": {
                 "name": self.input_name,
-                "shape": ["N", 3, "H", "W"],
+                "shape": ["N", 3, *size],
                 "dtype": "uint8",
                 "min_size_px": self.min_side_px,
                 "layout": "RGB, channel-first (N, 3, H, W), values 0-255; H, W >= "
@@ -258,7 +377,7 @@ class TerrainImagePredictor(nn.Module):
             },
             "output": {
                 "names": list(self.output_names),
-                "shape": [["N", k, "H", "W"], ["N", 1, "H", "W"]],
+                "shape": [["N", k, *size], ["N", 1, *size]],
                 "dtype": "float32",
                 "meaning": "probs: probability of each terrain class per pixel (channels in "
                 "the order of classes, summing to 1); cost: predicted vibration cost per "
@@ -268,23 +387,38 @@ class TerrainImagePredictor(nn.Module):
         }
 
     def example_inputs(self, n: int = 4, seed: int = 0) -> torch.Tensor:
-        """(n, 3, 96, 128) uint8 synthetic frames for the exporter's parity check."""
+        """(n, 3, 96, 128) uint8 synthetic frames for the exporter's parity check (of the
+        calibrated size when distance-matched)."""
+        if self.frame_scales is not None:
+            return example_frames(n, self.frame_height, self.frame_width, seed)
         return example_frames(n, 96, 128, seed)
 
     def parity_inputs(self, examples: torch.Tensor) -> dict[str, torch.Tensor]:
         """Inputs per scripted method that an exported copy must reproduce."""
-        return {"forward": examples}
+        if self.frame_scales is None:
+            return {"forward": examples}
+        return {"forward": examples, "unscaled": example_frames(2, 96, 128, 1)}
 
     def onnx_dynamic_axes(self) -> dict[str, dict[int, str]]:
         """ONNX dynamic axes of the input and both outputs."""
-        axes = {0: "N", 2: "H", 3: "W"}
+        axes = {0: "N"} if self.frame_scales is not None else {0: "N", 2: "H", 3: "W"}
         return {name: dict(axes) for name in (self.input_name, *self.output_names)}
 
     def dynamic_shapes(self) -> dict[int, Any]:
-        """torch.export dimensions of ``frames``: batch, height and width (>= 64)."""
+        """torch.export dimensions of ``frames``: batch, height and width (>= 64); only the
+        batch when distance-matched (the bands are for one frame size)."""
+        batch = torch.export.Dim("batch", min=1, max=1 << 16)
+        if self.frame_scales is not None:
+            return {0: batch}
         side = {"min": self.min_side_px, "max": 1 << 14}
         return {
-            0: torch.export.Dim("batch", min=1, max=1 << 16),
+            0: batch,
             2: torch.export.Dim("height", **side),
             3: torch.export.Dim("width", **side),
         }
+
+
+# TorchScript reads a module attribute's type from its class annotation, but cannot parse
+# the postponed (string) annotations of this file, nor list[...]: the type of ``bands``
+# (empty when not distance-matched, so not inferable from its value) as typing objects
+TerrainImagePredictor.__annotations__["bands"] = List[Tuple[int, int, int, int, float]]  # noqa: UP006

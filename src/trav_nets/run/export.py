@@ -19,17 +19,32 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
 
     The meta.json is built as at the end of training: the data config of the run says
     what the labels mean (the data module is only constructed, no data is read).
+    ``cfg.frame_factors`` (a terrain_image model): the dense predictor distance-matched to
+    the camera of ``cfg.frame_calibration`` (default: the run's recordings), written as
+    ``frame_predictor`` unless ``cfg.name`` says otherwise.
     """
     run = load_run(cfg.ckpt_path)
-    data_meta = instantiate(run.config.data).predictor_meta()
-    meta = build_meta(run.task, data_meta, run.metrics)
+    data = instantiate(run.config.data)
+    predictor = run.task.build_predictor()
+    factors = cfg.get("frame_factors")
+    name = cfg.get("name") or ("frame_predictor" if factors else "predictor")
+    if factors:
+        if not hasattr(predictor, "matched_to"):
+            raise ValueError(
+                f"export.py frame_factors={list(factors)}: only a terrain_image model's dense "
+                f"predictor reads frames distance-matched; {cfg.ckpt_path} is a "
+                f"{type(predictor).__name__}"
+            )
+        calibration = cfg.get("frame_calibration") or getattr(data, "recordings_dir", None)
+        if calibration is None:
+            raise ValueError(
+                "export.py frame_factors=...: give frame_calibration=<calibration.json>"
+            )
+        predictor = predictor.matched_to(calibration, [float(f) for f in factors])
+    meta = build_meta(run.task, data.predictor_meta(), run.metrics, predictor)
     meta["checkpoint"] = str(run.checkpoint)
+    predictor.meta_json = json.dumps(meta)
     out_dir = Path(cfg.out_dir) if cfg.get("out_dir") else run.run_dir
     return export_predictor(
-        run.task.build_predictor(json.dumps(meta)),
-        out_dir,
-        cfg.get("name", "predictor"),
-        None,
-        tuple(cfg.formats),
-        float(cfg.tolerance),
+        predictor, out_dir, name, None, tuple(cfg.formats), float(cfg.tolerance)
     )

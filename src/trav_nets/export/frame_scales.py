@@ -1,0 +1,259 @@
+"""Distance-matched whole frames: which rows of a camera frame the terrain-image net reads
+enlarged, and by how much, from the camera's calibration.
+
+The patch CNN is trained on rectified top-down patches at ``px_per_m`` pixels per metre
+(0.3 m at 64 px: 213 px/m). In a perspective frame the ground at optical depth ``Z`` is seen
+at ``fx / Z`` pixels per metre across the image, so from about ``fx / px_per_m`` metres on
+the net sees ground smaller than it learnt it; measured on four held-out sets, its pixel
+accuracy falls from 0.95-0.97 under 1.5 m to 0.21-0.28 at 6-10 m (docs/vision.md, "Whole
+frames by distance"). Enlarging the frame before the net restores the scale, but by a
+factor that grows with distance: a fixed x3 gains far away and loses near the robot.
+
+:func:`frame_plan` plans the enlargement per image row, assuming flat ground (the base's
+z = 0 plane) and the robot level:
+
+1. each row's ground depth: the median over its pixels of the depth at which the pixel's
+   ray (through the distortion, if any) meets the plane (:func:`ground_depth_per_row`);
+2. the factor that matches the training scale across the image there,
+   ``px_per_m * Z / fx`` (at least 1), rounded to the nearest of ``factors`` in log
+   scale (between 1 and 2 the boundary is at sqrt(2)); rows that see no ground (above the
+   horizon) take the smallest factor, their outputs meaning nothing;
+3. runs of rows with one factor become :class:`FrameBand` s. Each band is read with
+   ``context_px`` pixels of the net's input (after enlargement) above and below it, so that
+   its edge rows see what the net's receptive field needs, and at least ``min_side_px``
+   enlarged rows in all; the crop starts on a multiple of the net's ``stride``, so that a x1
+   band's cells lie where a reading of the whole frame puts them (a crop starting elsewhere
+   would end with a cell centred on the frame's last row, half of what it sees padding).
+
+Only the scale across the image is matched: the ground is also foreshortened along the
+image's columns, which an isotropic enlargement cannot undo (a full top-down warp would,
+at the cost of a very large image for far ground). The plan is for the calibrated frame
+size; :class:`trav_nets.export.TerrainImagePredictor` with ``frame_scales`` accepts only
+frames of that size.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trav_nets.geometry.camera import PinholeCamera
+
+#: default enlargement factors (x3 is where the far bands' gain levels off against cost)
+DEFAULT_FACTORS = (1.0, 2.0, 3.0)
+
+
+@dataclass(frozen=True)
+class FrameBand:
+    """Rows ``[row_start, row_end)`` of the output are read from rows ``[crop_start,
+    crop_end)`` of the frame (the band and its context) enlarged by ``factor``."""
+
+    row_start: int
+    row_end: int
+    crop_start: int
+    crop_end: int
+    factor: float
+
+    def as_tuple(self) -> tuple[int, int, int, int, float]:
+        return (self.row_start, self.row_end, self.crop_start, self.crop_end, self.factor)
+
+
+@dataclass(frozen=True)
+class FrameScales:
+    """A distance-matched reading plan for frames of ``height`` x ``width`` (module
+    docstring): ``bands`` cover the rows in order; ``factors`` are the factors it could
+    choose from; ``px_per_m`` the training scale matched; ``ground_depth_m`` (height,) the
+    flat-ground depth of each row (inf above the horizon)."""
+
+    height: int
+    width: int
+    bands: tuple[FrameBand, ...]
+    factors: tuple[float, ...]
+    px_per_m: float
+    ground_depth_m: tuple[float, ...]
+    #: where the camera calibration was read (meta.json)
+    calibration: str = ""
+
+    def __post_init__(self) -> None:
+        rows = 0
+        for b in self.bands:
+            if b.row_start != rows or not b.row_end > b.row_start:
+                raise ValueError(
+                    f"frame_scales: bands must cover rows 0..{self.height} in order, got "
+                    f"{[x.as_tuple() for x in self.bands]}"
+                )
+            if not (0 <= b.crop_start <= b.row_start and b.row_end <= b.crop_end <= self.height):
+                raise ValueError(f"frame_scales: band {b.as_tuple()} reads outside its rows' frame")
+            if not b.factor >= 1:
+                raise ValueError(f"frame_scales: band {b.as_tuple()}: factor must be >= 1")
+            rows = b.row_end
+        if rows != self.height:
+            raise ValueError(f"frame_scales: bands end at row {rows}, the frame has {self.height}")
+
+    def relative_cost(self) -> float:
+        """Net input pixels per frame against reading the frame once at x1."""
+        read = sum((b.crop_end - b.crop_start) * b.factor**2 for b in self.bands)
+        return float(read / self.height)
+
+    def to_json(self) -> dict[str, Any]:
+        """The meta.json ``frame_scales`` object (docs/predictors.md)."""
+        depth = [d if math.isfinite(d) else None for d in self.ground_depth_m]
+        return {
+            "frame_size": [self.height, self.width],
+            "bands": [
+                {
+                    "rows": [b.row_start, b.row_end],
+                    "crop_rows": [b.crop_start, b.crop_end],
+                    "factor": b.factor,
+                    "ground_depth_m": _depth_range(depth[b.row_start : b.row_end]),
+                }
+                for b in self.bands
+            ],
+            "factors": list(self.factors),
+            "px_per_m": self.px_per_m,
+            "relative_cost": self.relative_cost(),
+            "calibration": self.calibration,
+            "rule": "each row's flat-ground depth Z (base z = 0, robot level); factor "
+            "px_per_m * Z / fx rounded in log scale to the nearest of factors; rows above "
+            "the horizon at the smallest",
+        }
+
+
+def _depth_range(depth: Sequence[float | None]) -> list[float] | None:
+    seen = [d for d in depth if d is not None]
+    return [round(min(seen), 4), round(max(seen), 4)] if seen else None
+
+
+def ground_depth_per_row(camera: PinholeCamera, T_base_cam: np.ndarray) -> np.ndarray:
+    """(H,) optical depth at which each image row's pixels see the base's z = 0 plane (their
+    median; inf for a row whose pixels see no ground in front of the camera)."""
+    T = np.asarray(T_base_cam, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"T_base_cam: expected a finite 4x4 transform, got shape {T.shape}")
+    rays = camera.rays()  # (H, W, 3), z = 1: the depth of a hit is its ray parameter
+    dz = rays @ T[2, :3]  # the ray's rate of change of base z
+    height = T[2, 3]
+    if not height > 0:
+        raise ValueError(
+            f"T_base_cam: the camera is {height:.3f} m above the base's z = 0 plane (the "
+            "ground); expected > 0"
+        )
+    hits = dz < -1e-9
+    depth = np.where(hits, height / np.where(hits, -dz, 1.0), np.inf)
+    return np.median(depth, axis=1)
+
+
+def frame_plan(
+    camera: PinholeCamera,
+    T_base_cam: np.ndarray,
+    px_per_m: float,
+    factors: Sequence[float] = DEFAULT_FACTORS,
+    context_px: int = 36,
+    min_side_px: int = 64,
+    calibration: str = "",
+    stride: int = 8,
+) -> FrameScales:
+    """The distance-matched plan of ``camera``'s frames (module docstring).
+
+    Args:
+        camera: the calibrated camera (its ``width`` x ``height`` is the frame size).
+        T_base_cam: (4, 4) camera optical frame -> base; the ground is the base's z = 0.
+        px_per_m: the scale the net was trained at (patch pixels per patch metre).
+        factors: enlargement factors to choose from, each >= 1 (1 should be among them).
+        context_px: net-input rows read above and below each band (half the receptive field).
+        min_side_px: fewest enlarged rows a band's crop may have (the net's smallest input).
+        calibration: where the calibration was read (kept in meta.json).
+        stride: the net's output stride, pixels (crops start on a multiple of it).
+    """
+    fs = tuple(sorted({float(f) for f in factors}))
+    if not fs or fs[0] < 1 or not all(math.isfinite(f) for f in fs):
+        raise ValueError(f"frame_factors: expected finite factors >= 1, got {list(factors)}")
+    if not px_per_m > 0:
+        raise ValueError(f"frame_scales: px_per_m must be > 0, got {px_per_m}")
+    depth = ground_depth_per_row(camera, T_base_cam)
+    want = np.maximum(px_per_m * depth / float(camera.K[0, 0]), 1.0)
+    logs = np.log(np.asarray(fs))
+    level = np.abs(np.log(np.where(np.isfinite(want), want, 1.0))[:, None] - logs).argmin(1)
+    level[~np.isfinite(depth)] = 0
+    h = camera.height
+    bands = []
+    start = 0
+    for r in range(1, h + 1):
+        if r == h or level[r] != level[start]:
+            f = fs[int(level[start])]
+            margin = math.ceil(context_px / f)
+            c0, c1 = max(0, start - margin), min(h, r + margin)
+            need = math.ceil(min_side_px / f)
+            while c1 - c0 < need and (c0 > 0 or c1 < h):  # widen to the net's smallest input
+                c0, c1 = max(0, c0 - 1), min(h, c1 + 1)
+            c0 -= c0 % stride
+            bands.append(FrameBand(start, r, c0, c1, f))
+            start = r
+    return FrameScales(
+        height=h,
+        width=camera.width,
+        bands=tuple(bands),
+        factors=fs,
+        px_per_m=float(px_per_m),
+        ground_depth_m=tuple(float(d) for d in depth),
+        calibration=str(calibration),
+    )
+
+
+def read_camera(path: str | Path) -> tuple[PinholeCamera, np.ndarray, str]:
+    """The camera and ``T_base_cam`` of ``path``: a ``calibration.json``, a recording, or a
+    folder of recordings (which must all share one camera calibration); and where it was
+    read (for meta.json).
+
+    Raises:
+        FileNotFoundError / ValueError naming the path and what was expected.
+    """
+    path = Path(path)
+    if path.is_dir():
+        files = [path / "calibration.json"] if (path / "calibration.json").is_file() else []
+        files = files or sorted(path.glob("*/calibration.json"))
+        if not files:
+            raise FileNotFoundError(
+                f"frame_calibration={path}: no calibration.json in it or in its recordings"
+            )
+    elif path.is_file():
+        files = [path]
+    else:
+        raise FileNotFoundError(f"frame_calibration={path}: no such file or folder")
+    first = _camera_section(files[0])
+    for other in files[1:]:
+        cam = _camera_section(other)
+        for key in ("width", "height", "K", "T_base_cam", "D"):
+            a, b = first.get(key), cam.get(key)
+            same = (a is None and b is None) or (
+                a is not None and b is not None and np.allclose(a, b, rtol=0, atol=1e-9)
+            )
+            if not same:
+                raise ValueError(
+                    f"frame_calibration={path}: {other} has another camera.{key} than "
+                    f"{files[0]}; give the calibration.json of the camera to match"
+                )
+    if "T_base_cam" not in first:
+        raise ValueError(f"{files[0]}: camera.T_base_cam missing (where the camera is on the base)")
+    return (
+        PinholeCamera.from_calibration(first),
+        np.asarray(first["T_base_cam"], float),
+        str(files[0]),
+    )
+
+
+def _camera_section(path: Path) -> Mapping[str, Any]:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{path}: not a readable calibration.json ({e})") from e
+    camera = data.get("camera") if isinstance(data, dict) else None
+    if not isinstance(camera, dict):
+        raise ValueError(f"{path}: no 'camera' section (a calibration.json, docs/recordings.md)")
+    return camera

@@ -1,0 +1,234 @@
+"""Distance-matched frames (trav_nets.export.frame_scales and TerrainImagePredictor with
+``frame_scales``): the flat-ground plan of a pitched camera against its closed form, the
+banded reading against the net run on each band's enlarged crop, export and input checks."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from trav_nets.export import (
+    FrameBand,
+    FrameScales,
+    TerrainImagePredictor,
+    example_frames,
+    export_predictor,
+    frame_plan,
+    load_predictor,
+    predictor_meta,
+    read_camera,
+)
+from trav_nets.geometry.camera import PinholeCamera
+from trav_nets.nets import PatchCNN
+
+PITCH = math.radians(15.0)
+HEIGHT_M = 0.55
+F_PX = 200.0
+W, H = 160, 120
+PX_PER_M = 64 / 0.3
+
+
+def camera_and_pose(pitch: float = PITCH, height: float = HEIGHT_M):
+    """A 160 x 120 camera looking along the base's +x, pitched down by ``pitch``, ``height``
+    above the ground (optical frame: x right, y down, z forward)."""
+    K = np.array([[F_PX, 0, (W - 1) / 2], [0, F_PX, (H - 1) / 2], [0, 0, 1.0]])
+    s, c = math.sin(pitch), math.cos(pitch)
+    T = np.eye(4)
+    T[:3, 0] = [0, -1, 0]  # image right = the base's -y
+    T[:3, 1] = [-s, 0, -c]  # image down
+    T[:3, 2] = [c, 0, -s]  # optical axis, pitched down
+    T[:3, 3] = [0.2, 0, height]
+    return PinholeCamera(K=K, width=W, height=H), T
+
+
+def closed_form_depth(v: np.ndarray, pitch: float = PITCH, height: float = HEIGHT_M):
+    """Optical depth at which row v's rays meet the ground: h / (sin p + (v - cy) / f cos p)."""
+    den = math.sin(pitch) + (v - (H - 1) / 2) / F_PX * math.cos(pitch)
+    return np.where(den > 0, height / np.where(den > 0, den, 1), np.inf)
+
+
+def test_ground_depth_per_row_is_the_closed_form_of_a_pitched_camera():
+    from trav_nets.export.frame_scales import ground_depth_per_row
+
+    camera, T = camera_and_pose()
+    depth = ground_depth_per_row(camera, T)
+    want = closed_form_depth(np.arange(H))
+    horizon = (H - 1) / 2 - F_PX * math.tan(PITCH)  # row of the horizon: 5.9
+    assert np.all(np.isinf(depth[: math.floor(horizon) + 1]))
+    ground = np.isfinite(want)
+    np.testing.assert_allclose(depth[ground], want[ground], rtol=1e-9)
+    assert depth[-1] == pytest.approx(
+        HEIGHT_M / math.sin(PITCH + math.atan(59.5 / F_PX)) * math.cos(math.atan(59.5 / F_PX))
+    )
+
+
+def test_each_row_gets_the_factor_nearest_in_log_scale_to_the_training_scale_match():
+    camera, T = camera_and_pose()
+    plan = frame_plan(camera, T, PX_PER_M, (1, 2, 3), context_px=36, min_side_px=64)
+    depth = closed_form_depth(np.arange(H))
+    # by hand: the scale across the image is f / Z px per metre; the factor that makes it
+    # the training scale is PX_PER_M * Z / f; boundaries sqrt(2) and sqrt(6) in log scale
+    want = PX_PER_M * depth / F_PX
+    expected = np.where(want < math.sqrt(2), 1.0, np.where(want < math.sqrt(6), 2.0, 3.0))
+    expected[~np.isfinite(depth)] = 1.0  # above the horizon: the smallest
+    got = np.empty(H)
+    rows = 0
+    for b in plan.bands:
+        assert b.row_start == rows  # the bands cover the rows in order
+        got[b.row_start : b.row_end] = b.factor
+        rows = b.row_end
+        # the band's crop: its rows with ceil(36 / factor) rows of context, inside the frame,
+        # at least 64 rows once enlarged, starting on a multiple of the stride (8)
+        margin = math.ceil(36 / b.factor)
+        assert b.crop_start % 8 == 0
+        assert b.crop_start <= max(0, b.row_start - margin)
+        assert b.crop_end >= min(H, b.row_end + margin)
+        assert (b.crop_end - b.crop_start) * b.factor >= 64 or (b.crop_start, b.crop_end) == (0, H)
+    assert rows == H
+    np.testing.assert_array_equal(got, expected)
+    assert [b.factor for b in plan.bands] == [1.0, 3.0, 2.0, 1.0]  # sky, far, middle, near
+    read = sum((b.crop_end - b.crop_start) * b.factor**2 for b in plan.bands)
+    assert plan.relative_cost() == pytest.approx(read / H)
+
+
+def test_a_camera_looking_straight_down_at_the_training_scale_is_read_once_at_x1():
+    camera, T = camera_and_pose(pitch=math.pi / 2, height=F_PX / PX_PER_M)  # f / Z = px/m
+    plan = frame_plan(camera, T, PX_PER_M)
+    assert [b.as_tuple() for b in plan.bands] == [(0, H, 0, H, 1.0)]
+
+
+@pytest.mark.parametrize(
+    "bands,match",
+    [
+        ([(0, 50, 0, 60, 1.0), (60, 120, 40, 120, 1.0)], "cover rows"),
+        ([(0, 120, 0, 130, 1.0)], "reads outside"),
+        ([(0, 120, 0, 120, 0.5)], "factor must be >= 1"),
+        ([(0, 100, 0, 100, 1.0)], "end at row 100"),
+    ],
+)
+def test_a_plan_whose_bands_do_not_tile_the_frame_is_refused(bands, match):
+    with pytest.raises(ValueError, match=match):
+        FrameScales(H, W, tuple(FrameBand(*b) for b in bands), (1.0,), PX_PER_M, (1.0,) * H)
+
+
+def test_factors_below_one_are_refused_naming_the_argument():
+    camera, T = camera_and_pose()
+    with pytest.raises(ValueError, match="frame_factors: expected finite factors >= 1"):
+        frame_plan(camera, T, PX_PER_M, (0.5, 1))
+
+
+def _predictor(plan=None):
+    torch.manual_seed(0)
+    net = PatchCNN(3, width=8).eval()
+    args = dict(net=net, classes=["a", "b", "c"], cost_mean=1.0, cost_std=2.0,
+                cost_unit="m/s^2", speed_normalisation=None, patch_size_px=64,
+                patch_size_m=0.3)  # fmt: skip
+    plain = TerrainImagePredictor(**args)
+    return plain, TerrainImagePredictor(**args, frame_scales=plan)
+
+
+def _hand_plan(height=96, width=128):
+    """Rows 0-39 read x3 from rows 0-55, rows 40-95 read x1 from rows 24-95."""
+    bands = (FrameBand(0, 40, 0, 56, 3.0), FrameBand(40, height, 24, height, 1.0))
+    return FrameScales(height, width, bands, (1.0, 3.0), PX_PER_M, (1.0,) * height)
+
+
+def test_each_band_equals_the_plain_predictor_on_its_crop_enlarged_by_its_factor():
+    plain, matched = _predictor(_hand_plan())
+    # values in steps of 3: a bilinear x3 enlargement (weights 0, 1/3, 2/3) stays integer,
+    # so the enlarged uint8 crop the plain predictor gets is exact
+    g = torch.Generator().manual_seed(3)
+    frames = (3 * torch.randint(0, 86, (2, 3, 96, 128), generator=g)).to(torch.uint8)
+    probs, cost = matched(frames)
+    big = F.interpolate(frames[:, :, 0:56].float(), scale_factor=3, mode="bilinear",
+                        align_corners=False).round().to(torch.uint8)  # fmt: skip
+    ref_probs, ref_cost = plain(big)
+    # output pixel (y, x) of the x3 band is enlarged pixel (3 y + 1, 3 x + 1) of its crop
+    rows, cols = 3 * torch.arange(40) + 1, 3 * torch.arange(128) + 1
+    torch.testing.assert_close(
+        probs[:, :, :40], ref_probs[:, :, rows][..., cols], atol=2e-5, rtol=0
+    )
+    # (float rounding: the predictor enlarges the normalised frame, the reference the uint8)
+    torch.testing.assert_close(cost[:, :, :40], ref_cost[:, :, rows][..., cols], atol=1e-4, rtol=0)
+    # the x1 band: the plain predictor on rows 24-95, read at rows 40-95
+    ref_probs, ref_cost = plain(frames[:, :, 24:96])
+    torch.testing.assert_close(probs[:, :, 40:], ref_probs[:, :, 16:], atol=1e-6, rtol=0)
+    torch.testing.assert_close(cost[:, :, 40:], ref_cost[:, :, 16:], atol=1e-5, rtol=0)
+    torch.testing.assert_close(probs.sum(1), torch.ones(2, 96, 128))
+    # unscaled is the plain predictor, at any size
+    for got, want in zip(matched.unscaled(frames[:, :, :70]), plain(frames[:, :, :70])):
+        torch.testing.assert_close(got, want, atol=0, rtol=0)
+
+
+def test_the_near_x1_band_reads_its_rows_as_the_whole_frame_read_at_x1():
+    """Below its crop's context rows the x1 band of a camera's plan is the plain reading of
+    the whole frame: its cells lie on the same rows (the crop starts on a multiple of 8),
+    down to the frame's last rows (0.45 m up, its context would start on row 41)."""
+    camera, T = camera_and_pose(height=0.45)
+    plan = frame_plan(camera, T, PX_PER_M, (1, 2, 3), context_px=36)
+    near = plan.bands[-1]
+    assert near.factor == 1 and near.row_end == H
+    plain, matched = _predictor(plan)
+    frames = example_frames(2, H, W, seed=6)
+    probs, cost = matched(frames)
+    ref_probs, ref_cost = plain(frames)
+    first = max(near.row_start, near.crop_start + 36 + 8)  # beyond the crop's top padding
+    torch.testing.assert_close(probs[:, :, first:], ref_probs[:, :, first:], atol=1e-5, rtol=0)
+    torch.testing.assert_close(cost[:, :, first:], ref_cost[:, :, first:], atol=1e-4, rtol=0)
+
+
+def _calibration_file(tmp_path, camera, T):
+    path = tmp_path / "calibration.json"
+    path.write_text(json.dumps({"camera": {"width": camera.width, "height": camera.height,
+                                           "K": camera.K.tolist(), "T_base_cam": T.tolist()}}))  # fmt: skip
+    return path
+
+
+def test_a_distance_matched_predictor_exports_and_refuses_other_frame_sizes(tmp_path):
+    camera, T = camera_and_pose()
+    plain, _ = _predictor()
+    matched = plain.matched_to(_calibration_file(tmp_path, camera, T), (1, 2, 3))
+    assert matched.frame_scales.calibration == str(tmp_path / "calibration.json")
+    matched.meta_json = json.dumps(predictor_meta(matched))
+    report = export_predictor(matched, tmp_path)
+    assert report["max_abs_diff"]["ts"] <= 1e-4 and report["max_abs_diff"]["pt2"] <= 1e-4
+    frames = example_frames(3, H, W, seed=4)
+    want = matched(frames)
+    other = example_frames(1, 96, 128, seed=5)
+    for fmt in ("ts", "pt2"):
+        module, meta = load_predictor(report["paths"][fmt])
+        fs = meta["frame_scales"]
+        assert fs["frame_size"] == [H, W] and meta["input"]["shape"] == ["N", 3, H, W]
+        assert [b["factor"] for b in fs["bands"]] == [1.0, 3.0, 2.0, 1.0]
+        with torch.no_grad():
+            for got, ref in zip(module(frames), want):
+                torch.testing.assert_close(got, ref, atol=1e-5, rtol=0)
+        # the .ts says what it expected; the .pt2's program guards its static frame size
+        match = "distance-matched .* 120x160" if fmt == "ts" else r"size\(\)\[2\] == 120"
+        with pytest.raises(Exception, match=match):
+            module(other)
+    ts, _ = load_predictor(report["paths"]["ts"])
+    for got, ref in zip(ts.unscaled(other), plain(other)):  # any size through unscaled
+        torch.testing.assert_close(got, ref, atol=1e-5, rtol=0)
+    with pytest.raises(
+        ValueError, match=r"frames: this predictor is distance-matched .* 120x160 .* got 96x128"
+    ):
+        matched(other)
+
+
+def test_recordings_with_different_cameras_are_refused_naming_the_field(tmp_path):
+    camera, T = camera_and_pose()
+    for name, f in (("a", F_PX), ("b", F_PX + 1)):
+        (tmp_path / name).mkdir()
+        K = camera.K.copy()
+        K[0, 0] = f
+        cam = PinholeCamera(K=K, width=W, height=H)
+        _calibration_file(tmp_path / name, cam, T)
+    with pytest.raises(ValueError, match=r"b/calibration.json has another camera.K"):
+        read_camera(tmp_path)
+    assert read_camera(tmp_path / "a")[0].K[0, 0] == F_PX
+    with pytest.raises(FileNotFoundError, match="frame_calibration=.*nowhere: no such"):
+        read_camera(tmp_path / "nowhere")
