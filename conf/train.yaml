@@ -24,3 +24,6 @@ export:
   enabled: true
   formats: [ts, pt2]
   tolerance: 1.0e-4
+  # terrain_image models: also frame_predictor.{ts,pt2}, whole frames of the recordings'
+  # camera read distance-matched with these factors, e.g. [1,2,3] (docs/vision.md section 5)
+  frame_factors: null

@@ -345,19 +345,26 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
     """A checkpoint evaluated with frame_factors, and its export distance-matched: the test
     patches are read at x1 (the figures of the plain predictor), the whole frames through
     the camera's bands (recomputed here with the exported .ts) and at x1 beside them."""
-    from trav_nets.export import load_predictor
+    from trav_nets.export import example_frames, load_predictor
     from trav_nets.run import export_checkpoint
 
     target = compose_config("train", ["data=patches"], tmp_path).data._target_
     overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
-                 "data.target=class", "trainer.max_epochs=1", *tiny_overrides_for(target)]  # fmt: skip
+                 "data.target=class", "trainer.max_epochs=1", "export.frame_factors=[1,2,3]",
+                 *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
-    train(cfg)
+    trained = train(cfg)
     run = Path(cfg.paths.output_dir)
-    xcfg = compose_config("export", [f"ckpt_path={run}", "frame_factors=[1,2,3]"], tmp_path / "x")
+    assert trained["export"]["paths"]["frame_predictor ts"] == str(run / "frame_predictor.ts")
+    xcfg = compose_config("export", [f"ckpt_path={run}", "frame_factors=[1,2,3]",
+                                     f"out_dir={tmp_path / 'x'}"], tmp_path / "x")  # fmt: skip
     report = export_checkpoint(xcfg)
     assert Path(report["paths"]["ts"]).name == "frame_predictor.ts"
     matched, meta = load_predictor(report["paths"]["ts"])
+    at_training, _ = load_predictor(run / "frame_predictor.pt2")  # train.py's, the same
+    frame = example_frames(2, *meta["frame_scales"]["frame_size"])
+    for got, want in zip(at_training(frame), matched(frame)):
+        torch.testing.assert_close(got, want, atol=1e-5, rtol=0)
     bands = meta["frame_scales"]["bands"]
     assert max(b["factor"] for b in bands) > 1  # the tiny camera sees ground beyond x1
 
@@ -366,7 +373,7 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
         return ecfg, evaluate(ecfg)
 
     ecfg, plain = _eval("plain", f"predictor_path={run / 'predictor.ts'}")
-    _, exported = _eval("ts", f"predictor_path={report['paths']['ts']}")
+    _, exported = _eval("ts", f"predictor_path={run / 'frame_predictor.ts'}")
     _, ckpt = _eval("ckpt", f"ckpt_path={run}", "frame_factors=[1,2,3]")
     for results in (exported, ckpt):
         for key in ("test/rmse", "test/class/acc", "test/class/bacc"):
@@ -383,6 +390,6 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
     with torch.no_grad():
         assert (matched(x)[0] - plain_predict(x)[0]).abs().max() > 1e-3
     with pytest.raises(ValueError, match="distance-matched .* no unscaled"):
-        _eval("pt2", f"predictor_path={report['paths']['pt2']}")
+        _eval("pt2", f"predictor_path={run / 'frame_predictor.pt2'}")
     with pytest.raises(ValueError, match="already distance-matched"):
-        _eval("twice", f"predictor_path={report['paths']['ts']}", "frame_factors=[1,2]")
+        _eval("twice", f"predictor_path={run / 'frame_predictor.ts'}", "frame_factors=[1,2]")

@@ -109,14 +109,28 @@ def _export(
 ) -> dict[str, Any]:
     export_cfg = cfg.get("export") or {}
     meta = build_meta(task, datamodule.predictor_meta(), results)
-    return export_predictor(
-        task.build_predictor(json.dumps(meta)),
-        Path(cfg.paths.output_dir),
-        "predictor",
-        datamodule.example_inputs("test"),
-        tuple(export_cfg.get("formats", ["ts", "pt2"])),
-        float(export_cfg.get("tolerance", 1e-4)),
+    formats = tuple(export_cfg.get("formats", ["ts", "pt2"]))
+    tolerance = float(export_cfg.get("tolerance", 1e-4))
+    out = Path(cfg.paths.output_dir)
+    predictor = task.build_predictor(json.dumps(meta))
+    report = export_predictor(
+        predictor, out, "predictor", datamodule.example_inputs("test"), formats, tolerance
     )
+    factors = export_cfg.get("frame_factors")
+    if factors:  # also the dense predictor distance-matched to the recordings' camera
+        if not hasattr(predictor, "matched_to"):
+            raise ValueError(
+                f"export.frame_factors={list(factors)}: only a terrain_image model's dense "
+                f"predictor reads frames distance-matched, not {type(predictor).__name__}"
+            )
+        matched = predictor.matched_to(datamodule.recordings_dir, [float(f) for f in factors])
+        matched.meta_json = json.dumps(
+            build_meta(task, datamodule.predictor_meta(), results, matched)
+        )
+        frames = export_predictor(matched, out, "frame_predictor", None, formats, tolerance)
+        for key in ("paths", "max_abs_diff", "skipped"):
+            report[key].update({f"frame_predictor {k}": v for k, v in frames[key].items()})
+    return report
 
 
 def _log_hparams(cfg: DictConfig, trainer: L.Trainer, results: dict[str, Any]) -> None:
