@@ -114,10 +114,19 @@ def test_a_plan_whose_bands_do_not_tile_the_frame_is_refused(bands, match):
         FrameScales(H, W, tuple(FrameBand(*b) for b in bands), (1.0,), PX_PER_M, (1.0,) * H)
 
 
-def test_factors_below_one_are_refused_naming_the_argument():
+@pytest.mark.parametrize(
+    "factors,match",
+    [
+        ((0.5, 1), r"frame_factors=\[0.5, 1\]: expected finite factors >= 1"),
+        (2, r"frame_factors=2: expected a list of factors >= 1, e.g. \[1,2,3\]"),
+        (["x2"], r"frame_factors=\['x2'\]: expected numbers >= 1"),
+        ((), r"frame_factors=\[\]: expected finite factors"),
+    ],
+)
+def test_bad_factors_are_refused_naming_the_argument(factors, match):
     camera, T = camera_and_pose()
-    with pytest.raises(ValueError, match="frame_factors: expected finite factors >= 1"):
-        frame_plan(camera, T, PX_PER_M, (0.5, 1))
+    with pytest.raises(ValueError, match=match):
+        frame_plan(camera, T, PX_PER_M, factors)
 
 
 def _predictor(plan=None):

@@ -310,7 +310,7 @@ def _readers(
     if matched:
         if factors:
             raise ValueError(
-                f"evaluate.py frame_factors={list(factors)}: the predictor is already "
+                f"evaluate.py frame_factors={factors}: the predictor is already "
                 "distance-matched (meta.json frame_scales); leave frame_factors out"
             )
         unscaled = getattr(predict, "unscaled", None)
@@ -326,10 +326,10 @@ def _readers(
         return predict, predict, None
     if not hasattr(predict, "matched_to"):
         raise ValueError(
-            f"evaluate.py frame_factors={list(factors)}: needs a checkpoint (ckpt_path=); an "
+            f"evaluate.py frame_factors={factors}: needs a checkpoint (ckpt_path=); an "
             "exported predictor is distance-matched when exported (export.py frame_factors=)"
         )
-    frames = predict.matched_to(datamodule.recordings_dir, [float(f) for f in factors])
+    frames = predict.matched_to(datamodule.recordings_dir, factors)
     return predict, frames, predict
 
 

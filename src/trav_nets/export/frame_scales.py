@@ -125,6 +125,20 @@ class FrameScales:
         }
 
 
+def factors_argument(value: Any, name: str = "frame_factors") -> list[float]:
+    """``value`` (a config's list of enlargement factors) as floats, or a ValueError naming
+    ``name`` and what was expected."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ValueError(f"{name}={value!r}: expected a list of factors >= 1, e.g. [1,2,3]")
+    try:
+        factors = [float(f) for f in value]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={list(value)}: expected numbers >= 1, e.g. [1,2,3]") from None
+    if not factors or not all(math.isfinite(f) and f >= 1 for f in factors):
+        raise ValueError(f"{name}={list(value)}: expected finite factors >= 1, e.g. [1,2,3]")
+    return factors
+
+
 def _depth_range(depth: Sequence[float | None]) -> list[float] | None:
     seen = [d for d in depth if d is not None]
     return [round(min(seen), 4), round(max(seen), 4)] if seen else None
@@ -171,9 +185,7 @@ def frame_plan(
         calibration: where the calibration was read (kept in meta.json).
         stride: the net's output stride, pixels (crops start on a multiple of it).
     """
-    fs = tuple(sorted({float(f) for f in factors}))
-    if not fs or fs[0] < 1 or not all(math.isfinite(f) for f in fs):
-        raise ValueError(f"frame_factors: expected finite factors >= 1, got {list(factors)}")
+    fs = tuple(sorted(set(factors_argument(factors))))
     if not px_per_m > 0:
         raise ValueError(f"frame_scales: px_per_m must be > 0, got {px_per_m}")
     depth = ground_depth_per_row(camera, T_base_cam)

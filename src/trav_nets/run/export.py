@@ -10,6 +10,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from trav_nets.export import export_predictor
+from trav_nets.export.frame_scales import factors_argument
 from trav_nets.run.loading import load_run
 from trav_nets.run.meta import build_meta
 
@@ -27,11 +28,12 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
     data = instantiate(run.config.data)
     predictor = run.task.build_predictor()
     factors = cfg.get("frame_factors")
+    factors = factors_argument(factors, "export.py frame_factors") if factors else None
     name = cfg.get("name") or ("frame_predictor" if factors else "predictor")
     if factors:
         if not hasattr(predictor, "matched_to"):
             raise ValueError(
-                f"export.py frame_factors={list(factors)}: only a terrain_image model's dense "
+                f"export.py frame_factors={factors}: only a terrain_image model's dense "
                 f"predictor reads frames distance-matched; {cfg.ckpt_path} is a "
                 f"{type(predictor).__name__}"
             )
@@ -40,7 +42,7 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
             raise ValueError(
                 "export.py frame_factors=...: give frame_calibration=<calibration.json>"
             )
-        predictor = predictor.matched_to(calibration, [float(f) for f in factors])
+        predictor = predictor.matched_to(calibration, factors)
     meta = build_meta(run.task, data.predictor_meta(), run.metrics, predictor)
     meta["checkpoint"] = str(run.checkpoint)
     predictor.meta_json = json.dumps(meta)

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from trav_nets.atomic import write_json
 from trav_nets.export import export_predictor
+from trav_nets.export.frame_scales import factors_argument
 from trav_nets.run.families import check_compatible
 from trav_nets.run.loading import load_task
 from trav_nets.run.meta import build_meta
@@ -117,13 +118,16 @@ def _export(
         predictor, out, "predictor", datamodule.example_inputs("test"), formats, tolerance
     )
     factors = export_cfg.get("frame_factors")
-    if factors:  # also the dense predictor distance-matched to the recordings' camera
+    if factors:
+        factors = factors_argument(
+            factors, "export.frame_factors"
+        )  # also the dense predictor distance-matched to the recordings' camera
         if not hasattr(predictor, "matched_to"):
             raise ValueError(
-                f"export.frame_factors={list(factors)}: only a terrain_image model's dense "
+                f"export.frame_factors={factors}: only a terrain_image model's dense "
                 f"predictor reads frames distance-matched, not {type(predictor).__name__}"
             )
-        matched = predictor.matched_to(datamodule.recordings_dir, [float(f) for f in factors])
+        matched = predictor.matched_to(datamodule.recordings_dir, factors)
         matched.meta_json = json.dumps(
             build_meta(task, datamodule.predictor_meta(), results, matched)
         )
