@@ -140,36 +140,58 @@ def _predictor(plan=None):
 
 
 def _hand_plan(height=96, width=128):
-    """Rows 0-39 read x3 from rows 0-55, rows 40-95 read x1 from rows 24-95."""
-    bands = (FrameBand(0, 40, 0, 56, 3.0), FrameBand(40, height, 24, height, 1.0))
+    """Rows 0-15 read x1 from rows 0-63, rows 16-47 x3 from rows 8-63, rows 48-95 x1 from
+    rows 24-95."""
+    bands = (
+        FrameBand(0, 16, 0, 64, 1.0),
+        FrameBand(16, 48, 8, 64, 3.0),
+        FrameBand(48, height, 24, height, 1.0),
+    )
     return FrameScales(height, width, bands, (1.0, 3.0), PX_PER_M, (1.0,) * height)
 
 
 def test_each_band_equals_the_plain_predictor_on_its_crop_enlarged_by_its_factor():
     plain, matched = _predictor(_hand_plan())
-    # values in steps of 3: a bilinear x3 enlargement (weights 0, 1/3, 2/3) stays integer,
-    # so the enlarged uint8 crop the plain predictor gets is exact
+    # values in steps of 9: the 2-D weights of a bilinear x3 enlargement are ninths, so the
+    # enlarged crop stays integer and the uint8 one the plain predictor gets is exact
     g = torch.Generator().manual_seed(3)
-    frames = (3 * torch.randint(0, 86, (2, 3, 96, 128), generator=g)).to(torch.uint8)
+    frames = (9 * torch.randint(0, 29, (2, 3, 96, 128), generator=g)).to(torch.uint8)
     probs, cost = matched(frames)
-    big = F.interpolate(frames[:, :, 0:56].float(), scale_factor=3, mode="bilinear",
-                        align_corners=False).round().to(torch.uint8)  # fmt: skip
-    ref_probs, ref_cost = plain(big)
-    # output pixel (y, x) of the x3 band is enlarged pixel (3 y + 1, 3 x + 1) of its crop
-    rows, cols = 3 * torch.arange(40) + 1, 3 * torch.arange(128) + 1
+    big = F.interpolate(frames[:, :, 8:64].float(), scale_factor=3, mode="bilinear",
+                        align_corners=False)  # fmt: skip
+    torch.testing.assert_close(big, big.round(), atol=0.01, rtol=0)  # integer, up to float rounding
+    ref_probs, ref_cost = plain(big.round().to(torch.uint8))
+    # output pixel (y, x) of the x3 band is pixel (3 (y - 8) + 1, 3 x + 1) of its enlarged crop
+    rows, cols = 3 * (torch.arange(16, 48) - 8) + 1, 3 * torch.arange(128) + 1
     torch.testing.assert_close(
-        probs[:, :, :40], ref_probs[:, :, rows][..., cols], atol=2e-5, rtol=0
+        probs[:, :, 16:48], ref_probs[:, :, rows][..., cols], atol=2e-5, rtol=0
     )
     # (float rounding: the predictor enlarges the normalised frame, the reference the uint8)
-    torch.testing.assert_close(cost[:, :, :40], ref_cost[:, :, rows][..., cols], atol=1e-4, rtol=0)
-    # the x1 band: the plain predictor on rows 24-95, read at rows 40-95
-    ref_probs, ref_cost = plain(frames[:, :, 24:96])
-    torch.testing.assert_close(probs[:, :, 40:], ref_probs[:, :, 16:], atol=1e-6, rtol=0)
-    torch.testing.assert_close(cost[:, :, 40:], ref_cost[:, :, 16:], atol=1e-5, rtol=0)
+    torch.testing.assert_close(
+        cost[:, :, 16:48], ref_cost[:, :, rows][..., cols], atol=1e-4, rtol=0
+    )
+    # the x1 bands: the plain predictor on rows 0-63 read at rows 0-15, on rows 24-95 at 48-95
+    for r0, r1, c0, c1 in ((0, 16, 0, 64), (48, 96, 24, 96)):
+        ref_probs, ref_cost = plain(frames[:, :, c0:c1])
+        torch.testing.assert_close(
+            probs[:, :, r0:r1], ref_probs[:, :, r0 - c0 : r1 - c0], atol=1e-6, rtol=0
+        )
+        torch.testing.assert_close(
+            cost[:, :, r0:r1], ref_cost[:, :, r0 - c0 : r1 - c0], atol=1e-5, rtol=0
+        )
     torch.testing.assert_close(probs.sum(1), torch.ones(2, 96, 128))
     # unscaled is the plain predictor, at any size
     for got, want in zip(matched.unscaled(frames[:, :, :70]), plain(frames[:, :, :70])):
         torch.testing.assert_close(got, want, atol=0, rtol=0)
+
+
+def test_a_band_whose_enlarged_crop_is_smaller_than_one_patch_is_refused():
+    bands = (FrameBand(0, 20, 0, 20, 3.0), FrameBand(20, 96, 0, 96, 1.0))
+    plan = FrameScales(96, 128, bands, (1.0, 3.0), PX_PER_M, (1.0,) * 96)
+    with pytest.raises(
+        ValueError, match="band rows 0-20 reads rows 0-20 x3: 60 rows, expected >= 64"
+    ):
+        _predictor(plan)
 
 
 def test_the_near_x1_band_reads_its_rows_as_the_whole_frame_read_at_x1():
@@ -234,10 +256,52 @@ def test_recordings_with_different_cameras_are_refused_naming_the_field(tmp_path
         (tmp_path / name).mkdir()
         K = camera.K.copy()
         K[0, 0] = f
-        cam = PinholeCamera(K=K, width=W, height=H)
-        _calibration_file(tmp_path / name, cam, T)
+        _calibration_file(tmp_path / name, PinholeCamera(K=K, width=W, height=H), T)
+        (tmp_path / name / "recording.json").write_text("{}")
     with pytest.raises(ValueError, match=r"b/calibration.json has another camera.K"):
         read_camera(tmp_path)
     assert read_camera(tmp_path / "a")[0].K[0, 0] == F_PX
     with pytest.raises(FileNotFoundError, match="frame_calibration=.*nowhere: no such"):
         read_camera(tmp_path / "nowhere")
+    with pytest.raises(FileNotFoundError, match="data.recordings_dir=.*nowhere: no such"):
+        read_camera(tmp_path / "nowhere", "data.recordings_dir")
+
+
+def test_a_writer_s_temporary_folder_and_no_distortion_against_zeros_are_the_same_camera(
+    tmp_path,
+):
+    camera, T = camera_and_pose()
+    for name, extra in (("a", {}), ("b", {"D": [0.0] * 5, "distortion_model": "plumb_bob"})):
+        (tmp_path / name).mkdir()
+        path = _calibration_file(tmp_path / name, camera, T)
+        data = json.loads(path.read_text())
+        data["camera"].update(extra)
+        path.write_text(json.dumps(data))
+        (tmp_path / name / "recording.json").write_text("{}")
+    # an unfinished recording of another camera, as a writer leaves it while writing
+    (tmp_path / ".tmp-c").mkdir()
+    other = PinholeCamera(K=camera.K * [[2], [2], [1]], width=W, height=H)
+    _calibration_file(tmp_path / ".tmp-c", other, T)
+    cam, _, source = read_camera(tmp_path)
+    np.testing.assert_array_equal(cam.K, camera.K)
+    assert source == str(tmp_path / "a" / "calibration.json")
+    # a distorted camera is another camera
+    data = json.loads((tmp_path / "b" / "calibration.json").read_text())
+    data["camera"]["D"] = [0.1, 0, 0, 0, 0]
+    (tmp_path / "b" / "calibration.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="another camera.D"):
+        read_camera(tmp_path)
+
+
+def test_the_plan_in_meta_json_names_the_camera_it_was_made_for(tmp_path):
+    camera, T = camera_and_pose()
+    plain, _ = _predictor()
+    matched = plain.matched_to(_calibration_file(tmp_path, camera, T))
+    meta = predictor_meta(matched)
+    cam = meta["frame_scales"]["camera"]
+    assert (cam["width"], cam["height"], cam["D"]) == (W, H, None)
+    np.testing.assert_allclose(cam["K"], camera.K)
+    np.testing.assert_allclose(cam["T_base_cam"], T)
+    assert f"H, W = {H}, {W} exactly" in meta["input"]["layout"]
+    assert "unscaled" in meta["methods"] and "unscaled" not in predictor_meta(plain)["methods"]
+    json.dumps(meta)  # all of it JSON

@@ -393,3 +393,33 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
         _eval("pt2", f"predictor_path={run / 'frame_predictor.pt2'}")
     with pytest.raises(ValueError, match="already distance-matched"):
         _eval("twice", f"predictor_path={run / 'frame_predictor.ts'}", "frame_factors=[1,2]")
+
+
+@pytest.mark.parametrize(
+    "model,factors,match",
+    [
+        ("patch_gp", "[1,2]", r"export.frame_factors=\[1.0, 2.0\]: only a terrain_image net's"),
+        ("patch_cnn", "2", r"export.frame_factors=2: expected a list of factors >= 1"),
+        ("patch_cnn", "[0]", r"export.frame_factors=\[0\]: expected finite factors >= 1"),
+    ],
+)
+def test_export_frame_factors_are_checked_before_training(
+    tiny_overrides_for, tmp_path, model, factors, match
+):
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    overrides = [f"model={model}", "data=patches", "trainer.max_epochs=1",
+                 f"export.frame_factors={factors}", *tiny_overrides_for(target)]  # fmt: skip
+    cfg = compose_config("train", overrides, tmp_path / "train")
+    with pytest.raises(ValueError, match=match):
+        train(cfg)
+    assert not (Path(cfg.paths.output_dir) / "checkpoints").exists()  # nothing was trained
+
+
+def test_export_py_refuses_a_calibration_without_frame_factors(tmp_path):
+    from trav_nets.run import export_checkpoint
+
+    cfg = compose_config(
+        "export", ["ckpt_path=unused.ckpt", "frame_calibration=cal.json"], tmp_path
+    )
+    with pytest.raises(ValueError, match="frame_calibration=cal.json: a calibration is only read"):
+        export_checkpoint(cfg)

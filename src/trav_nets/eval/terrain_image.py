@@ -308,7 +308,7 @@ def _readers(
     factors = options.get("frame_factors")
     matched = meta.get("frame_scales")
     if matched:
-        if factors:
+        if factors is not None:
             raise ValueError(
                 f"evaluate.py frame_factors={factors}: the predictor is already "
                 "distance-matched (meta.json frame_scales); leave frame_factors out"
@@ -322,14 +322,15 @@ def _readers(
                 "forward); evaluate its .ts or its checkpoint"
             )
         return unscaled, predict, unscaled
-    if not factors:
+    if factors is None:
         return predict, predict, None
     if not hasattr(predict, "matched_to"):
         raise ValueError(
-            f"evaluate.py frame_factors={factors}: needs a checkpoint (ckpt_path=); an "
-            "exported predictor is distance-matched when exported (export.py frame_factors=)"
+            f"evaluate.py frame_factors={factors}: only the dense predictor of a patch net's "
+            "checkpoint (ckpt_path=) is read distance-matched here; an exported predictor is "
+            "matched when exported (export.py frame_factors=), a patch baseline not at all"
         )
-    frames = predict.matched_to(datamodule.recordings_dir, factors)
+    frames = predict.matched_to(datamodule.recordings_dir, factors, "data.recordings_dir")
     return predict, frames, predict
 
 

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from trav_nets.geometry.camera import PinholeCamera
+from trav_nets.recordings import RecordingError, list_recordings
 
 #: default enlargement factors (x3 is where the far bands' gain levels off against cost)
 DEFAULT_FACTORS = (1.0, 2.0, 3.0)
@@ -79,6 +80,9 @@ class FrameScales:
     ground_depth_m: tuple[float, ...]
     #: where the camera calibration was read (meta.json)
     calibration: str = ""
+    #: the camera planned for: width, height, K, D, T_base_cam (meta.json, so that a robot
+    #: can check its camera is this one)
+    camera: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         rows = 0
@@ -119,6 +123,7 @@ class FrameScales:
             "px_per_m": self.px_per_m,
             "relative_cost": self.relative_cost(),
             "calibration": self.calibration,
+            "camera": None if self.camera is None else dict(self.camera),
             "rule": "each row's flat-ground depth Z (base z = 0, robot level); factor "
             "px_per_m * Z / fx rounded in log scale to the nearest of factors; rows above "
             "the horizon at the smallest",
@@ -215,49 +220,80 @@ def frame_plan(
         px_per_m=float(px_per_m),
         ground_depth_m=tuple(float(d) for d in depth),
         calibration=str(calibration),
+        camera={
+            "width": camera.width,
+            "height": camera.height,
+            "K": np.asarray(camera.K).tolist(),
+            "D": None if camera.D is None else np.asarray(camera.D).tolist(),
+            "T_base_cam": np.asarray(T_base_cam, dtype=np.float64).tolist(),
+        },
     )
 
 
-def read_camera(path: str | Path) -> tuple[PinholeCamera, np.ndarray, str]:
+def read_camera(
+    path: str | Path, label: str = "frame_calibration"
+) -> tuple[PinholeCamera, np.ndarray, str]:
     """The camera and ``T_base_cam`` of ``path``: a ``calibration.json``, a recording, or a
     folder of recordings (which must all share one camera calibration); and where it was
-    read (for meta.json).
+    read (for meta.json). ``label`` names the argument in errors.
 
     Raises:
-        FileNotFoundError / ValueError naming the path and what was expected.
+        FileNotFoundError / ValueError naming ``label``, the path and what was expected.
     """
     path = Path(path)
-    if path.is_dir():
-        files = [path / "calibration.json"] if (path / "calibration.json").is_file() else []
-        files = files or sorted(path.glob("*/calibration.json"))
+    if path.is_file():
+        files = [path]
+    elif (path / "calibration.json").is_file():
+        files = [path / "calibration.json"]
+    elif path.is_dir():
+        try:
+            files = [r / "calibration.json" for r in list_recordings(path, problems=[])]
+        except RecordingError as e:
+            raise FileNotFoundError(f"{label}={path}: {e}") from e
+        files = [f for f in files if f.is_file()]
         if not files:
             raise FileNotFoundError(
-                f"frame_calibration={path}: no calibration.json in it or in its recordings"
+                f"{label}={path}: no calibration.json in it or in its recordings"
             )
-    elif path.is_file():
-        files = [path]
     else:
-        raise FileNotFoundError(f"frame_calibration={path}: no such file or folder")
+        raise FileNotFoundError(f"{label}={path}: no such file or folder")
     first = _camera_section(files[0])
     for other in files[1:]:
-        cam = _camera_section(other)
-        for key in ("width", "height", "K", "T_base_cam", "D"):
-            a, b = first.get(key), cam.get(key)
-            same = (a is None and b is None) or (
-                a is not None and b is not None and np.allclose(a, b, rtol=0, atol=1e-9)
+        key = _differing_field(first, _camera_section(other))
+        if key is not None:
+            raise ValueError(
+                f"{label}={path}: {other} has another camera.{key} than {files[0]}; give "
+                "the calibration.json of the camera to match (frame_calibration=)"
             )
-            if not same:
-                raise ValueError(
-                    f"frame_calibration={path}: {other} has another camera.{key} than "
-                    f"{files[0]}; give the calibration.json of the camera to match"
-                )
     if "T_base_cam" not in first:
         raise ValueError(f"{files[0]}: camera.T_base_cam missing (where the camera is on the base)")
-    return (
-        PinholeCamera.from_calibration(first),
-        np.asarray(first["T_base_cam"], float),
-        str(files[0]),
-    )
+    camera = PinholeCamera.from_calibration(first)
+    T = np.asarray(first["T_base_cam"], dtype=np.float64)
+    return camera, T, str(files[0])
+
+
+def _differing_field(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
+    """The first camera field in which two calibrations differ (None: the same camera); no
+    distortion and all-zero coefficients are the same."""
+    for key in ("width", "height", "K", "T_base_cam"):
+        x, y = a.get(key), b.get(key)
+        if (x is None) != (y is None):
+            return key
+        if x is not None and (
+            np.shape(x) != np.shape(y) or not np.allclose(x, y, rtol=0, atol=1e-9)
+        ):
+            return key
+    da, db = _coefficients(a), _coefficients(b)
+    if da.shape != db.shape or not np.allclose(da, db, rtol=0, atol=1e-12):
+        return "D"
+    if np.any(da) and a.get("distortion_model") != b.get("distortion_model"):
+        return "distortion_model"
+    return None
+
+
+def _coefficients(camera: Mapping[str, Any]) -> np.ndarray:
+    d = camera.get("D")
+    return np.zeros(5) if d is None else np.asarray(d, dtype=np.float64).ravel()
 
 
 def _camera_section(path: Path) -> Mapping[str, Any]:

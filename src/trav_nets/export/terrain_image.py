@@ -194,6 +194,12 @@ class TerrainImagePredictor(nn.Module):
                 f"TerrainImagePredictor: frame_scales is for {self.frame_height}x"
                 f"{self.frame_width} frames; the predictor reads frames of >= {MIN_SIDE_PX} px"
             )
+        for r0, r1, c0, c1, f in self.bands:  # each crop, enlarged, one training patch at least
+            if int((c1 - c0) * f) < MIN_SIDE_PX:
+                raise ValueError(
+                    f"TerrainImagePredictor: frame_scales band rows {r0}-{r1} reads rows "
+                    f"{c0}-{c1} x{f:g}: {int((c1 - c0) * f)} rows, expected >= {MIN_SIDE_PX}"
+                )
 
     def with_frame_scales(self, plan: FrameScales | None) -> TerrainImagePredictor:
         """A copy of this predictor that reads frames as ``plan`` says (None: x1)."""
@@ -202,12 +208,16 @@ class TerrainImagePredictor(nn.Module):
         return other
 
     def matched_to(
-        self, calibration: str | Path, factors: Sequence[float] = DEFAULT_FACTORS
+        self,
+        calibration: str | Path,
+        factors: Sequence[float] = DEFAULT_FACTORS,
+        label: str = "frame_calibration",
     ) -> TerrainImagePredictor:
         """A copy distance-matched to the camera of ``calibration`` (a calibration.json, a
         recording or a folder of recordings sharing one camera), enlarging by ``factors``
-        (:func:`trav_nets.export.frame_scales.frame_plan`)."""
-        camera, T_base_cam, source = read_camera(calibration)
+        (:func:`trav_nets.export.frame_scales.frame_plan`); ``label`` names the argument in
+        errors."""
+        camera, T_base_cam, source = read_camera(calibration, label)
         rf = int(getattr(self.net, "receptive_field_px", 0)) or 2 * self.min_side_px
         plan = frame_plan(
             camera,
@@ -253,15 +263,16 @@ class TerrainImagePredictor(nn.Module):
             )
         if calibrated and len(self.bands) > 0 and (h != self.frame_height or w != self.frame_width):
             raise ValueError(
-                "frames: this predictor is distance-matched to its camera's "
+                "frames: this predictor is distance-matched to its camera's frames of "
+                + "height x width "
                 + str(self.frame_height)
                 + "x"
                 + str(self.frame_width)
-                + " frames (meta.json frame_scales), got "
+                + " (meta.json frame_scales), got "
                 + str(h)
                 + "x"
                 + str(w)
-                + "; give frames of that size, or call unscaled() for any size"
+                + "; give frames of that size, or call unscaled() (TorchScript) for any size"
             )
 
     def _grid(self, maps: torch.Tensor, height: int, width: int) -> torch.Tensor:
@@ -364,14 +375,28 @@ class TerrainImagePredictor(nn.Module):
             "dense_stride": self.stride,
             "receptive_field_px": int(getattr(self.net, "receptive_field_px", 0)) or None,
             "frame_scales": self.frame_scales.to_json() if matched else None,
+            "methods": {
+                "forward": "frames -> (probs, cost)"
+                + (" at the calibrated frame size, distance-matched" if matched else ""),
+                "unscaled": "frames of any size >= min_size_px -> (probs, cost), each read "
+                "once as it is (TorchScript .ts and eager only; a .pt2 holds forward alone)",
+            }
+            if matched
+            else {"forward": "frames -> (probs, cost)"},
             "input": {
                 "name": self.input_name,
                 "shape": ["N", 3, *size],
                 "dtype": "uint8",
                 "min_size_px": self.min_side_px,
-                "layout": "RGB, channel-first (N, 3, H, W), values 0-255; H, W >= "
-                f"{self.min_side_px}; normalised inside as (rgb / 255 - input_mean) / "
-                "input_std",
+                "layout": "RGB, channel-first (N, 3, H, W), values 0-255; "
+                + (
+                    f"H, W = {self.frame_height}, {self.frame_width} exactly (the calibrated "
+                    "camera; unscaled() takes any H, W >= "
+                    f"{self.min_side_px})"
+                    if matched
+                    else f"H, W >= {self.min_side_px}"
+                )
+                + "; normalised inside as (rgb / 255 - input_mean) / input_std",
                 "input_mean": list(self.input_mean),
                 "input_std": list(self.input_std),
             },

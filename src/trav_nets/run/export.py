@@ -24,11 +24,16 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
     the camera of ``cfg.frame_calibration`` (default: the run's recordings), written as
     ``frame_predictor`` unless ``cfg.name`` says otherwise.
     """
+    factors = cfg.get("frame_factors")
+    factors = None if factors is None else factors_argument(factors, "export.py frame_factors")
+    if factors is None and cfg.get("frame_calibration"):
+        raise ValueError(
+            f"export.py frame_calibration={cfg.frame_calibration}: a calibration is only read "
+            "for a distance-matched predictor; give frame_factors=[1,2,3] too"
+        )
     run = load_run(cfg.ckpt_path)
     data = instantiate(run.config.data)
     predictor = run.task.build_predictor()
-    factors = cfg.get("frame_factors")
-    factors = factors_argument(factors, "export.py frame_factors") if factors else None
     name = cfg.get("name") or ("frame_predictor" if factors else "predictor")
     if factors:
         if not hasattr(predictor, "matched_to"):
@@ -37,12 +42,14 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
                 f"predictor reads frames distance-matched; {cfg.ckpt_path} is a "
                 f"{type(predictor).__name__}"
             )
-        calibration = cfg.get("frame_calibration") or getattr(data, "recordings_dir", None)
+        calibration, label = cfg.get("frame_calibration"), "export.py frame_calibration"
+        if not calibration:  # the camera of the run's own recordings
+            calibration, label = getattr(data, "recordings_dir", None), "data.recordings_dir"
         if calibration is None:
             raise ValueError(
                 "export.py frame_factors=...: give frame_calibration=<calibration.json>"
             )
-        predictor = predictor.matched_to(calibration, factors)
+        predictor = predictor.matched_to(calibration, factors, label)
     meta = build_meta(run.task, data.predictor_meta(), run.metrics, predictor)
     meta["checkpoint"] = str(run.checkpoint)
     predictor.meta_json = json.dumps(meta)

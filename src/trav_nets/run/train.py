@@ -114,27 +114,48 @@ def _export(
     tolerance = float(export_cfg.get("tolerance", 1e-4))
     out = Path(cfg.paths.output_dir)
     predictor = task.build_predictor(json.dumps(meta))
-    report = export_predictor(
+    return export_predictor(
         predictor, out, "predictor", datamodule.example_inputs("test"), formats, tolerance
     )
-    factors = export_cfg.get("frame_factors")
-    if factors:
-        factors = factors_argument(
-            factors, "export.frame_factors"
-        )  # also the dense predictor distance-matched to the recordings' camera
-        if not hasattr(predictor, "matched_to"):
-            raise ValueError(
-                f"export.frame_factors={factors}: only a terrain_image model's dense "
-                f"predictor reads frames distance-matched, not {type(predictor).__name__}"
-            )
-        matched = predictor.matched_to(datamodule.recordings_dir, factors)
-        matched.meta_json = json.dumps(
-            build_meta(task, datamodule.predictor_meta(), results, matched)
+
+
+def _frame_factors(cfg: DictConfig, task: L.LightningModule) -> list[float] | None:
+    """``export.frame_factors`` checked before training: a list of factors >= 1, for a
+    model whose dense predictor reads frames (None: no distance-matched export)."""
+    factors = (cfg.get("export") or {}).get("frame_factors")
+    if factors is None:
+        return None
+    factors = factors_argument(factors, "export.frame_factors")
+    if getattr(task, "family", None) != "terrain_image" or not getattr(task, "exportable", True):
+        raise ValueError(
+            f"export.frame_factors={factors}: only a terrain_image net's dense predictor reads "
+            f"frames distance-matched, not {cfg.model._target_}"
         )
-        frames = export_predictor(matched, out, "frame_predictor", None, formats, tolerance)
-        for key in ("paths", "max_abs_diff", "skipped"):
-            report[key].update({f"frame_predictor {k}": v for k, v in frames[key].items()})
-    return report
+    return factors
+
+
+def _export_frames(
+    cfg: DictConfig,
+    task: L.LightningModule,
+    datamodule: L.LightningDataModule,
+    results: dict[str, Any],
+    factors: list[float],
+) -> dict[str, Any]:
+    """``frame_predictor.{ts,pt2}``: the dense predictor distance-matched to the camera of
+    the training recordings (``export.frame_factors``)."""
+    export_cfg = cfg.get("export") or {}
+    matched = task.build_predictor().matched_to(
+        datamodule.recordings_dir, factors, "data.recordings_dir"
+    )
+    matched.meta_json = json.dumps(build_meta(task, datamodule.predictor_meta(), results, matched))
+    return export_predictor(
+        matched,
+        Path(cfg.paths.output_dir),
+        "frame_predictor",
+        None,
+        tuple(export_cfg.get("formats", ["ts", "pt2"])),
+        float(export_cfg.get("tolerance", 1e-4)),
+    )
 
 
 def _log_hparams(cfg: DictConfig, trainer: L.Trainer, results: dict[str, Any]) -> None:
@@ -210,6 +231,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     log.info("model: %s", cfg.model._target_)
     task: L.LightningModule = instantiate(cfg.model)
+    frame_factors = _frame_factors(cfg, task)
     callbacks = _instantiate_group(cfg.get("callbacks"))
     loggers = _instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
@@ -232,6 +254,14 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         results["export"] = _export(cfg, task, datamodule, results)
     _log_hparams(cfg, trainer, results)
     if trainer.is_global_zero:
+        write_json(run_dir / "metrics.json", results)
+    if frame_factors is not None and "paths" in results.get("export", {}):
+        # after metrics.json: a camera problem found now leaves the run's results written
+        frames = _export_frames(cfg, task, datamodule, results, frame_factors)
+        for key in ("paths", "max_abs_diff", "skipped"):
+            results["export"][key].update(
+                {f"frame_predictor {k}": v for k, v in frames[key].items()}
+            )
         write_json(run_dir / "metrics.json", results)
     return results
 
