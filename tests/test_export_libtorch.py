@@ -33,19 +33,45 @@ int main(int argc, char** argv) {
 """
 
 
-@pytest.mark.slow
-def test_libtorch_loads_predictor(tmp_path: Path):
+FRAME_LOADER = r"""
+#include <torch/script.h>
+#include <iostream>
+// frame_predictor.ts: forward on a calibrated H x W frame, unscaled on a 64 x 96 one, and
+// forward on the wrong size; prints sums a test compares with the Python module
+torch::Tensor frame(int h, int w) {
+  auto v = torch::arange(h).view({1, 1, h, 1}), u = torch::arange(w).view({1, 1, 1, w});
+  auto c = torch::arange(3).view({1, 3, 1, 1});
+  return ((v * 7 + u * 3 + c * 50) % 256).to(torch::kUInt8);
+}
+int main(int argc, char** argv) {
+  std::unordered_map<std::string, std::string> extra{{"meta.json", ""}};
+  torch::jit::Module m = torch::jit::load(argv[1], torch::kCPU, extra);
+  int h = std::stoi(argv[2]), w = std::stoi(argv[3]);
+  auto out = m.forward({frame(h, w)}).toTuple();
+  auto probs = out->elements()[0].toTensor(), cost = out->elements()[1].toTensor();
+  std::cout.precision(9);
+  std::cout << probs.select(1, 0).sum().item<double>() << " " << cost.sum().item<double>() << std::endl;
+  auto plain = m.get_method("unscaled")({frame(64, 96)}).toTuple();
+  std::cout << plain->elements()[0].toTensor().select(1, 0).sum().item<double>() << std::endl;
+  try {
+    m.forward({frame(64, 96)});
+    std::cout << "no error" << std::endl;
+  } catch (const std::exception& e) {
+    std::cout << (std::string(e.what()).find("distance-matched") != std::string::npos ? "size-error" : "other-error") << std::endl;
+  }
+}
+"""
+
+
+def _build(tmp_path: Path, source: str, name: str) -> Path:
+    """Compile ``source`` against the libtorch of the torch wheel (skips without g++ or
+    headers)."""
     if shutil.which("g++") is None:
         pytest.skip("no C++ compiler")
-    torch.manual_seed(0)
-    s = 24
-    task = HeightmapTraversabilityTask(patch_size=s, resolution_m=0.04).eval()
-    predictor = task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
-    path = export_predictor(predictor, tmp_path, formats=("ts",))["paths"]["ts"]
     tdir = Path(torch.__file__).parent
-    src = tmp_path / "loader.cpp"
-    src.write_text(LOADER)
-    exe = tmp_path / "loader"
+    src = tmp_path / f"{name}.cpp"
+    src.write_text(source)
+    exe = tmp_path / name
     cmd = [
         "g++",
         "-std=c++20",
@@ -64,6 +90,53 @@ def test_libtorch_loads_predictor(tmp_path: Path):
     build = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
     if build.returncode != 0:
         pytest.skip(f"cannot build against libtorch here: {build.stderr[-500:]}")
+    return exe
+
+
+@pytest.mark.slow
+def test_libtorch_runs_the_distance_matched_frame_predictor_and_its_unscaled_method(
+    tmp_path: Path,
+):
+    from trav_nets.export import TerrainImagePredictor
+    from trav_nets.nets import PatchCNN
+
+    torch.manual_seed(0)
+    calibration = tmp_path / "calibration.json"
+    K = [[120.0, 0, 79.5], [0, 120.0, 59.5], [0, 0, 1]]
+    T = [[0, -0.2588, 0.9659, 0.2], [-1, 0, 0, 0], [0, -0.9659, -0.2588, 0.55], [0, 0, 0, 1]]
+    calibration.write_text(json.dumps({"camera": {"width": 160, "height": 120, "K": K,
+                                                  "T_base_cam": T}}))  # fmt: skip
+    plain = TerrainImagePredictor(PatchCNN(3, width=8).eval(), ["a", "b", "c"], 1.0, 2.0,
+                                  "m/s^2", None, 64, 0.3)  # fmt: skip
+    matched = plain.matched_to(calibration)
+    matched.meta_json = json.dumps(predictor_meta(matched))
+    path = export_predictor(matched, tmp_path, "frame_predictor", formats=("ts",))["paths"]["ts"]
+    exe = _build(tmp_path, FRAME_LOADER, "frame_loader")
+    out = subprocess.run([str(exe), path, "120", "160"], capture_output=True, text=True,
+                         timeout=120, check=True)  # fmt: skip
+    lines = out.stdout.split()
+
+    def frame(h, w):  # the C++ frame(h, w)
+        v, u = torch.arange(h).view(1, 1, h, 1), torch.arange(w).view(1, 1, 1, w)
+        return ((v * 7 + u * 3 + torch.arange(3).view(1, 3, 1, 1) * 50) % 256).to(torch.uint8)
+
+    with torch.no_grad():
+        probs, cost = matched(frame(120, 160))
+        small = plain(frame(64, 96))[0]
+    got = [float(v) for v in lines[:3]]
+    want = [float(probs[:, 0].sum()), float(cost.sum()), float(small[:, 0].sum())]
+    assert got == pytest.approx(want, rel=1e-5)
+    assert lines[3] == "size-error"
+
+
+@pytest.mark.slow
+def test_libtorch_loads_predictor(tmp_path: Path):
+    torch.manual_seed(0)
+    s = 24
+    task = HeightmapTraversabilityTask(patch_size=s, resolution_m=0.04).eval()
+    predictor = task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
+    path = export_predictor(predictor, tmp_path, formats=("ts",))["paths"]["ts"]
+    exe = _build(tmp_path, LOADER, "loader")
     out = subprocess.run(
         [str(exe), path, str(s)], capture_output=True, text=True, timeout=120, check=True
     )
