@@ -423,3 +423,23 @@ def test_export_py_refuses_a_calibration_without_frame_factors(tmp_path):
     )
     with pytest.raises(ValueError, match="frame_calibration=cal.json: a calibration is only read"):
         export_checkpoint(cfg)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_label_smoothing_is_torch_cross_entropy_with_label_smoothing(weighted):
+    import torch.nn.functional as F
+
+    layout = {**LAYOUT, "classes": ["a", "b", "c"]}
+    task = TerrainImageTask(net_kwargs={"width": 8}, **layout, learn_classes=True,
+                            cost_mean=1.0, cost_std=1.0, label_smoothing=0.1)  # fmt: skip
+    weight = torch.tensor([0.5, 1.0, 2.0]) if weighted else torch.ones(3)
+    task.class_weight_ = weight
+    g = torch.Generator().manual_seed(0)
+    logits, y = torch.randn(12, 3, generator=g), torch.randint(0, 3, (12,), generator=g)
+    y[0] = -1  # no class: left out
+    nan = torch.full((12,), float("nan"))
+    _, parts = task._loss_terms(F.log_softmax(logits, 1), torch.zeros(12), nan, y)
+    want = F.cross_entropy(logits[1:], y[1:], weight=weight, label_smoothing=0.1)
+    assert float(parts["class"]) == pytest.approx(float(want), rel=1e-6)
+    with pytest.raises(ValueError, match="model.label_smoothing=1.0: expected 0 <= e < 1"):
+        TerrainImageTask(label_smoothing=1.0)

@@ -17,6 +17,8 @@ net_kwargs:
 cost_weight: 1.0
 class_weight: 1.0
 huber_delta: 1.0
+# class targets 1 - e on the label, e / K on every class (0: plain labels)
+label_smoothing: 0.0
 class_weights: null  # or auto: N / (K n_k) of the training split (docs/vision.md section 7)
 lr: 2.0e-3
 weight_decay: 1.0e-4

@@ -269,6 +269,8 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
             AdaBoost too starts from a uniform distribution) or "auto" (N / (K n_k) of
             the training split, which on the park data called gravel concrete, a class
             rare in training; docs/vision.md section 7).
+        label_smoothing: the class loss's target puts 1 - e on the label and e / K on
+            every class (torch's ``cross_entropy`` ``label_smoothing``); 0: plain labels.
         lr, weight_decay: AdamW; warm-up, then cosine.
     """
 
@@ -292,9 +294,12 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         class_weights: str | None = None,
         lr: float = 2e-3,
         weight_decay: float = 1e-4,
+        label_smoothing: float = 0.0,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
+        if not 0.0 <= float(label_smoothing) < 1.0:
+            raise ValueError(f"model.label_smoothing={label_smoothing}: expected 0 <= e < 1")
         nets = sorted(k for k, v in NETS.items() if getattr(v, "family", "") == self.family)
         if net not in nets:
             raise ValueError(f"model.net={net!r}: expected a terrain_image net, one of {nets}")
@@ -381,9 +386,13 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
             loss = loss + hp.cost_weight * parts["cost"]
         has_class = y >= 0
         if hp.learn_classes and bool(has_class.any()):
-            parts["class"] = F.nll_loss(
-                log_probs[has_class], y[has_class], weight=self.class_weight_[: self.n_classes]
-            )
+            lp, weight = log_probs[has_class], self.class_weight_[: self.n_classes]
+            parts["class"] = F.nll_loss(lp, y[has_class], weight=weight)
+            e = float(hp.get("label_smoothing") or 0.0)
+            if e > 0:  # as torch's cross_entropy: the e / K part weighted like the label's
+                w = weight[y[has_class]]
+                uniform = -(lp * weight).sum(1) / lp.shape[1]
+                parts["class"] = (1 - e) * parts["class"] + e * uniform.sum() / w.sum()
             loss = loss + hp.class_weight * parts["class"]
         return loss, parts
 
