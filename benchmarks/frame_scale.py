@@ -3,6 +3,7 @@ enlarged before the net, and the cost of each enlargement, in one run.
 
     PYTHONPATH=src .venv/bin/python benchmarks/frame_scale.py PREDICTOR.ts [PREDICTOR.ts ...]
         --recordings-dir data/patches_park_s3 [--scales 1,2,3] [--every 12] [--threads 2]
+        [--top-down 0.3,10,6]
 
 The patch CNN is trained on rectified patches of 0.3 m at 64 px (213 px/m), while a camera
 frame shows ground beyond about 1.5 m at a smaller scale, and smaller the farther it is.
@@ -18,6 +19,18 @@ and the median latency of one predictor call against the factor 1 call of the sa
 exported distance-matched (``export.py frame_factors=[1,2,3]``: ``frame_predictor.ts``,
 which enlarges each band of rows by its own factor) is measured with ``--scales 1``; give
 the plain one beside it for the comparison in the same run.
+
+``--top-down X0,X1,Y`` adds a reading that also undoes the foreshortening: the ground from
+X0 to X1 m ahead of the base and Y m to each side, on the flat-ground plane of the base
+(as the distance-matched plan assumes), is warped into one top-down image at the training
+scale (``patch_size_px / patch_size_m``, 213 px/m; row 0 the far edge, column 0 the left,
+like the training patches; ``cv2.remap``, bilinear; with 36 px of the ground before X0 as
+context, and mid-grey where the camera does not see), the predictor runs on it, and every
+frame pixel whose ray meets that ground reads its class there (bilinear); the other
+pixels, the ground nearer than X0 among them, keep the x1 reading. (Read down to the
+robot, the narrow wedge of near ground it sees is mostly grey fill to the net: with X0 =
+0.3 m the accuracy under 1.5 m fell from 0.98 to 0.73 on a trial run.) It is a measurement of what a whole-ground warp would give, at the
+cost of an image of (X1 - X0) x 2 Y m at 213 px/m, not a deployable reading.
 """
 
 from __future__ import annotations
@@ -27,6 +40,7 @@ import statistics
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -52,15 +66,71 @@ def enlarged_probs(predict, frame: torch.Tensor, factor: float) -> tuple[torch.T
     return probs, seconds
 
 
-def measure(path: Path, recordings: list[Path], scales: list[float], every: int, bins: list[float]):
+class TopDown:
+    """The top-down reading of one camera (module docstring): the frame -> ground warp and
+    the ground -> frame look-up, computed once."""
+
+    def __init__(
+        self, camera, T_base_cam: np.ndarray, px_per_m: float, extent, context_px: int = 36
+    ) -> None:
+        x0, x1, half = extent
+        start = x0 - context_px / px_per_m  # ground below X0 too: context for the X0 edge
+        rows, cols = int(round((x1 - start) * px_per_m)), int(round(2 * half * px_per_m))
+        x = x1 - (np.arange(rows) + 0.5) / px_per_m  # row 0: the far edge
+        y = half - (np.arange(cols) + 0.5) / px_per_m  # column 0: the left edge
+        ground = np.stack(np.broadcast_arrays(x[:, None], y[None, :], 0.0), -1).reshape(-1, 3)
+        T_cam_base = np.linalg.inv(T_base_cam)
+        uv, in_front = camera.project(ground @ T_cam_base[:3, :3].T + T_cam_base[:3, 3])
+        uv = np.where(in_front[:, None], uv, -1e6).astype(np.float32).reshape(rows, cols, 2)
+        self.warp = uv
+        # each frame pixel's flat-ground point, as a (column, row) of the top-down image
+        rays = camera.rays()
+        d = rays @ T_base_cam[:3, :3].T
+        lam = np.where(d[..., 2] < -1e-9, -T_base_cam[2, 3] / np.minimum(d[..., 2], -1e-9), -1)
+        p = T_base_cam[:3, 3] + lam[..., None] * d
+        i = (x1 - p[..., 0]) * px_per_m - 0.5
+        j = (half - p[..., 1]) * px_per_m - 0.5
+        inside = (i >= 0) & (i <= rows - 1) & (j >= 0) & (j <= cols - 1)
+        self.covered = (lam > 0) & inside & (p[..., 0] >= x0)
+        self.lookup = np.stack([j, i], -1).astype(np.float32)
+        self.size = (rows, cols)
+
+    def probs(self, predict, rgb: np.ndarray, plain: torch.Tensor) -> tuple[torch.Tensor, float]:
+        """(1, K, H, W) class probabilities of the frame ``rgb`` (H, W, 3) read top-down where
+        its ground is covered and as ``plain`` (the x1 reading) elsewhere; the call's seconds."""
+        top = cv2.remap(rgb, self.warp[..., 0], self.warp[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=(128, 128, 128))  # fmt: skip
+        x = torch.from_numpy(np.ascontiguousarray(top.transpose(2, 0, 1)))[None]
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            p = predict(x)[0][0].numpy()
+        seconds = time.perf_counter() - t0
+        back = np.stack([cv2.remap(c, self.lookup[..., 0], self.lookup[..., 1], cv2.INTER_LINEAR)
+                         for c in p])  # fmt: skip
+        out = torch.where(torch.from_numpy(self.covered), torch.from_numpy(back), plain[0])
+        return out[None], seconds
+
+
+def measure(
+    path: Path,
+    recordings: list[Path],
+    scales: list[float],
+    every: int,
+    bins: list[float],
+    top_down: tuple[float, float, float] | None = None,
+):
     predict, meta = load_predictor(path)
     classes = list(meta["classes"])
     k, nb = len(classes), len(bins) - 1
-    by_depth = {f: np.zeros((nb, 2)) for f in scales}
-    by_class = {f: np.zeros((k, 2)) for f in scales}
-    seconds: dict[float, list[float]] = {f: [] for f in scales}
+    readings: list = list(scales) + (["top-down"] if top_down else [])
+    by_depth = {f: np.zeros((nb, 2)) for f in readings}
+    by_class = {f: np.zeros((k, 2)) for f in readings}
+    seconds: dict = {f: [] for f in readings}
+    covered = np.zeros(2)  # known ground pixels the top-down image covers, and all of them
+    px_per_m = float(meta["patch_size_px"]) / float(meta["patch_size_m"])
     for rec_path in recordings:
         rec = open_recording(rec_path)
+        td = TopDown(rec.camera, rec.T_base_cam, px_per_m, top_down) if top_down else None
         for i in range(every // 2, len(rec.frames), every):
             truth = frame_truth(rec, i, classes)
             depth = truth["depth"]
@@ -70,15 +140,21 @@ def measure(path: Path, recordings: list[Path], scales: list[float], every: int,
             t = truth["truth_class"][known]
             band = np.clip(np.digitize(depth[known], bins) - 1, 0, nb - 1)
             frame = torch.from_numpy(np.ascontiguousarray(truth["rgb"].transpose(2, 0, 1)))[None]
-            for f in scales:
-                probs, s = enlarged_probs(predict, frame, f)
+            plain = None
+            for f in readings:
+                if f == "top-down":
+                    probs, s = td.probs(predict, truth["rgb"], plain)
+                    covered += (int(td.covered[known].sum()), int(known.sum()))
+                else:
+                    probs, s = enlarged_probs(predict, frame, f)
+                    plain = probs if f == 1 else plain
                 seconds[f].append(s)
                 ok = probs[0].argmax(0).numpy()[known] == t
                 np.add.at(by_depth[f], (band, 0), ok)
                 np.add.at(by_depth[f], (band, 1), 1)
                 np.add.at(by_class[f], (t, 0), ok)
                 np.add.at(by_class[f], (t, 1), 1)
-    return classes, by_depth, by_class, seconds
+    return classes, by_depth, by_class, seconds, covered
 
 
 def main() -> None:
@@ -91,8 +167,16 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=12, help="every n-th frame of each recording")
     ap.add_argument("--bins", default="0,1.5,2.5,4,6,10,1000", help="distance bands, m")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--top-down", default=None, help="X0,X1,Y m: add the top-down reading")
     args = ap.parse_args()
     scales = [float(v) for v in args.scales.split(",")]
+    top_down = None
+    if args.top_down:
+        top_down = tuple(float(v) for v in args.top_down.split(","))
+        if len(top_down) != 3 or not 0 <= top_down[0] < top_down[1] or top_down[2] <= 0:
+            raise SystemExit("frame_scale: --top-down X0,X1,Y with 0 <= X0 < X1 and Y > 0, m")
+        if 1.0 not in scales:
+            raise SystemExit("frame_scale: --top-down needs 1 in --scales (its fallback)")
     bins = [float(v) for v in args.bins.split(",")]
     if any(f < 1 for f in scales) or args.every < 1 or len(bins) < 2:
         raise SystemExit("frame_scale: --scales must be >= 1, --every >= 1, --bins 2 or more edges")
@@ -102,7 +186,9 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     bands = [f"{a:g}-{b:g} m" for a, b in zip(bins[:-1], bins[1:], strict=True)]
     for path in args.predictors:
-        classes, by_depth, by_class, seconds = measure(path, recordings, scales, args.every, bins)
+        classes, by_depth, by_class, seconds, covered = measure(
+            path, recordings, scales, args.every, bins, top_down
+        )
         ref = statistics.median(seconds[scales[0]])
         print(f"\n{path} on {args.recordings_dir} ({len(seconds[scales[0]])} frames)")
         print(
@@ -111,7 +197,7 @@ def main() -> None:
                 f"{b} {int(n)}" for b, n in zip(bands, by_depth[scales[0]][:, 1], strict=True)
             )
         )
-        for f in scales:
+        for f in by_depth:
             d, c = by_depth[f], by_class[f]
             recall = c[:, 0] / np.maximum(c[:, 1], 1)
             present = c[:, 1] > 0
@@ -122,8 +208,12 @@ def main() -> None:
                 f"{n} {r:.3f}" for n, r, p in zip(classes, recall, present, strict=True) if p
             )
             med = statistics.median(seconds[f])
+            label = f"x{f:g}" if f != "top-down" else (
+                f"top-down ({args.top_down} m, {100 * covered[0] / max(covered[1], 1):.0f} % "
+                "of the ground pixels; x1 elsewhere)"
+            )  # fmt: skip
             print(
-                f"  x{f:g}: pixel acc {d[:, 0].sum() / d[:, 1].sum():.3f}, balanced {recall[present].mean():.3f}; "
+                f"  {label}: pixel acc {d[:, 0].sum() / d[:, 1].sum():.3f}, balanced {recall[present].mean():.3f}; "
                 f"by distance: {acc_band}; recall: {rec}; "
                 f"latency {1e3 * med:.1f} ms ({med / ref:.2f}x the x{scales[0]:g} call)"
             )

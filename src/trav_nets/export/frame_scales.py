@@ -26,8 +26,9 @@ z = 0 plane) and the robot level:
    would end with a cell centred on the frame's last row, half of what it sees padding).
 
 Only the scale across the image is matched: the ground is also foreshortened along the
-image's columns, which an isotropic enlargement cannot undo (a full top-down warp would,
-at the cost of a very large image for far ground). The plan is for the calibrated frame
+image's columns, which an isotropic enlargement cannot undo (a top-down warp of the ground
+would; measured with ``benchmarks/frame_scale.py --top-down``, it is no better overall at
+30-50 times the latency, docs/vision.md section 7). The plan is for the calibrated frame
 size; :class:`trav_nets.export.TerrainImagePredictor` with ``frame_scales`` accepts only
 frames of that size.
 """
