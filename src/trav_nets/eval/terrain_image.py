@@ -632,10 +632,8 @@ def evaluate_terrain_image(
         fig.savefig(out / "confusion.png", dpi=120)
         plt.close(fig)
     n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0
-    figs_of_frames = frame_figures(
-        read_frames, datamodule, classes, n_frames, out, name, learned, unit
-    )
-    for _, fig in figs_of_frames:
+    frames = frame_figures(read_frames, datamodule, classes, n_frames, out, name, learned, unit)
+    for _, fig in frames:
         plt.close(fig)
     papers = [str(p) for p in (options.get("papers") or [])]
     if papers:

@@ -275,17 +275,23 @@ class TerrainImagePredictor(nn.Module):
                 + "; give frames of that size, or call unscaled() (TorchScript) for any size"
             )
 
-    def _grid(self, maps: torch.Tensor, height: int, width: int) -> torch.Tensor:
-        """(N, H, W, 2) ``grid_sample`` grid putting cell (u, v) at pixel (s u, s v)."""
+    def _grid(
+        self, maps: torch.Tensor, r0: int, r1: int, c0: int, f: float, width: int
+    ) -> torch.Tensor:
+        """(N, r1 - r0, width, 2) ``grid_sample`` grid reading frame rows ``r0..r1`` (all
+        ``width`` columns) from ``maps`` of the frame's rows from ``c0`` on, enlarged by ``f``:
+        pixel centre y -> (y - c0 + 0.5) f - 0.5 in the net's input -> / stride in cells (cell
+        (u, v) is centred on input pixel (s u, s v)) -> [-1, 1] over the cells' centres
+        (align_corners=True). The plain reading is ``r0 = c0 = 0``, ``f = 1``."""
         h, w = maps.shape[2], maps.shape[3]
         s = float(self.stride)
-        # align_corners=True: -1 and 1 are the centres of the first and last cells
-        gy = torch.arange(height, dtype=maps.dtype, device=maps.device) * (2.0 / (s * (h - 1)))
-        gx = torch.arange(width, dtype=maps.dtype, device=maps.device) * (2.0 / (s * (w - 1)))
-        grid = torch.stack(
-            [gx[None, :].expand(height, width), gy[:, None].expand(height, width)], dim=-1
-        )
-        return (grid - 1.0)[None].expand(maps.shape[0], height, width, 2)
+        ys = torch.arange(r0, r1, dtype=maps.dtype, device=maps.device) - float(c0)
+        xs = torch.arange(width, dtype=maps.dtype, device=maps.device)
+        gy = ((ys + 0.5) * f - 0.5) * (2.0 / (s * (h - 1))) - 1.0
+        gx = ((xs + 0.5) * f - 0.5) * (2.0 / (s * (w - 1))) - 1.0
+        rows = r1 - r0
+        grid = torch.stack([gx[None, :].expand(rows, width), gy[:, None].expand(rows, width)], -1)
+        return grid[None].expand(maps.shape[0], rows, width, 2)
 
     def _upsample(self, maps: torch.Tensor, grid: torch.Tensor) -> torch.Tensor:
         """(N, C, h, w) cell maps -> (N, C, H, W), bilinear, edge cells replicated outwards
@@ -302,18 +308,7 @@ class TerrainImagePredictor(nn.Module):
         if f != 1.0:
             crop = F.interpolate(crop, scale_factor=f, mode="bilinear", align_corners=False)
         logits, cost = self.net(crop)
-        h, w = logits.shape[2], logits.shape[3]
-        s = float(self.stride)
-        # pixel centre y of the frame -> (y - c0 + 0.5) f - 0.5 in the enlarged crop -> / s in
-        # cells -> [-1, 1] over the cells' centres (align_corners=True)
-        ys = torch.arange(r0, r1, dtype=x.dtype, device=x.device) - float(c0)
-        xs = torch.arange(width, dtype=x.dtype, device=x.device)
-        gy = ((ys + 0.5) * f - 0.5) * (2.0 / (s * (h - 1))) - 1.0
-        gx = ((xs + 0.5) * f - 0.5) * (2.0 / (s * (w - 1))) - 1.0
-        grid = torch.stack(
-            [gx[None, :].expand(r1 - r0, width), gy[:, None].expand(r1 - r0, width)], dim=-1
-        )
-        grid = grid[None].expand(x.shape[0], r1 - r0, width, 2)
+        grid = self._grid(logits, r0, r1, c0, f, width)
         return self._upsample(logits, grid), self._upsample(cost, grid)
 
     def _read(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -327,7 +322,7 @@ class TerrainImagePredictor(nn.Module):
         frames, x = self._read(frames)
         height, width = frames.shape[2], frames.shape[3]
         logits, cost = self.net(x)
-        grid = self._grid(logits, height, width)
+        grid = self._grid(logits, 0, height, 0, 1.0, width)
         probs = torch.softmax(self._upsample(logits, grid), dim=1)
         cost = self.cost_mean + self.cost_std * self._upsample(cost, grid)
         return probs, cost

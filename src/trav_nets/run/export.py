@@ -44,11 +44,7 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
             )
         calibration, label = cfg.get("frame_calibration"), "export.py frame_calibration"
         if not calibration:  # the camera of the run's own recordings
-            calibration, label = getattr(data, "recordings_dir", None), "data.recordings_dir"
-        if calibration is None:
-            raise ValueError(
-                "export.py frame_factors=...: give frame_calibration=<calibration.json>"
-            )
+            calibration, label = data.recordings_dir, "data.recordings_dir"
         predictor = predictor.matched_to(calibration, factors, label)
     meta = build_meta(run.task, data.predictor_meta(), run.metrics, predictor)
     meta["checkpoint"] = str(run.checkpoint)

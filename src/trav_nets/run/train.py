@@ -110,12 +110,13 @@ def _export(
 ) -> dict[str, Any]:
     export_cfg = cfg.get("export") or {}
     meta = build_meta(task, datamodule.predictor_meta(), results)
-    formats = tuple(export_cfg.get("formats", ["ts", "pt2"]))
-    tolerance = float(export_cfg.get("tolerance", 1e-4))
-    out = Path(cfg.paths.output_dir)
-    predictor = task.build_predictor(json.dumps(meta))
     return export_predictor(
-        predictor, out, "predictor", datamodule.example_inputs("test"), formats, tolerance
+        task.build_predictor(json.dumps(meta)),
+        Path(cfg.paths.output_dir),
+        "predictor",
+        datamodule.example_inputs("test"),
+        tuple(export_cfg.get("formats", ["ts", "pt2"])),
+        float(export_cfg.get("tolerance", 1e-4)),
     )
 
 
