@@ -129,9 +129,9 @@ def test_bad_factors_are_refused_naming_the_argument(factors, match):
         frame_plan(camera, T, PX_PER_M, factors)
 
 
-def _predictor(plan=None):
+def _predictor(plan=None, window=0):
     torch.manual_seed(0)
-    net = PatchCNN(3, width=8).eval()
+    net = PatchCNN(3, width=8, class_window=window).eval()
     args = dict(net=net, classes=["a", "b", "c"], cost_mean=1.0, cost_std=2.0,
                 cost_unit="m/s^2", speed_normalisation=None, patch_size_px=64,
                 patch_size_m=0.3)  # fmt: skip
@@ -194,19 +194,25 @@ def test_a_band_whose_enlarged_crop_is_smaller_than_one_patch_is_refused():
         _predictor(plan)
 
 
-def test_the_near_x1_band_reads_its_rows_as_the_whole_frame_read_at_x1():
+@pytest.mark.parametrize("window", [0, 8])
+def test_the_near_x1_band_reads_its_rows_as_the_whole_frame_read_at_x1(window):
     """Below its crop's context rows the x1 band of a camera's plan is the plain reading of
     the whole frame: its cells lie on the same rows (the crop starts on a multiple of 8),
-    down to the frame's last rows (0.45 m up, its context would start on row 41)."""
+    down to the frame's last rows (0.45 m up, its context would start on row 41). The
+    context is half the net's receptive field, as the exporter sets it (63 px for the
+    window class head's 127)."""
     camera, T = camera_and_pose(height=0.45)
-    plan = frame_plan(camera, T, PX_PER_M, (1, 2, 3), context_px=36)
+    plain, _ = _predictor(window=window)
+    context = (plain.net.receptive_field_px + 1) // 2
+    assert context == (36 if window == 0 else 64)
+    plan = frame_plan(camera, T, PX_PER_M, (1, 2, 3), context_px=context)
     near = plan.bands[-1]
     assert near.factor == 1 and near.row_end == H
-    plain, matched = _predictor(plan)
+    plain, matched = _predictor(plan, window=window)
     frames = example_frames(2, H, W, seed=6)
     probs, cost = matched(frames)
     ref_probs, ref_cost = plain(frames)
-    first = max(near.row_start, near.crop_start + 36 + 8)  # beyond the crop's top padding
+    first = max(near.row_start, near.crop_start + context + 8)  # beyond the crop's top padding
     torch.testing.assert_close(probs[:, :, first:], ref_probs[:, :, first:], atol=1e-5, rtol=0)
     torch.testing.assert_close(cost[:, :, first:], ref_cost[:, :, first:], atol=1e-4, rtol=0)
 

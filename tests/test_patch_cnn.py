@@ -20,11 +20,11 @@ from trav_nets.nets.patch_cnn import (
 
 
 def trained_bn_net(
-    k: int = 4, seed: int = 0, chroma: bool = False, class_pool: str = "mean"
+    k: int = 4, seed: int = 0, chroma: bool = False, class_pool: str = "mean", window: int = 0
 ) -> PatchCNN:
     """An eval-mode net whose batch-norm statistics are not the identity."""
     torch.manual_seed(seed)
-    net = PatchCNN(k, width=16, chroma=chroma, class_pool=class_pool)
+    net = PatchCNN(k, width=16, chroma=chroma, class_pool=class_pool, class_window=window)
     net.train()
     with torch.no_grad():
         net(torch.randn(8, 3, 64, 64) * 2 + 0.5)
@@ -271,6 +271,12 @@ def test_constructor_rejects_bad_sizes():
         PatchCNN(3, chroma=True, input_std=(0.2, 0.0, 0.2))
     with pytest.raises(ValueError, match="class_pool.*'center'"):
         PatchCNN(3, class_pool="center")
+    with pytest.raises(ValueError, match="class_window must be an int >= 0"):
+        PatchCNN(3, class_window=-1)
+    with pytest.raises(ValueError, match="class_window must be an int >= 0"):
+        PatchCNN(3, class_window=2.5)
+    with pytest.raises(ValueError, match="class_window=8 .* class_pool must be 'mean'"):
+        PatchCNN(3, class_window=8, class_pool="centre")
 
 
 def test_overfits_one_small_batch():
@@ -302,9 +308,9 @@ def test_overfits_one_small_batch():
     assert (logits.argmax(1) == y).all()
 
 
-@pytest.mark.parametrize("chroma", [False, True])
-def test_torchscript_and_export_match_eager_at_several_sizes(chroma):
-    net = trained_bn_net(chroma=chroma)
+@pytest.mark.parametrize("chroma, window", [(False, 0), (True, 0), (False, 8)])
+def test_torchscript_and_export_match_eager_at_several_sizes(chroma, window):
+    net = trained_bn_net(chroma=chroma, window=window)
     scripted = script_quietly(net)
     h = torch.export.Dim("h", min=64, max=4096)
     w = torch.export.Dim("w", min=64, max=4096)
@@ -376,3 +382,64 @@ def test_crop_margin_returns_the_inside_and_names_a_margin_too_wide():
         crop_margin(x, 5)
     with pytest.raises(ValueError, match="margin_px=-1"):
         crop_margin(x, -1)
+
+
+def _window_reference(net: PatchCNN, x: torch.Tensor) -> np.ndarray:
+    """The window head's class map by hand: for each cell (u, v), the mean of the trunk's
+    features over the cells u - 4 .. u + 3, v - 4 .. v + 3 that exist, then the MLP
+    (1x1 convolution, ReLU, 1x1 convolution) written out in numpy."""
+    with torch.no_grad():
+        h = net.features(x).numpy()  # (N, C, H', W')
+    w1 = net.class_hidden[0].weight.detach().numpy()[:, :, 0, 0]
+    b1 = net.class_hidden[0].bias.detach().numpy()
+    w2 = net.class_head.weight.detach().numpy()[:, :, 0, 0]
+    b2 = net.class_head.bias.detach().numpy()
+    n, _, rows, cols = h.shape
+    out = np.zeros((n, w2.shape[0], rows, cols))
+    for u in range(rows):
+        for v in range(cols):
+            window = h[:, :, max(u - 4, 0) : u + 4, max(v - 4, 0) : v + 4]
+            mean = window.reshape(n, h.shape[1], -1).mean(-1)
+            out[:, :, u, v] = np.maximum(mean @ w1.T + b1, 0.0) @ w2.T + b2
+    return out
+
+
+def test_window_head_maps_each_cell_to_the_mlp_of_its_8_by_8_cell_window():
+    net = trained_bn_net(window=8)
+    x = torch.randn(2, 3, 97, 131)  # 13 x 17 cells: windows cut by every edge
+    with torch.no_grad():
+        logits, cost = net(x)
+        plain = PatchCNN(4, width=16)
+        plain.load_state_dict(net.state_dict(), strict=False)  # the same trunk and cost head
+        plain.eval()
+        _, plain_cost = plain(x)
+    np.testing.assert_allclose(logits.numpy(), _window_reference(net, x), atol=1e-5)
+    torch.testing.assert_close(cost, plain_cost)  # the cost head is the 1x1 one
+
+
+@pytest.mark.parametrize("side, margin, centre", [(64, 0, 4), (96, 16, 6)])
+def test_window_head_patch_logits_are_the_dense_map_at_the_patch_centre_cell(side, margin, centre):
+    # the patch's cells are 8 u in [m, side - m): cells 0..7 and 2..9, whose window is
+    # the one of cell 4 and of cell 6 (u - 4 .. u + 3)
+    net = trained_bn_net(window=8)
+    x = torch.randn(3, 3, side, side)
+    with torch.no_grad():
+        logits, cost = net(x)
+        patch_logits, patch_cost = net.patch_outputs(x, margin)
+    torch.testing.assert_close(patch_logits, logits[:, :, centre, centre], atol=1e-5, rtol=0)
+    cells = slice(centre - 4, centre + 4)
+    torch.testing.assert_close(patch_cost, cost[:, 0, cells, cells].mean((1, 2)))
+
+
+def test_window_head_widens_the_class_field_by_seven_cells_and_not_the_cost_field():
+    net = PatchCNN(2, width=8, class_window=8).eval()
+    with torch.no_grad():
+        for p in net.parameters():
+            p.fill_(0.05)
+    assert net.receptive_field_px == 71 + 8 * 7 == 127
+    for head, half_lo, half_hi in ((0, 35 + 32, 35 + 24), (1, 35, 35)):
+        x = torch.rand(1, 3, 200, 200, requires_grad=True)
+        net(x)[head][0, 0, 12, 12].backward()
+        rows = np.flatnonzero(x.grad[0].abs().sum((0, 2)).numpy())
+        # the window covers cells 8..15: pixels 64 - 35 .. 120 + 35 for the class
+        assert (rows[0], rows[-1]) == (96 - half_lo, 96 + half_hi)

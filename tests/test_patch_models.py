@@ -443,3 +443,12 @@ def test_label_smoothing_is_torch_cross_entropy_with_label_smoothing(weighted):
     assert float(parts["class"]) == pytest.approx(float(want), rel=1e-6)
     with pytest.raises(ValueError, match="model.label_smoothing=1.0: expected 0 <= e < 1"):
         TerrainImageTask(label_smoothing=1.0)
+
+
+def test_a_window_class_head_must_span_the_training_patch():
+    with pytest.raises(ValueError, match=r"class_window=8: .* data.patch_px=32 / 8 = 4 cells"):
+        TerrainImageTask(net_kwargs={"width": 8, "class_window": 8}, **LAYOUT,
+                         learn_classes=True, cost_mean=1.0, cost_std=1.0)  # fmt: skip
+    task = TerrainImageTask(net_kwargs={"width": 8, "class_window": 4}, **LAYOUT,
+                            learn_classes=True, cost_mean=1.0, cost_std=1.0)  # fmt: skip
+    assert task.net.class_window == 4 and task.net.receptive_field_px == 71 + 24

@@ -40,6 +40,26 @@ than the patch. The class logits of a patch are, by ``class_pool``:
 
 On held-out park worlds neither alternative beat the mean (docs/vision.md, section 7).
 
+Window class head (``class_window`` = k > 0 cells). With the pools above a patch's class
+is a mean of local decisions: each cell's 1x1 head sees only its own features, so the
+class is a linear function of the patch's mean features, like a bag of local words.
+Seed 000's AdaBoost instead reads statistics of the whole patch (the moments v1-v4 of
+each channel, colour clusters, texture energies) through a nonlinear classifier. With
+``class_window`` the class head becomes that: the mean of the trunk's features over a
+window of k x k cells, then a two-layer 1x1 MLP (``2w -> 2w``, ReLU, ``2w -> K``).
+
+* Training (:meth:`PatchCNN.patch_outputs`) takes the mean over the patch's own cells (8 x 8
+  for a 64 px patch, the margin's cells left out), then the MLP: one nonlinear decision
+  per patch.
+* The dense map (:meth:`PatchCNN.forward`) gives each cell ``u`` the MLP of the mean over
+  cells ``u - k // 2 .. u + k - 1 - k // 2``. This is the 64 px patch centred on pixel
+  ``8 u`` when k = 8, so the map answers at every cell the question training asked of a
+  patch. At the edge of the input the mean is over the cells that exist.
+
+k must be the training patch's cells (``patch_px / 8``; the task checks it), and the
+class pool must be ``"mean"``. The receptive field of a class cell grows to
+``71 + 8 (k - 1)`` px (127 for k = 8); the cost head is unchanged.
+
 Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
 change when a shadow or a cloud scales all three. A net of ReLU convolutions on RGB can
@@ -68,6 +88,7 @@ Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU
 
     3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 |
     2w -> 2w | 2w -> 2w dilation 2 | dropout | two 1x1 heads: 2w -> K logits, 2w -> 1 cost
+    (with class_window: k x k window mean | 1x1 2w -> 2w | ReLU | 1x1 2w -> K logits)
 
 Batch norm rather than group norm: the task trains on batches of hundreds of patches, so
 the batch statistics are good; in eval mode batch norm is a per-channel affine map that
@@ -94,6 +115,7 @@ import math
 from typing import ClassVar
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 #: output cells per input pixel, both axes: the maps have ceil(H / STRIDE) x ceil(W / STRIDE) cells
@@ -212,6 +234,8 @@ class PatchCNN(nn.Module):
         class_pool: one of :data:`CLASS_POOLS`, the class logits of a patch in
             :meth:`patch_outputs`: the mean of the cells' logits, the log of the mean of
             their probabilities, or the logits at the centre pixel (module docstring).
+        class_window: k > 0: the window class head over k x k cells (module docstring;
+            with ``class_pool="mean"`` only); 0: the 1x1 class head of each cell.
         input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
             undone inside for the chromaticity and the log input (``chroma``,
             ``log_input``).
@@ -219,7 +243,6 @@ class PatchCNN(nn.Module):
 
     family: ClassVar[str] = "terrain_image"
     stride: ClassVar[int] = STRIDE
-    receptive_field_px: ClassVar[int] = RECEPTIVE_FIELD_PX
 
     def __init__(
         self,
@@ -231,6 +254,7 @@ class PatchCNN(nn.Module):
         log_input: bool = False,
         input_mean: tuple[float, float, float] = RGB_MEAN,
         input_std: tuple[float, float, float] = RGB_STD,
+        class_window: int = 0,
     ) -> None:
         super().__init__()
         self.num_classes = int(num_classes)
@@ -247,6 +271,18 @@ class PatchCNN(nn.Module):
                 f"PatchCNN: class_pool must be one of {list(CLASS_POOLS)}, got {class_pool!r}"
             )
         self.class_pool = class_pool
+        self.class_window = int(class_window)
+        if self.class_window < 0 or self.class_window != class_window:
+            raise ValueError(
+                f"PatchCNN: class_window must be an int >= 0 (cells), got {class_window!r}"
+            )
+        if self.class_window and class_pool != "mean":
+            raise ValueError(
+                f"PatchCNN: class_window={class_window} pools the features itself; "
+                f"class_pool must be 'mean', got {class_pool!r}"
+            )
+        # side of the input region a class cell depends on, px (wider with the window head)
+        self.receptive_field_px = RECEPTIVE_FIELD_PX + STRIDE * max(self.class_window - 1, 0)
         check_rgb_normalisation(input_mean, input_std, "PatchCNN")
         # not in the state dict: fixed by the constructor, and older checkpoints lack them
         self.register_buffer(
@@ -265,6 +301,12 @@ class PatchCNN(nn.Module):
             _conv(2 * w, 2 * w, dilation=2),
         )
         self.dropout = nn.Dropout2d(float(dropout))
+        # the window head's hidden layer (an identity for the 1x1 head: old checkpoints load)
+        self.class_hidden: nn.Module = (
+            nn.Sequential(nn.Conv2d(2 * w, 2 * w, kernel_size=1), nn.ReLU(inplace=True))
+            if self.class_window
+            else nn.Identity()
+        )
         self.class_head = nn.Conv2d(2 * w, self.num_classes, kernel_size=1)
         self.cost_head = nn.Conv2d(2 * w, 1, kernel_size=1)
 
@@ -280,11 +322,29 @@ class PatchCNN(nn.Module):
             logits: (N, K, ceil(H / 8), ceil(W / 8)) class logits.
             cost: (N, 1, ceil(H / 8), ceil(W / 8)) normalised vibration cost.
         """
+        h = self.features(x)
+        return self.class_head(self.class_hidden(self.window_mean(h))), self.cost_head(h)
+
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 2 w, ceil(H / 8), ceil(W / 8)) trunk features of normalised RGB ``x``, the
+        heads' input (after the dropout)."""
         h = self.log_rgb(x) if self.log_input else x
         if self.chroma:
             h = torch.cat([h, self.log_chromaticity(x)], dim=1)
-        h = self.dropout(self.trunk(h))
-        return self.class_head(h), self.cost_head(h)
+        return self.dropout(self.trunk(h))
+
+    def window_mean(self, h: torch.Tensor) -> torch.Tensor:
+        """Each cell ``u`` of the (N, C, H', W') maps ``h`` replaced by their mean over cells
+        ``u - k // 2 .. u + k - 1 - k // 2`` on both axes (those inside the maps), k =
+        ``class_window``; ``h`` itself for k = 0."""
+        k = self.class_window
+        if k == 0:
+            return h
+        lo, hi = k // 2, k - 1 - k // 2
+        total = F.avg_pool2d(F.pad(h, (lo, hi, lo, hi)), k, stride=1, divisor_override=1)
+        ones = torch.ones_like(h[:1, :1])
+        count = F.avg_pool2d(F.pad(ones, (lo, hi, lo, hi)), k, stride=1, divisor_override=1)
+        return total / count
 
     def _log_unnormalised(self, x: torch.Tensor) -> torch.Tensor:
         """``log(rgb + e)`` of the RGB in [0, 1] that normalised ``x`` came from."""
@@ -306,8 +366,9 @@ class PatchCNN(nn.Module):
         self, x: torch.Tensor, margin_px: int = 0
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """One output per patch: the class logits pooled as ``class_pool`` says (with
-        ``"prob_mean"`` they are log-probabilities), and the spatial mean of the cost map,
-        both over the cells of the patch itself (:func:`margin_cells`).
+        ``"prob_mean"`` they are log-probabilities; with ``class_window``, the MLP of the
+        mean features), and the spatial mean of the cost map, both over the cells of the
+        patch itself (:func:`margin_cells`).
 
         Args:
             x: (N, 3, S + 2 m, S' + 2 m) normalised RGB patches (S = 64 in training) with
@@ -317,9 +378,14 @@ class PatchCNN(nn.Module):
         Returns:
             logits: (N, K); cost: (N,) normalised vibration cost.
         """
-        logits, cost = self(x)
         rows = margin_cells(x.shape[-2], margin_px)  # every cell without a margin
         cols = margin_cells(x.shape[-1], margin_px)
+        if self.class_window:  # one decision on the mean features of the patch's cells
+            h = self.features(x)[..., rows, cols]
+            pooled = h.mean(dim=(2, 3), keepdim=True)
+            logits = self.class_head(self.class_hidden(pooled)).flatten(1)
+            return logits, self.cost_head(h).mean(dim=(1, 2, 3))
+        logits, cost = self(x)
         cost = cost[..., rows, cols]
         if self.class_pool == "centre":  # the centre of the whole input is the patch's
             wy = self.centre_weights(x.shape[-2], logits.shape[-2], logits)

@@ -325,6 +325,14 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
     def _build_model(self) -> None:
         k = max(self.n_classes, 2)
         self.net = self._make_net()
+        window = int(getattr(self.net, "class_window", 0))
+        stride = int(getattr(self.net, "stride", 1))
+        if window and window * stride != int(self.hparams.patch_px):
+            raise ValueError(
+                f"model.net_kwargs.class_window={window}: the window head must span the "
+                f"training patch, data.patch_px={self.hparams.patch_px} / {stride} = "
+                f"{int(self.hparams.patch_px) / stride:g} cells"
+            )
         self.register_buffer("class_weight_", torch.ones(k))
         self.train_metrics = MetricCollection(
             {"acc": MulticlassAccuracy(num_classes=k, average="micro")}, prefix="train/"
