@@ -31,6 +31,15 @@ pixels, the ground nearer than X0 among them, keep the x1 reading. (Read down to
 robot, the narrow wedge of near ground it sees is mostly grey fill to the net: with X0 =
 0.3 m the accuracy under 1.5 m fell from 0.98 to 0.73 on a trial run.) It is a measurement of what a whole-ground warp would give, at the
 cost of an image of (X1 - X0) x 2 Y m at 213 px/m, not a deployable reading.
+
+``--depth-plan`` adds, for a distance-matched predictor, a reading whose plan is made for
+each frame from its own depth image instead of from flat ground: each row's factor from
+the median depth of the row's pixels that have one (any surface, as a depth camera sees
+it; rows without depth at the smallest factor), cut into bands by the exported plan's
+rule (:func:`trav_nets.export.frame_scales.plan_bands`, with the predictor's context,
+smallest input and stride) and set on the loaded ``.ts`` (its ``bands`` attribute) for that
+frame only. It measures what a plan per frame would add (``benchmarks/frame_plan_fit.py``
+counts the rows it changes); the exported predictor does not read depth.
 """
 
 from __future__ import annotations
@@ -47,6 +56,7 @@ import torch.nn.functional as F
 
 from trav_nets.data_modules.patches import frame_truth
 from trav_nets.export.exporter import load_predictor
+from trav_nets.export.frame_scales import factor_levels, plan_bands
 from trav_nets.recordings import open_recording
 
 
@@ -111,6 +121,41 @@ class TopDown:
         return out[None], seconds
 
 
+class DepthPlan:
+    """The plan of one frame from its depth image, for a loaded distance-matched ``.ts``
+    (module docstring): :meth:`probs` sets the frame's bands, reads it, and puts the
+    exported plan back."""
+
+    def __init__(self, predict, meta: dict, fx: float) -> None:
+        fs = meta.get("frame_scales")
+        if not fs or not hasattr(predict, "bands"):
+            raise SystemExit("frame_scale: --depth-plan needs a distance-matched .ts predictor")
+        self.factors = tuple(float(f) for f in fs["factors"])
+        self.px_per_m, self.fx = float(fs["px_per_m"]), float(fx)
+        self.context = (int(meta["receptive_field_px"]) + 1) // 2
+        self.min_side = int(meta["input"]["min_size_px"])
+        self.stride = int(meta["dense_stride"])
+        self.fixed = list(predict.bands)
+
+    def bands(self, depth: np.ndarray) -> list[tuple]:
+        hit = depth > 0
+        rows = np.full(depth.shape[0], np.inf)
+        for r in np.flatnonzero(hit.any(axis=1)):
+            rows[r] = np.median(depth[r][hit[r]])
+        level = factor_levels(rows, self.px_per_m, self.fx, self.factors)
+        return [
+            b.as_tuple()
+            for b in plan_bands(level, self.factors, self.context, self.min_side, self.stride)
+        ]
+
+    def probs(self, predict, frame: torch.Tensor, depth: np.ndarray):
+        predict.bands = self.bands(depth)
+        try:
+            return enlarged_probs(predict, frame, 1.0)
+        finally:
+            predict.bands = self.fixed
+
+
 def measure(
     path: Path,
     recordings: list[Path],
@@ -118,11 +163,13 @@ def measure(
     every: int,
     bins: list[float],
     top_down: tuple[float, float, float] | None = None,
+    depth_plan: bool = False,
 ):
     predict, meta = load_predictor(path)
     classes = list(meta["classes"])
     k, nb = len(classes), len(bins) - 1
     readings: list = list(scales) + (["top-down"] if top_down else [])
+    readings += ["depth-plan"] if depth_plan else []
     by_depth = {f: np.zeros((nb, 2)) for f in readings}
     by_class = {f: np.zeros((k, 2)) for f in readings}
     seconds: dict = {f: [] for f in readings}
@@ -131,6 +178,7 @@ def measure(
     for rec_path in recordings:
         rec = open_recording(rec_path)
         td = TopDown(rec.camera, rec.T_base_cam, px_per_m, top_down) if top_down else None
+        dp = DepthPlan(predict, meta, rec.camera.K[0, 0]) if depth_plan else None
         for i in range(every // 2, len(rec.frames), every):
             truth = frame_truth(rec, i, classes)
             depth = truth["depth"]
@@ -145,6 +193,8 @@ def measure(
                 if f == "top-down":
                     probs, s = td.probs(predict, truth["rgb"], plain)
                     covered += (int(td.covered[known].sum()), int(known.sum()))
+                elif f == "depth-plan":
+                    probs, s = dp.probs(predict, frame, depth)
                 else:
                     probs, s = enlarged_probs(predict, frame, f)
                     plain = probs if f == 1 else plain
@@ -168,6 +218,9 @@ def main() -> None:
     ap.add_argument("--bins", default="0,1.5,2.5,4,6,10,1000", help="distance bands, m")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--top-down", default=None, help="X0,X1,Y m: add the top-down reading")
+    ap.add_argument(
+        "--depth-plan", action="store_true", help="add a plan per frame from its depth image"
+    )
     args = ap.parse_args()
     scales = [float(v) for v in args.scales.split(",")]
     top_down = None
@@ -187,7 +240,7 @@ def main() -> None:
     bands = [f"{a:g}-{b:g} m" for a, b in zip(bins[:-1], bins[1:], strict=True)]
     for path in args.predictors:
         classes, by_depth, by_class, seconds, covered = measure(
-            path, recordings, scales, args.every, bins, top_down
+            path, recordings, scales, args.every, bins, top_down, args.depth_plan
         )
         ref = statistics.median(seconds[scales[0]])
         print(f"\n{path} on {args.recordings_dir} ({len(seconds[scales[0]])} frames)")
@@ -208,10 +261,12 @@ def main() -> None:
                 f"{n} {r:.3f}" for n, r, p in zip(classes, recall, present, strict=True) if p
             )
             med = statistics.median(seconds[f])
-            label = f"x{f:g}" if f != "top-down" else (
-                f"top-down ({args.top_down} m, {100 * covered[0] / max(covered[1], 1):.0f} % "
-                "of the ground pixels; x1 elsewhere)"
-            )  # fmt: skip
+            if f == "top-down":
+                label = (f"top-down ({args.top_down} m, {100 * covered[0] / max(covered[1], 1):.0f} % "
+                         "of the ground pixels; x1 elsewhere)")  # fmt: skip
+            else:
+                label = "plan per frame from depth" if f == "depth-plan" else f"x{f:g}"
+
             print(
                 f"  {label}: pixel acc {d[:, 0].sum() / d[:, 1].sum():.3f}, balanced {recall[present].mean():.3f}; "
                 f"by distance: {acc_band}; recall: {rec}; "

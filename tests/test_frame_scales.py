@@ -94,6 +94,26 @@ def test_each_row_gets_the_factor_nearest_in_log_scale_to_the_training_scale_mat
     assert plan.relative_cost() == pytest.approx(read / H)
 
 
+def test_factor_levels_and_plan_bands_on_a_hand_made_depth_column():
+    from trav_nets.export.frame_scales import factor_levels, plan_bands
+
+    # px_per_m * Z / fx with fx = px_per_m: the wanted factor is Z itself; log boundaries
+    # sqrt(2) = 1.414 and sqrt(6) = 2.449; no depth (inf) and Z < 1 (clamped to 1) -> x1
+    depth = np.array([np.inf, 0.5, 1.0, 1.41, 1.42, 2.44, 2.46, 9.0, np.nan])
+    np.testing.assert_array_equal(
+        factor_levels(depth, 100.0, 100.0, (1.0, 2.0, 3.0)), [0, 0, 0, 0, 1, 1, 2, 2, 0]
+    )
+    # rows 0-9 x1, 10-29 x3, 30-49 x2, 50-95 x1; 36 rows of net input as context
+    level = np.array([0] * 10 + [2] * 20 + [1] * 20 + [0] * 46)
+    bands = [b.as_tuple() for b in plan_bands(level, (1.0, 2.0, 3.0), 36, 64, 8)]
+    assert bands == [
+        (0, 10, 0, 64, 1.0),  # rows 0-46 with context, widened to 64 rows
+        (10, 30, 0, 42, 3.0),  # 12 rows of context each side: rows -2..42 -> 0..42
+        (30, 50, 8, 68, 2.0),  # 18 rows: 12..68, started on a multiple of 8
+        (50, 96, 8, 96, 1.0),  # 36 rows: 14..96 -> 8..96
+    ]
+
+
 def test_a_camera_looking_straight_down_at_the_training_scale_is_read_once_at_x1():
     camera, T = camera_and_pose(pitch=math.pi / 2, height=F_PX / PX_PER_M)  # f / Z = px/m
     plan = frame_plan(camera, T, PX_PER_M)

@@ -169,6 +169,20 @@ def ground_depth_per_row(camera: PinholeCamera, T_base_cam: np.ndarray) -> np.nd
     return np.median(depth, axis=1)
 
 
+def factor_levels(
+    depth: np.ndarray, px_per_m: float, fx: float, factors: Sequence[float]
+) -> np.ndarray:
+    """Index into the sorted ``factors`` of the enlargement each optical ``depth`` (m; any
+    shape) asks for: ``px_per_m * Z / fx`` (at least 1) rounded in log scale to the nearest
+    factor; 0 (the smallest) where the depth is not finite (no ground)."""
+    z = np.asarray(depth, dtype=np.float64)
+    finite = np.isfinite(z)
+    want = np.maximum(px_per_m * np.where(finite, z, 0.0) / fx, 1.0)
+    logs = np.log(np.asarray(factors, dtype=np.float64))
+    level = np.abs(np.log(want)[..., None] - logs).argmin(-1)
+    return np.where(finite, level, 0)
+
+
 def frame_plan(
     camera: PinholeCamera,
     T_base_cam: np.ndarray,
@@ -195,11 +209,38 @@ def frame_plan(
     if not px_per_m > 0:
         raise ValueError(f"frame_scales: px_per_m must be > 0, got {px_per_m}")
     depth = ground_depth_per_row(camera, T_base_cam)
-    want = np.maximum(px_per_m * depth / float(camera.K[0, 0]), 1.0)
-    logs = np.log(np.asarray(fs))
-    level = np.abs(np.log(np.where(np.isfinite(want), want, 1.0))[:, None] - logs).argmin(1)
-    level[~np.isfinite(depth)] = 0
-    h = camera.height
+    level = factor_levels(depth, px_per_m, float(camera.K[0, 0]), fs)
+    return FrameScales(
+        height=camera.height,
+        width=camera.width,
+        bands=plan_bands(level, fs, context_px, min_side_px, stride),
+        factors=fs,
+        px_per_m=float(px_per_m),
+        ground_depth_m=tuple(float(d) for d in depth),
+        calibration=str(calibration),
+        camera={
+            "width": camera.width,
+            "height": camera.height,
+            "K": np.asarray(camera.K).tolist(),
+            "D": None if camera.D is None else np.asarray(camera.D).tolist(),
+            "T_base_cam": np.asarray(T_base_cam, dtype=np.float64).tolist(),
+        },
+    )
+
+
+def plan_bands(
+    level: np.ndarray,
+    factors: Sequence[float],
+    context_px: int = 36,
+    min_side_px: int = 64,
+    stride: int = 8,
+) -> tuple[FrameBand, ...]:
+    """The bands of a plan from each row's factor (``level`` (H,): indices into the sorted
+    ``factors``): runs of rows with one factor, each read from a crop with ``context_px``
+    net-input rows of context on both sides, at least ``min_side_px`` enlarged rows, and
+    starting on a multiple of ``stride`` (:func:`frame_plan`'s arguments)."""
+    fs = tuple(float(f) for f in factors)
+    h = len(level)
     bands = []
     start = 0
     for r in range(1, h + 1):
@@ -213,22 +254,7 @@ def frame_plan(
             c0 -= c0 % stride
             bands.append(FrameBand(start, r, c0, c1, f))
             start = r
-    return FrameScales(
-        height=h,
-        width=camera.width,
-        bands=tuple(bands),
-        factors=fs,
-        px_per_m=float(px_per_m),
-        ground_depth_m=tuple(float(d) for d in depth),
-        calibration=str(calibration),
-        camera={
-            "width": camera.width,
-            "height": camera.height,
-            "K": np.asarray(camera.K).tolist(),
-            "D": None if camera.D is None else np.asarray(camera.D).tolist(),
-            "T_base_cam": np.asarray(T_base_cam, dtype=np.float64).tolist(),
-        },
-    )
+    return tuple(bands)
 
 
 def read_camera(
