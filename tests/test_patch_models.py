@@ -452,3 +452,5 @@ def test_a_window_class_head_must_span_the_training_patch():
     task = TerrainImageTask(net_kwargs={"width": 8, "class_window": 4}, **LAYOUT,
                             learn_classes=True, cost_mean=1.0, cost_std=1.0)  # fmt: skip
     assert task.net.class_window == 4 and task.net.receptive_field_px == 71 + 24
+    assert task.predictor_meta()["class_window"] == 4  # meta.json, beside class_pool
+    assert task.build_predictor().contract()["receptive_field_px"] == 95

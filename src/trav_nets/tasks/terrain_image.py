@@ -320,6 +320,8 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         # class_pool): "mean" over the patch, or at its "centre" pixel; evaluate.py reads
         # the patches' classes from the predictor's maps the same way
         meta["class_pool"] = str(getattr(self.net, "class_pool", "mean"))
+        # cells of the window class head (PatchCNN class_window; 0: each cell's own 1x1 head)
+        meta["class_window"] = int(getattr(self.net, "class_window", 0))
         return meta
 
     def _build_model(self) -> None:
