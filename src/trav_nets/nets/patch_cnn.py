@@ -58,7 +58,9 @@ window of k x k cells, then a two-layer 1x1 MLP (``2w -> 2w``, ReLU, ``2w -> K``
 
 k must be the training patch's cells (``patch_px / 8``; the task checks it), and the
 class pool must be ``"mean"``. The receptive field of a class cell grows to
-``71 + 8 (k - 1)`` px (127 for k = 8); the cost head is unchanged.
+``71 + 8 (k - 1)`` px (127 for k = 8); the cost head is unchanged. On held-out park
+worlds it did not beat the 1x1 head under non-uniform light, and it blurs class edges in
+whole frames (docs/vision.md, section 7).
 
 Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
