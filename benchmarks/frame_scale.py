@@ -39,7 +39,10 @@ it; rows without depth at the smallest factor), cut into bands by the exported p
 rule (:func:`trav_nets.export.frame_scales.plan_bands`, with the predictor's context,
 smallest input and stride) and set on the loaded ``.ts`` (its ``bands`` attribute) for that
 frame only. It measures what a plan per frame would add (``benchmarks/frame_plan_fit.py``
-counts the rows it changes); the exported predictor does not read depth.
+counts the rows it changes); the exported predictor does not read depth. Its latencies,
+and those of the exported plan in the same run, are not the predictor's: crops of other
+sizes on every call keep TorchScript from settling on one optimised graph
+(``benchmarks/dense_predictor.py`` times the exported plan alone).
 """
 
 from __future__ import annotations
@@ -204,7 +207,7 @@ def measure(
                 np.add.at(by_depth[f], (band, 1), 1)
                 np.add.at(by_class[f], (t, 0), ok)
                 np.add.at(by_class[f], (t, 1), 1)
-    return classes, by_depth, by_class, seconds, covered
+    return classes, by_depth, by_class, seconds, covered, bool(meta.get("frame_scales"))
 
 
 def main() -> None:
@@ -239,7 +242,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     bands = [f"{a:g}-{b:g} m" for a, b in zip(bins[:-1], bins[1:], strict=True)]
     for path in args.predictors:
-        classes, by_depth, by_class, seconds, covered = measure(
+        classes, by_depth, by_class, seconds, covered, matched = measure(
             path, recordings, scales, args.every, bins, top_down, args.depth_plan
         )
         ref = statistics.median(seconds[scales[0]])
@@ -266,6 +269,8 @@ def main() -> None:
                          "of the ground pixels; x1 elsewhere)")  # fmt: skip
             else:
                 label = "plan per frame from depth" if f == "depth-plan" else f"x{f:g}"
+                if f == 1 and matched:
+                    label += " (its exported plan)"
 
             print(
                 f"  {label}: pixel acc {d[:, 0].sum() / d[:, 1].sum():.3f}, balanced {recall[present].mean():.3f}; "
