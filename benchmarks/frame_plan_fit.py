@@ -17,8 +17,9 @@ rule, :func:`~trav_nets.export.frame_scales.factor_levels`). It prints:
   of true depth (``--bins``, m);
 * the flat-ground depth error ``|log2(Z / Z_flat)|`` of those pixels (median, 90th and 99th
   percentile; 0.585 is a factor of 1.5, half-way in log scale between x2 and x3);
-* the share of rows whose factor would change if the plan were made per frame from the
-  depth image (each row's median ground depth), and of frames with any such row;
+* the share of rows with a depth whose factor would change if the plan were made per frame
+  from the depth image (each row's median depth over its pixels with one, as
+  ``benchmarks/frame_scale.py --depth-plan`` makes it), and of frames with any such row;
 * the robot's pitch and roll in the world (from the recording's pose stream), for context.
 
 The pixel counts are of ground pixels, not of accuracy: what a wrong factor costs in
@@ -34,7 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from trav_nets.data_modules.patches import frame_truth
-from trav_nets.export.frame_scales import factor_levels, factors_argument, frame_plan
+from trav_nets.export.frame_scales import (
+    factor_levels,
+    factors_argument,
+    frame_plan,
+    median_depth_per_row,
+)
 from trav_nets.recordings import list_recordings, open_recording
 
 
@@ -76,10 +82,9 @@ def measure(recordings: list[Path], factors: tuple[float, ...], every: int, bins
             np.add.at(same, (band, 1), 1)
             ok = np.isfinite(flat[r])
             errors.append(np.abs(np.log2(z[ok] / flat[r][ok])))
-            # a plan per frame: each row's median ground depth (rows with ground only)
-            med = np.full(cam.height, np.inf)
-            for row in np.unique(r):
-                med[row] = np.median(depth[row][ground[row]])
+            # a plan per frame, as frame_scale.py --depth-plan makes it: each row's median
+            # depth over all its pixels with one (what a depth camera gives)
+            med = median_depth_per_row(depth)
             has = np.isfinite(med)
             changed = factor_levels(med[has], px_per_m, fx, factors) != row_level[has]
             rows_changed += (int(changed.sum()), int(has.sum()))
@@ -127,7 +132,7 @@ def main() -> None:
     print(f"|log2(Z / Z_flat)|: median {q[0]:.3f}, p90 {q[1]:.3f}, p99 {q[2]:.3f} "
           f"(factor {2 ** q[0]:.3f}, {2 ** q[1]:.3f}, {2 ** q[2]:.3f})")  # fmt: skip
     print(f"a plan per frame from the depth image would change {rows[0] / max(rows[1], 1):.4f} "
-          f"of the ground rows, in {frames[0] / max(frames[1], 1):.4f} of the frames")  # fmt: skip
+          f"of the rows with a depth, in {frames[0] / max(frames[1], 1):.4f} of the frames")  # fmt: skip
     t = np.abs(np.asarray(tilt))
     print(f"|pitch| deg: median {np.median(t[:, 0]):.2f}, p90 {np.percentile(t[:, 0], 90):.2f}, "
           f"max {t[:, 0].max():.2f}; |roll| deg: median {np.median(t[:, 1]):.2f}, "

@@ -59,7 +59,7 @@ import torch.nn.functional as F
 
 from trav_nets.data_modules.patches import frame_truth
 from trav_nets.export.exporter import load_predictor
-from trav_nets.export.frame_scales import factor_levels, plan_bands
+from trav_nets.export.frame_scales import factor_levels, median_depth_per_row, plan_bands
 from trav_nets.recordings import open_recording
 
 
@@ -141,10 +141,7 @@ class DepthPlan:
         self.fixed = list(predict.bands)
 
     def bands(self, depth: np.ndarray) -> list[tuple]:
-        hit = depth > 0
-        rows = np.full(depth.shape[0], np.inf)
-        for r in np.flatnonzero(hit.any(axis=1)):
-            rows[r] = np.median(depth[r][hit[r]])
+        rows = median_depth_per_row(depth)
         level = factor_levels(rows, self.px_per_m, self.fx, self.factors)
         return [
             b.as_tuple()

@@ -114,6 +114,15 @@ def test_factor_levels_and_plan_bands_on_a_hand_made_depth_column():
     ]
 
 
+def test_median_depth_per_row_skips_pixels_without_depth_and_outside_the_mask():
+    from trav_nets.export.frame_scales import median_depth_per_row
+
+    depth = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 3.0], [2.0, 4.0, 9.0]])
+    np.testing.assert_array_equal(median_depth_per_row(depth), [np.inf, 2.0, 4.0])
+    mask = np.array([[True] * 3, [True, True, False], [True, True, False]])
+    np.testing.assert_array_equal(median_depth_per_row(depth, mask), [np.inf, 1.0, 3.0])
+
+
 def test_a_camera_looking_straight_down_at_the_training_scale_is_read_once_at_x1():
     camera, T = camera_and_pose(pitch=math.pi / 2, height=F_PX / PX_PER_M)  # f / Z = px/m
     plan = frame_plan(camera, T, PX_PER_M)

@@ -169,6 +169,17 @@ def ground_depth_per_row(camera: PinholeCamera, T_base_cam: np.ndarray) -> np.nd
     return np.median(depth, axis=1)
 
 
+def median_depth_per_row(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """(H,) median of each row of a depth image (H, W) over its pixels with a depth (> 0)
+    and in ``mask`` (all of them when None); inf for a row with none: the depth image's
+    counterpart of :func:`ground_depth_per_row`, for a plan made per frame."""
+    use = depth > 0 if mask is None else (depth > 0) & mask
+    rows = np.full(depth.shape[0], np.inf)
+    for r in np.flatnonzero(use.any(axis=1)):
+        rows[r] = np.median(depth[r][use[r]])
+    return rows
+
+
 def factor_levels(
     depth: np.ndarray, px_per_m: float, fx: float, factors: Sequence[float]
 ) -> np.ndarray:
