@@ -15,7 +15,11 @@ import torch
 
 from _patch_factory import CLASSES, ROBOT, SPEED_M_S, write_patch_recording, write_patch_recordings
 from trav_nets.data_modules import PatchDataModule
-from trav_nets.data_modules.patches import ground_class_purity, spread_over_distance
+from trav_nets.data_modules.patches import (
+    PatchSettings,
+    ground_class_purity,
+    spread_over_distance,
+)
 from trav_nets.recordings import RecordingError, RecordingWriter, open_recording
 
 
@@ -298,3 +302,79 @@ def test_a_margin_is_part_of_the_cache_fingerprint(recordings, tmp_path, caplog)
         assert "building patches" not in caplog.text
         _dm(recordings, cache_dir=str(cache), margin_px=8)
         assert "building patches" in caplog.text
+
+
+@pytest.mark.parametrize("margin", [0, 8])
+def test_cell_labels_are_the_class_under_each_cell_of_the_patch(recordings, margin):
+    dm = _dm(recordings, target="class", class_labels="cells", margin_px=margin)
+    train = dm.datasets["train"]
+    idx = list(range(len(train)))
+    x, _, cells = train.__getitems__(idx)
+    side = 64 + 2 * margin
+    assert cells.shape == (len(idx), -(-side // 8), -(-side // 8)) and cells.dtype == torch.int64
+    # by hand: the drive runs along +x (heading 0), so the image's row r shows the ground at
+    # x = centre + ((side - 1) / 2 - r) * 0.3 / 64 (row 0 the far edge); cell u sits on row 8 u
+    rec = dm.split_field("train", "recording").numpy()
+    centre = dm.split_field("train", "center_world").numpy()[:, 0]
+    boundary = np.array([_boundary(dm.data["recordings"][r]) for r in rec])
+    x_row = centre[:, None] + ((side - 1) / 2 - 8 * np.arange(cells.shape[1])) * 0.3 / 64
+    expected = (x_row >= boundary[:, None]).astype(np.int64)  # grass, then road
+    clear = np.abs(x_row - boundary[:, None]) > 0.06  # beyond the class map's 5 cm cells
+    got = cells.numpy()
+    assert clear.sum() > 1000 and (expected != expected[:, :1]).any()  # mixed patches too
+    assert (got == expected[:, :, None])[clear].all()
+    assert (got == got[:, :, :1]).all()  # across the drive, one class per row
+    # the colour of a row's pixels is its cells' class's (grass green, road grey), 10 cm
+    # from the boundary (where the camera's pixels, up to 6 m away, do not blend the two)
+    green = x[:, 1].double().mean(dim=2) - x[:, 0].double().mean(dim=2)  # (N, side)
+    row_green = green[:, ::8].numpy()
+    far = np.abs(x_row - boundary[:, None]) > 0.1
+    assert (row_green[far & (expected == 0)] > 65).all()  # grass: G - R = 80
+    assert (np.abs(row_green[far & (expected == 1)]) < 15).all()  # road: 0
+    # validation and test patches keep the class under their centre
+    for split in ("val", "test"):
+        _, _, y = dm.datasets[split].__getitems__([0, 1])
+        assert y.shape == (2,)
+
+
+def test_cell_labels_move_with_the_zoom_and_mirror_of_their_patch(recordings):
+    from torchvision import tv_tensors
+
+    from trav_nets.data_modules.augment import photometric_augmentation
+
+    zoom_mirror = photometric_augmentation(brightness=0, contrast=0, saturation=0, hue=0,
+                                           shadow_p=0, illuminant=0, scale=(0.5, 0.7),
+                                           mirror_p=1.0)  # fmt: skip
+    dm = _dm(recordings, target="class", class_labels="cells", augment=zoom_mirror)
+    train = dm.datasets["train"]
+    idx = list(range(len(train)))
+    torch.manual_seed(0)
+    x, _, cells = train.__getitems__(idx)
+    # the same draws by hand: each patch's image and pixel class map through the transform
+    # together (tests/test_photometric_augment.py checks that a map follows its image)
+    torch.manual_seed(0)
+    pairs = [zoom_mirror(p, tv_tensors.Mask(m)) for p, m in zip(train.images, train.pixel_classes)]
+    assert torch.equal(x, torch.stack([p for p, _ in pairs]))
+    expected = torch.stack([m.as_subclass(torch.Tensor)[::8, ::8] for _, m in pairs]).long()
+    assert torch.equal(cells, expected)
+    plain = train.pixel_classes[:, ::8, ::8].long()
+    assert not torch.equal(cells, plain)  # zoomed out by 0.5-0.7 and mirrored: rows moved
+    # the zoom out keeps the class of the patch's centre at its centre: rows 3 and 4 of
+    # the cells hold the ground of rows 3 and 4 of the plain map, or that between them
+    same_centre = (cells[:, 4] == plain[:, 4]) | (cells[:, 4] == plain[:, 3])
+    assert bool(same_centre.all())
+
+
+def test_cell_labels_are_built_only_when_asked_and_refused_where_they_cannot_hold(recordings):
+    assert "pixel_class" not in _dm(recordings, target="class").data
+    assert "pixel_classes" not in PatchSettings().to_json()  # old caches keep their key
+    with pytest.raises(ValueError, match="data.class_labels='pixels': expected one of"):
+        PatchDataModule(str(recordings), class_labels="pixels")
+    with pytest.raises(ValueError, match="data.class_labels=cells .* data.target='vibration'"):
+        PatchDataModule(str(recordings), class_labels="cells")
+    with pytest.raises(ValueError, match="data.class_labels=cells: data.border_paste_p=0.5"):
+        PatchDataModule(str(recordings), class_labels="cells", target="class",
+                        border_paste_p=0.5)  # fmt: skip
+    # evaluating every recording of a folder trains nothing: no pixel classes built
+    dm = _dm(recordings, target="class", class_labels="cells", test_all_recordings=True)
+    assert "pixel_class" not in dm.data

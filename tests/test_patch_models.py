@@ -440,7 +440,7 @@ def test_label_smoothing_is_torch_cross_entropy_with_label_smoothing(weighted):
     nan = torch.full((12,), float("nan"))
     _, parts = task._loss_terms(F.log_softmax(logits, 1), torch.zeros(12), nan, y)
     want = F.cross_entropy(logits[1:], y[1:], weight=weight, label_smoothing=0.1)
-    assert float(parts["class"]) == pytest.approx(float(want), rel=1e-6)
+    assert parts["class"].item() == pytest.approx(float(want), rel=1e-6)
     with pytest.raises(ValueError, match="model.label_smoothing=1.0: expected 0 <= e < 1"):
         TerrainImageTask(label_smoothing=1.0)
 
@@ -454,3 +454,67 @@ def test_a_window_class_head_must_span_the_training_patch():
     assert task.net.class_window == 4 and task.net.receptive_field_px == 71 + 24
     assert task.predictor_meta()["class_window"] == 4  # meta.json, beside class_pool
     assert task.build_predictor().contract()["receptive_field_px"] == 95
+
+
+@pytest.mark.parametrize("margin", [0, 8])
+def test_cell_labels_train_each_cell_of_the_patch_on_the_class_under_it(margin):
+    import torch.nn.functional as F
+
+    from trav_nets.nets.patch_cnn import normalise_rgb
+
+    layout = {**LAYOUT, "classes": ["a", "b", "c"], "margin_px": margin}
+    task = TerrainImageTask(net_kwargs={"width": 8}, **layout, learn_classes=True,
+                            cost_mean=2.0, cost_std=3.0)  # fmt: skip
+    task.class_weight_ = torch.tensor([0.5, 1.0, 2.0])
+    task.eval()  # no dropout: the same maps twice
+    g = torch.Generator().manual_seed(0)
+    side = 32 + 2 * margin
+    x = torch.randint(0, 256, (3, 3, side, side), dtype=torch.uint8, generator=g)
+    n = side // 8
+    cells = torch.randint(0, 3, (3, n, n), generator=g)
+    cells[0, n // 2, n // 2] = -1  # unknown ground: left out
+    cost = torch.tensor([1.0, float("nan"), 7.0])
+    loss, logits, y, parts = task._losses((x, cost, cells))
+    # by hand: the net's dense maps, the 4 x 4 cells of the 32 px patch itself (those of
+    # its margin's 8 px, one ring of cells, left out), a weighted cross-entropy over them
+    with torch.no_grad():
+        maps, cost_map = task.net(normalise_rgb(x))
+    inner = slice(margin // 8, margin // 8 + 4)
+    want = F.cross_entropy(maps[:, :, inner, inner], cells[:, inner, inner],
+                           weight=task.class_weight_, ignore_index=-1)  # fmt: skip
+    assert logits.shape == (3 * 16, 3) and y.shape == (3 * 16,)
+    assert parts["class"].item() == pytest.approx(float(want), rel=1e-5)
+    z = cost_map[:, 0, inner, inner].mean(dim=(1, 2))
+    want_cost = F.huber_loss(z[[0, 2]], (cost[[0, 2]] - 2.0) / 3.0)
+    assert parts["cost"].item() == pytest.approx(float(want_cost), rel=1e-5)
+    assert loss.item() == pytest.approx(float(want + want_cost), rel=1e-5)
+    with pytest.raises(ValueError, match=r"cell labels \(2, 2\) do not match the net's map"):
+        task._losses((x, cost, cells[:, :2, :2]))
+
+
+def test_a_patch_baseline_refuses_cell_labels():
+    x, c, y = _data(8)
+    cells = y[:, None, None].expand(-1, 4, 4)
+    task = TerrainImageBaselineTask(baseline="AdaBoost", baseline_kwargs={"n_rounds": 5},
+                                    **LAYOUT, learn_classes=True)  # fmt: skip
+    with pytest.raises(ValueError, match="learns one class per patch.*data.class_labels=patch"):
+        task.fit_baseline([(x, c, cells)])
+
+
+def test_a_net_trained_on_cell_labels_exports_and_evaluates_per_patch(tiny_overrides_for, tmp_path):
+    from trav_nets.export import load_predictor
+
+    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
+                 "data.target=class", "data.class_labels=cells", "trainer.max_epochs=1",
+                 "model.net_kwargs.class_pool=centre", *tiny_overrides_for(target)]  # fmt: skip
+    cfg = compose_config("train", overrides, tmp_path / "train")
+    results = train(cfg)
+    run = Path(cfg.paths.output_dir)
+    meta = load_predictor(run / "predictor.ts")[1]
+    assert meta["labels"]["class_labels"] == "cells"
+    assert 0.0 <= results["test/acc"] <= 1.0
+    ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=0", "compare=false"],
+                          tmp_path / "eval")  # fmt: skip
+    out = evaluate(ecfg)
+    assert 0.0 <= out["test/class/acc"] <= 1.0

@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from torchvision import tv_tensors
 from torchvision.transforms.v2 import functional as TF
 
 from trav_nets.data_modules.augment import (
@@ -229,6 +230,67 @@ def test_random_mirror_draws_per_image_and_leaves_the_rest_unchanged():
     kept = torch.tensor([torch.equal(a, b) for a, b in zip(y, x)])
     assert bool((flipped ^ kept).all())  # each image one or the other, never both
     assert 70 < int(flipped.sum()) < 130  # Binomial(200, 0.5): 99.99 % inside
+
+
+PALETTE = torch.tensor([[200, 30, 30], [30, 200, 30], [30, 30, 200]], dtype=torch.uint8)
+
+
+def _painted_classes(n: int, size: int = 64, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
+    """(n, 3, size, size) images painted in :data:`PALETTE` by a class map of 8 px blocks,
+    and that map (n, size, size) int8."""
+    g = torch.Generator().manual_seed(seed)
+    blocks = torch.randint(0, 3, (n, size // 8, size // 8), generator=g)
+    classes = blocks.repeat_interleave(8, 1).repeat_interleave(8, 2).to(torch.int8)
+    return PALETTE[classes.long()].permute(0, 3, 1, 2).contiguous(), classes
+
+
+def _decoded(images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The palette class of each pixel, and where it is certain: every pixel of its 3 x 3
+    neighbourhood within 2 levels of that colour (no bilinear mixing of two classes)."""
+    d = (images.unsqueeze(1).int() - PALETTE.int()[None, :, :, None, None]).abs().amax(2)
+    cls = d.argmin(1)
+    exact = (d.amin(1) <= 2).float()
+    clean = -torch.nn.functional.max_pool2d(-exact[:, None], 3, 1, 1)[:, 0] > 0.5
+    return cls, clean
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_class_mask_follows_the_zoom_and_mirror_of_its_image(batched):
+    torch.manual_seed(1)
+    images, classes = _painted_classes(12)
+    t = off(scale=(0.6, 1.5), mirror_p=0.5)
+    if batched:
+        out, mask = t(images, tv_tensors.Mask(classes))
+    else:
+        pairs = [t(x, tv_tensors.Mask(m)) for x, m in zip(images, classes)]
+        out = torch.stack([o for o, _ in pairs])
+        mask = torch.stack([m for _, m in pairs])
+    assert isinstance(mask, tv_tensors.Mask) or not batched
+    assert mask.dtype == torch.int8 and mask.shape == classes.shape
+    cls, clean = _decoded(out)
+    assert clean.float().mean() > 0.5  # most pixels lie away from a block edge
+    assert torch.equal(cls[clean], mask.as_subclass(torch.Tensor)[clean].long())
+    assert not torch.equal(mask.as_subclass(torch.Tensor), classes)  # the maps did move
+
+
+def test_the_photometric_transforms_leave_a_class_mask_unchanged():
+    torch.manual_seed(2)
+    images, classes = _painted_classes(4)
+    t = photometric_augmentation(scale=None, mirror_p=0.0, shadow_p=1.0)
+    for x, m in zip(images, classes):
+        y, got = t(x, tv_tensors.Mask(m))
+        assert not torch.equal(y, x) and torch.equal(got.as_subclass(torch.Tensor), m)
+
+
+def test_nearest_zoom_of_a_class_map_reads_the_bilinear_zooms_pixel_grid():
+    # a ramp of 64 integer labels, one per column: the nearest zoom picks, at each output
+    # column, the input column nearest to where the bilinear zoom reads it
+    ramp = torch.arange(64, dtype=torch.int64).expand(64, 64).contiguous()
+    for factor in (0.75, 1.5):
+        got = zoom(ramp, factor, nearest=True)
+        linear = zoom(ramp.to(torch.float32).expand(3, 64, 64), factor)[0]
+        assert got.dtype == torch.int64
+        assert (got[32].float() - linear[32]).abs().max() <= 0.5 + 1e-4
 
 
 def test_bad_arguments_name_themselves():

@@ -43,6 +43,7 @@ cost: amplitude_distance       # amplitude_distance (seed 001 eq. 10) | band_pow
 min_speed_m_s: 0.2             # patches crossed slower are dropped (the speed normalisation is flat from 0.18 m/s)
 wheels: [fl, fr]               # the tracks the patches follow
 margin_px: 0                   # pixels of ground around each patch in its image (the CNN pools the patch's own cells)
+class_labels: patch            # patch: the class under a training patch's centre | cells: under each of its 8 px cells (target=class)
 speed_normalisation: auto      # auto: conf/vibration/<robot>.yaml | a file | none
 val_worlds: 0.15
 test_worlds: 0.2

@@ -15,6 +15,12 @@ shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
 :class:`RandomCastShadow`, :class:`RandomZoom` and :class:`RandomMirror` draw per image).
 Randomness comes from torch's global generator, which ``DataLoader`` seeds differently in
 each worker; ``torch.manual_seed`` makes a sequence of calls repeatable.
+
+A per-pixel class map given beside the image as a ``tv_tensors.Mask`` (``transform(image,
+mask)``, ``(H, W)``, or ``(N, H, W)`` beside a batch; ``data.class_labels=cells``) follows
+the geometric transforms, :class:`RandomZoom` (nearest neighbour, the same reflection
+padding) and :class:`RandomMirror`, and passes the photometric ones unchanged: each pixel
+keeps the class of the ground it shows.
 """
 
 from __future__ import annotations
@@ -64,8 +70,20 @@ def _scale_channels(image: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
 def _images_of(flat_inputs: list[Any]) -> tuple[torch.Tensor, int]:
     """The first tensor among a transform's inputs and how many images it holds (1 for a
     (3, H, W) image, N for an (N, 3, H, W) batch)."""
-    image = next(x for x in flat_inputs if isinstance(x, torch.Tensor))
+    image = next(
+        x for x in flat_inputs if isinstance(x, torch.Tensor) and not isinstance(x, tv_tensors.Mask)
+    )
     return image, image.shape[0] if image.dim() == 4 else 1
+
+
+def _is_image(inpt: Any) -> bool:
+    """Whether a transform's input is an image (batch) for the photometric transforms to
+    change: a tensor of 3 or 4 dimensions that is not a class mask."""
+    return (
+        isinstance(inpt, torch.Tensor)
+        and not isinstance(inpt, tv_tensors.Mask)
+        and inpt.dim() in (3, 4)
+    )
 
 
 def _like(result: torch.Tensor, inpt: torch.Tensor) -> torch.Tensor:
@@ -211,7 +229,7 @@ class RandomCastShadow(v2.Transform):
         return {"shadows": shadows}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
-        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+        if not _is_image(inpt):  # class masks pass unchanged
             return inpt
         _check_images(inpt, "RandomCastShadow")
         images = inpt if inpt.dim() == 4 else inpt[None]
@@ -270,7 +288,7 @@ class RandomIlluminant(v2.Transform):
         return {"gains": torch.exp(u).tolist()}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
-        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+        if not _is_image(inpt):  # class masks pass unchanged
             return inpt
         _check_images(inpt, "RandomIlluminant")
         images = inpt.as_subclass(torch.Tensor)
@@ -280,16 +298,20 @@ class RandomIlluminant(v2.Transform):
         return _like(out, inpt)
 
 
-def zoom(image: torch.Tensor, factor: float) -> torch.Tensor:
+def zoom(image: torch.Tensor, factor: float, nearest: bool = False) -> torch.Tensor:
     """Scale ``image`` about its centre by ``factor``, keeping its size.
 
     Bilinear resampling (antialiased when shrinking) to ``round(factor * H) x
     round(factor * W)``, then a centre crop (factor > 1) or reflection padding
-    (factor < 1) back to ``H x W``.
+    (factor < 1) back to ``H x W``. With ``nearest``, nearest-neighbour resampling on the
+    same pixel grid (``NEAREST_EXACT``: output pixel centre ``i`` reads input
+    ``(i + 0.5) / factor - 0.5``, as the bilinear one does), for class maps.
 
     Args:
-        image: (3, H, W) or (N, 3, H, W), uint8 or floating point.
+        image: (3, H, W) or (N, 3, H, W), uint8 or floating point; with ``nearest`` any
+            (..., H, W) tensor (a class map).
         factor: > 0, 1 leaves the image unchanged.
+        nearest: nearest-neighbour resampling.
 
     Returns:
         Same shape and dtype.
@@ -298,16 +320,27 @@ def zoom(image: torch.Tensor, factor: float) -> torch.Tensor:
     size = [max(1, round(factor * h)), max(1, round(factor * w))]
     if size == [h, w]:
         return image
+    if nearest:  # through float32 (1-channel images): torch resizes no int8 / int64
+        plain = image.as_subclass(torch.Tensor)
+        x = plain.reshape(-1, 1, h, w).to(torch.float32)
+        x = v2.functional.resize(x, size, interpolation=v2.InterpolationMode.NEAREST_EXACT)
+        return _centre_crop_or_reflect(x, h, w).reshape(plain.shape).to(image.dtype)
     out = v2.functional.resize(image, size, antialias=True)
-    top, left = (size[0] - h) // 2, (size[1] - w) // 2
+    return _centre_crop_or_reflect(out, h, w)
+
+
+def _centre_crop_or_reflect(out: torch.Tensor, h: int, w: int) -> torch.Tensor:
+    """``out`` (..., H', W'), resized from an ``h x w`` image, back to ``h x w`` about its
+    centre: cropped when larger, reflection-padded (through float32) when smaller."""
+    top, left = (out.shape[-2] - h) // 2, (out.shape[-1] - w) // 2
     if top >= 0 and left >= 0:
         return out[..., top : top + h, left : left + w]
-    pad = [-left, w - size[1] + left, -top, h - size[0] + top]  # left, right, top, bottom
+    pad = [-left, w - out.shape[-1] + left, -top, h - out.shape[-2] + top]  # l, r, t, b
     x = out.to(torch.float32) if not out.is_floating_point() else out
     squeeze = x.dim() == 3
     x = F.pad(x[None] if squeeze else x, [max(p, 0) for p in pad], mode="reflect")
     x = x[0] if squeeze else x
-    return x.to(image.dtype) if not image.is_floating_point() else x
+    return x.to(out.dtype) if not out.is_floating_point() else x
 
 
 class RandomZoom(v2.Transform):
@@ -331,6 +364,11 @@ class RandomZoom(v2.Transform):
         return {"factors": (lo + (hi - lo) * torch.rand(n)).tolist()}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
+        if isinstance(inpt, tv_tensors.Mask):  # class maps: (H, W), or (N, H, W) of a batch
+            plain, f = inpt.as_subclass(torch.Tensor), params["factors"]
+            if plain.dim() == 2:
+                return _like(zoom(plain, f[0], nearest=True), inpt)
+            return _like(torch.stack([zoom(m, g, nearest=True) for m, g in zip(plain, f)]), inpt)
         if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
             return inpt
         _check_images(inpt, "RandomZoom")
@@ -364,6 +402,11 @@ class RandomMirror(v2.Transform):
         return {"mirror": torch.rand(n) < self.p}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
+        if isinstance(inpt, tv_tensors.Mask):  # class maps: (H, W), or (N, H, W) of a batch
+            plain, mirror = inpt.as_subclass(torch.Tensor), params["mirror"]
+            if plain.dim() == 2:
+                return _like(plain.flip(-1) if bool(mirror[0]) else plain, inpt)
+            return _like(torch.where(mirror[:, None, None], plain.flip(-1), plain), inpt)
         if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
             return inpt
         _check_images(inpt, "RandomMirror")

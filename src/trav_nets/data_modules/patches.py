@@ -36,6 +36,9 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
    ``target=class``; ``meta.terrain`` for imported recordings), the camera distance, the
    lighting (``meta.lighting.mode``), the speed, the recording and frame, and the three
    accelerometer axes in the same window (``accel``: seed 000's accelerometric features).
+   With ``class_labels=cells`` also the class under every pixel of the patch's image
+   (``pixel_class``, the same class map looked up at each pixel's ground point), from
+   which a training patch's cells take their labels (:class:`PatchDataset`).
 6. **Cache** under a fingerprint of every file read and of the settings.
 7. **Split by world** (all recordings of one simulated world, both of its lightings, go to
    one split; an imported recording is a world of its own), as the heightmap data:
@@ -44,7 +47,9 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
 ``target`` selects what the batches carry as ``y``: ``vibration`` (self-supervised: the
 normalised cost, the default) or ``class``. Every batch is ``(patches, cost, class)``:
 ``patches (B, 3, S + 2 m, S' + 2 m)`` uint8 RGB (m = ``margin_px``), ``cost (B,)`` float32
-(NaN: none), ``class (B,)`` int64 (-1: none); the task picks what it learns from.
+(NaN: none), ``class (B,)`` int64 (-1: none); the task picks what it learns from. With
+``class_labels=cells`` the training batches' ``class`` is ``(B, h, w)``: the class of each
+cell of the patch CNN's map (cell u centred on pixel 8 u).
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ import lightning as L
 import numpy as np
 import torch
 from torch.utils.data import Dataset
+from torchvision import tv_tensors
 
 from trav_nets.data_modules.augment import check_border_paste, paste_borders
 from trav_nets.data_modules.cache import fingerprint, load_or_build
@@ -84,7 +90,7 @@ from trav_nets.labels.vibration import (
     resolve_rate_hz,
     speed_normalised_cost,
 )
-from trav_nets.nets.patch_cnn import RGB_MEAN, crop_margin
+from trav_nets.nets.patch_cnn import RGB_MEAN, STRIDE, crop_margin
 from trav_nets.recordings import Recording, RecordingError, open_recording
 from trav_nets.recordings.format import read_json
 
@@ -92,6 +98,9 @@ log = logging.getLogger(__name__)
 
 BUILD_VERSION = 2  # 2: accel windows per patch
 TARGETS = ("vibration", "class")
+#: what a training patch's class label is (``data.class_labels``): the class under its
+#: centre, or the class under each of its cells (module docstring)
+CLASS_LABELS = ("patch", "cells")
 SPLITS = ("train", "val", "test")
 POSE_STREAMS = ("pose", "odometry")
 #: why a candidate patch was not kept (counted in ``dropped``)
@@ -127,6 +136,7 @@ class PatchSettings:
     min_speed_m_s: float = 0.2
     wheels: tuple[str, ...] = ("fl", "fr")
     margin_px: int = 0
+    pixel_classes: bool = False  # also the class map of every pixel (data.class_labels=cells)
 
     def __post_init__(self) -> None:
         if self.patch_kind not in PATCH_KINDS:
@@ -163,8 +173,9 @@ class PatchSettings:
     def to_json(self) -> dict[str, Any]:
         d = dict(self.__dict__)
         d["wheels"] = list(self.wheels)
-        if not self.margin_px:  # the fingerprint of patches cut before the margin existed
-            del d["margin_px"]
+        for key in ("margin_px", "pixel_classes"):  # off: the fingerprint from before them
+            if not d[key]:
+                del d[key]
         return d
 
 
@@ -284,8 +295,10 @@ def _frame_patches(
     robot: RobotGeometry,
     s: PatchSettings,
     dropped: dict[str, int],
-) -> tuple[GroundPatches, np.ndarray] | None:
-    """The kept patches of frame ``i`` and their (P, S, S, 3) uint8 images, or None."""
+) -> tuple[GroundPatches, np.ndarray, np.ndarray | None] | None:
+    """The kept patches of frame ``i``, their (P, S, S', 3) uint8 images (with the margin)
+    and, with ``pixel_classes``, the (P, S, S', 2) world x, y of the ground at each of
+    their pixels (else None); None when the frame has no kept patch."""
     t = float(rec.frame_times[i])
     if not poses.t[0] <= t <= poses.t[-1]:
         return None
@@ -320,15 +333,11 @@ def _frame_patches(
     picked = _select(gp, chosen)
     px = patch_size_px(s, robot)
     m = s.margin_px
-    if m:
-        grown = picked.with_margin(px, m)
-        size = (px[0] + 2 * m, px[1] + 2 * m)
-        rect = rectify_patches(
-            frame.rgb(), grown, cam, T_world_cam, size_px=size, border_value=MARGIN_FILL
-        )
-    else:
-        rect = rectify_patches(frame.rgb(), picked, cam, T_world_cam, size_px=px)
-    return picked, rect.images
+    cut, size = (picked.with_margin(px, m), (px[0] + 2 * m, px[1] + 2 * m)) if m else (picked, px)
+    fill = {"border_value": MARGIN_FILL} if m else {}
+    rect = rectify_patches(frame.rgb(), cut, cam, T_world_cam, size_px=size, **fill)
+    ground_xy = cut.grid_world(size)[..., :2] if s.pixel_classes else None
+    return picked, rect.images, ground_xy
 
 
 def _select(gp: GroundPatches, idx: np.ndarray) -> GroundPatches:
@@ -390,9 +399,14 @@ def recording_patches(
         out = _frame_patches(rec, i, poses, robot, s, dropped)
         if out is None:
             continue
-        gp, images = out
+        gp, images, ground_xy = out
+        more = {}
+        if ground_xy is not None:  # the class under every pixel, as the centre's (int8)
+            ids = _terrain_classes(rec, ground_xy.reshape(-1, 2), class_names)
+            more["pixel_class"] = ids.reshape(ground_xy.shape[:-1]).astype(np.int8)
         got.add(
             images,
+            **more,
             t_center=gp.t_center,
             center_world=gp.center_world,
             distance_m=gp.camera_distance_m,
@@ -511,10 +525,18 @@ def build_patch_dataset(
         )
     # classes sorted by name: ids independent of the order recordings are read
     order = sorted(class_ids)
+    if settings.pixel_classes and len(order) > 127:
+        raise ValueError(
+            f"data.class_labels=cells: {len(order)} terrain classes; the pixel class maps "
+            "are int8 and hold at most 127"
+        )
     remap = np.array([order.index(n) for n in sorted(class_ids, key=class_ids.get)] + [-1])
     out: dict[str, Any] = {"patches": torch.from_numpy(np.concatenate(images))}
     for key in columns[0]:
         v = np.concatenate([c[key] for c in columns])
+        if key == "pixel_class":  # (N, S, S') int8 (-1: unknown), ids as terrain_class's
+            out[key] = torch.from_numpy(remap[v.astype(np.int64)].astype(np.int8))
+            continue
         if key == "terrain_class":
             v = remap[v]
         dtype = torch.int64 if v.dtype.kind in "iu" else torch.float64
@@ -574,6 +596,14 @@ class PatchDataset(Dataset):
     ``images`` are the patches with their margin of ``margin_px`` = m pixels of ground on
     every side (none by default), what the batches carry; ``patches`` are the patches
     alone, (N, 3, S, S') (a view of ``images``: what the hand-made features describe).
+
+    With ``pixel_classes`` (N, S + 2 m, S' + 2 m) int8, the class under every pixel of
+    ``images`` (-1: unknown), the class of a sample is instead its cells' classes:
+    ``(ceil((S + 2 m) / c), ceil((S' + 2 m) / c))`` int64, the class at pixel ``c u`` of
+    row and column, c = ``cell_px`` (where the patch CNN centres its cell u), read after
+    ``transform`` has moved the map with its image (``transform(image, Mask)``:
+    :mod:`trav_nets.data_modules.augment`). ``classes`` (the class at the patch's centre)
+    stays the patch's label.
     """
 
     def __init__(
@@ -581,14 +611,28 @@ class PatchDataset(Dataset):
         images: torch.Tensor,
         cost: torch.Tensor,
         classes: torch.Tensor,
-        transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        transform: Callable[..., Any] | None = None,
         batch_transform: Callable[[torch.Tensor], torch.Tensor] | None = None,
         margin_px: int = 0,
+        pixel_classes: torch.Tensor | None = None,
+        cell_px: int = STRIDE,
     ) -> None:
         self.images, self.cost, self.classes = images, cost, classes
         self.margin_px = int(margin_px)
         self.transform = transform
         self.batch_transform = batch_transform
+        if pixel_classes is not None and (
+            pixel_classes.shape != images.shape[:1] + images.shape[2:]
+            or batch_transform is not None
+        ):
+            raise ValueError(
+                f"PatchDataset: pixel_classes must be (N, H, W) = "
+                f"{tuple(images.shape[:1] + images.shape[2:])} and no batch_transform "
+                f"(it would move pixels the class map does not follow); got "
+                f"{tuple(pixel_classes.shape)}"
+            )
+        self.pixel_classes = pixel_classes
+        self.cell_px = int(cell_px)
 
     @property
     def patches(self) -> torch.Tensor:
@@ -601,15 +645,61 @@ class PatchDataset(Dataset):
     def __getitems__(self, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         ii = torch.as_tensor(idx)
         x = self.images[ii]
+        if self.pixel_classes is not None:
+            return self._with_cells(x, ii)
         if self.batch_transform is not None:
             x = self.batch_transform(x)
         if self.transform is not None:  # per patch: each draws its own factors
             x = torch.stack([self.transform(p) for p in x])
         return x, self.cost[ii], self.classes[ii]
 
+    def _with_cells(
+        self, x: torch.Tensor, ii: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The batch with its cells' classes (class docstring)."""
+        maps = self.pixel_classes[ii]
+        if self.transform is not None:  # per patch: the map follows its image's geometry
+            pairs = [self.transform(p, tv_tensors.Mask(m)) for p, m in zip(x, maps)]
+            x = torch.stack([p for p, _ in pairs])
+            maps = torch.stack([m.as_subclass(torch.Tensor) for _, m in pairs])
+        c = self.cell_px
+        return x, self.cost[ii], maps[:, ::c, ::c].to(torch.int64)
+
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         x, c, y = self.__getitems__([i])
         return x[0], c[0], y[0]
+
+
+def _check_class_labels(class_labels: str, target: str, border_paste_p: float) -> bool:
+    """Whether ``data.class_labels`` asks for the cells' classes; a ValueError naming the
+    key where it is unknown or cannot be learned with the other settings."""
+    if class_labels not in CLASS_LABELS:
+        raise ValueError(f"data.class_labels={class_labels!r}: expected one of {CLASS_LABELS}")
+    if class_labels != "cells":
+        return False
+    if target != "class":
+        raise ValueError(
+            f"data.class_labels=cells labels the classes a net learns; data.target={target!r} "
+            "learns none (set data.target=class)"
+        )
+    if float(border_paste_p) > 0:
+        raise ValueError(
+            f"data.class_labels=cells: data.border_paste_p={border_paste_p} pastes pixels "
+            "whose classes the cell labels would not carry; set it to 0"
+        )
+    return True
+
+
+def _remapped(ids: torch.Tensor, remap: torch.Tensor, chunk: int = 1024) -> torch.Tensor:
+    """int8 class ids ``ids`` (any shape, -1: unknown) mapped through ``remap`` (K + 1,
+    its last entry -1), in chunks: an int64 copy of a whole class map would be 8 times
+    its size."""
+    if torch.equal(remap[:-1], torch.arange(len(remap) - 1)):
+        return ids
+    out = torch.empty_like(ids)
+    for i in range(0, ids.shape[0], chunk):
+        out[i : i + chunk] = remap[ids[i : i + chunk].long()].to(ids.dtype)
+    return out
 
 
 class PatchDataModule(SplitLoaders, L.LightningDataModule):
@@ -637,6 +727,11 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         border_paste_p, border_paste_max: mixed-patch augmentation of training batches
             (:func:`trav_nets.data_modules.augment.paste_borders`: probability per patch
             and largest strip width as a fraction of the side); 0: off.
+        class_labels: ``"patch"``: a training patch's class is the class under its
+            centre; ``"cells"`` (``target=class`` only): the class under each of its
+            cells (:class:`PatchDataset`), from the class under every pixel, built with
+            the patches (the simulator's class map; ``meta.terrain`` for the whole
+            patch). Validation and test patches keep the class under their centre.
         batch_size, num_workers, pin_memory: DataLoader settings.
     """
 
@@ -675,6 +770,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         augment: Callable[[torch.Tensor], torch.Tensor] | None = None,
         border_paste_p: float = 0.0,
         border_paste_max: float = 0.4,
+        class_labels: str = "patch",
         batch_size: int = 128,
         num_workers: int = 0,
         pin_memory: bool = False,
@@ -682,6 +778,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         super().__init__()
         if target not in TARGETS:
             raise ValueError(f"data.target={target!r}: expected one of {TARGETS}")
+        cells = _check_class_labels(class_labels, target, border_paste_p)
         self.settings = PatchSettings(
             patch_kind=patch_kind,
             patch_m=float(patch_m),
@@ -699,6 +796,8 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             min_speed_m_s=float(min_speed_m_s),
             wheels=tuple(wheels),
             margin_px=margin_px,
+            # the pixels' classes are built only where a training split learns from them
+            pixel_classes=cells and not test_all_recordings,
         )
         self.save_hyperparameters(logger=False, ignore=["augment"])
         self.recordings_dir = Path(recordings_dir)
@@ -823,15 +922,20 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             mask = torch.isin(rec, torch.as_tensor(self.splits[name], dtype=torch.int64))
             self.masks[name] = mask
             y = labels[mask]
-            if name == "train" and self.hparams.target != "class":
+            train = name == "train"
+            if train and self.hparams.target != "class":
                 y = torch.full_like(y, -1)
+            pixels = None
+            if train and self.settings.pixel_classes:
+                pixels = _remapped(data["pixel_class"][mask], remap)
             self.datasets[name] = PatchDataset(
                 data["patches"][mask],
                 data["cost"][mask],
                 y,
-                self.augment if name == "train" else None,
-                self._border_paste if name == "train" and self.hparams.border_paste_p > 0 else None,
+                self.augment if train else None,
+                self._border_paste if train and self.hparams.border_paste_p > 0 else None,
                 margin_px=self.settings.margin_px,
+                pixel_classes=pixels,
             )
 
     def _border_paste(self, batch: torch.Tensor) -> torch.Tensor:
@@ -959,6 +1063,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                 "ground": s.ground,
                 "pose_stream": s.pose_stream,
                 "target": self.hparams.target,
+                "class_labels": self.hparams.get("class_labels", "patch"),
             },
             "recordings_dir": str(self.recordings_dir),
         }

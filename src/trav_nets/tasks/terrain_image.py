@@ -14,7 +14,10 @@ convolutional patch CNN) on rectified ground patches (``data=patches``,
 Batches are ``(patches (B, 3, S, S) uint8, cost (B,), class (B,))`` (NaN / -1: none); with
 the data's ``margin_px`` = m > 0 each patch comes with m pixels of the ground around it
 (``(B, 3, S + 2 m, S + 2 m)``): the net pools only the cells of the patch itself, and the
-baselines' features see the patch alone.
+baselines' features see the patch alone. With the data's ``class_labels=cells`` the
+training batches' ``class`` is ``(B, h, w)``, the class under each cell of the net's map:
+the class loss is then the mean over the patch's own cells of each cell's cross-entropy,
+and the training accuracy is per cell (validation and test stay per patch).
 Every split logs ``<split>/rmse``, ``mae`` and ``r`` (Pearson) of the cost in its units,
 ``rmse/<class>`` per terrain class, ``loss``; with classes learned also ``acc``, ``bacc``,
 ``f1`` and the per-class figures of :func:`trav_nets.eval.metrics.confusion_metrics`.
@@ -50,7 +53,7 @@ from trav_nets.features.visual import seed000_visual_features
 from trav_nets.features.visual_contrast import tnud_is_uniform
 from trav_nets.features.visual_sfta import sfta_features
 from trav_nets.nets import NETS
-from trav_nets.nets.patch_cnn import crop_margin, normalise_rgb
+from trav_nets.nets.patch_cnn import crop_margin, margin_cells, normalise_rgb
 from trav_nets.tasks.base import GradientTrained, TaskBase
 
 #: what a terrain_image task learns from its data module
@@ -406,11 +409,46 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
             loss = loss + hp.class_weight * parts["class"]
         return loss, parts
 
-    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, dict]:
+    def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
+        """The loss, the class logits it was computed on (M, K), their labels (M,) and the
+        loss's parts. M is the batch's patches, or with cell labels (``class`` (B, h, w),
+        ``data.class_labels=cells``) its patches' cells (:meth:`_cell_outputs`)."""
         x, cost, y = batch
-        logits, z = self._net_outputs(x)
+        if y.dim() == 3:
+            logits, z, y = self._cell_outputs(x, y)
+        else:
+            logits, z = self._net_outputs(x)
         loss, parts = self._loss_terms(F.log_softmax(logits, dim=1), z, cost, y)
-        return loss, logits, parts
+        return loss, logits, y, parts
+
+    def _cell_outputs(
+        self, x: torch.Tensor, cells: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Each cell of the patches' own dense class map against the class under it.
+
+        Args:
+            x: (B, 3, H, W) uint8 patches with their margin.
+            cells: (B, h, w) class of the ground under each cell of the net's map of ``x``
+                (cell u centred on pixel 8 u; -1: unknown).
+
+        Returns:
+            logits (B * h' * w', K) of the cells centred inside the patch itself (its
+            margin's left out, :func:`margin_cells`), their classes (B * h' * w',) and the
+            patches' costs (B,), the mean of the same cells' cost map.
+        """
+        if self.net is None:
+            raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
+        logits, cost = self.net(normalise_rgb(x))
+        if tuple(logits.shape[-2:]) != tuple(cells.shape[-2:]):
+            raise ValueError(
+                f"cell labels {tuple(cells.shape[-2:])} do not match the net's map "
+                f"{tuple(logits.shape[-2:])} of {tuple(x.shape[-2:])} px patches"
+            )
+        rows, cols = (margin_cells(n, self.margin_px) for n in x.shape[-2:])
+        logits = logits[:, : self.n_classes, rows, cols]
+        k = logits.shape[1]
+        flat = logits.permute(0, 2, 3, 1).reshape(-1, k)
+        return flat, cost[..., rows, cols].mean(dim=(1, 2, 3)), cells[:, rows, cols].reshape(-1)
 
     def _eval_loss(self, batch: Any, probs: torch.Tensor, cost: torch.Tensor) -> torch.Tensor:
         # from the outputs the evaluation step already has (no second pass of the net)
@@ -418,9 +456,8 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         return self._loss_terms(torch.log(probs.clamp_min(1e-12)), z, batch[1], batch[2])[0]
 
     def training_step(self, batch: Any, batch_idx: int) -> torch.Tensor:
-        loss, logits, parts = self._losses(batch)
-        y = batch[2]
-        n = len(y)
+        loss, logits, y, parts = self._losses(batch)
+        n = len(batch[2])
         if self.hparams.learn_classes and bool((y >= 0).any()):
             self.train_metrics.update(logits.detach()[y >= 0], y[y >= 0])
         for k, v in parts.items():
@@ -589,6 +626,12 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         elif not self.has_layout():
             raise RuntimeError(f"{type(self).__name__}: fit_baseline needs a patch data module")
         x, c, y = self._training_set(batches)
+        if y.dim() != 1:
+            raise ValueError(
+                f"{self.model_name}: learns one class per patch, but the training "
+                f"batches carry a class per cell {tuple(y.shape[1:])} "
+                "(data.class_labels=cells); use data.class_labels=patch"
+            )
         raw = PATCH_FEATURES[self.hparams.features](self._patch_alone(x))
         self.feature_mean = raw.mean(0)
         self.feature_std = raw.std(0).clamp_min(1e-9)
