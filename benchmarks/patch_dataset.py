@@ -1,7 +1,7 @@
 """Patch data set build rate: frames and patches per second, and where the time goes.
 
     PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py DIR [--recordings 4]
-        [--patch-kind cell] [--threads 1] [--margin-px 0]
+        [--patch-kind cell] [--threads 1] [--margin-px 0] [--pixel-classes]
 
 Builds the patches of the first ``--recordings`` recordings of ``DIR`` (recordings with
 camera frames, e.g. ``data/patches_park`` made by ``python train.py data=patches`` or
@@ -12,7 +12,9 @@ and depth), cutting the ground patches along the future path
 rectifying the ``patches_per_frame`` kept (``cv2.remap``). Prints the whole build's frames/s and patches/s and the
 per-frame stage times. With ``--margin-px M`` > 0 the patches are cut with a margin of M
 pixels (``data.margin_px``) and the same recordings are also built without one, in the
-same run, for the ratio of the two build times.
+same run, for the ratio of the two build times; with ``--pixel-classes`` the patches also
+carry the class under each pixel (``data.class_labels=cells``), with the same reference
+build without them.
 """
 
 from __future__ import annotations
@@ -78,21 +80,25 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--sample-frames", type=int, default=40)
     ap.add_argument("--margin-px", type=int, default=0)
+    ap.add_argument("--pixel-classes", action="store_true", help="data.class_labels=cells")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     paths = list_recordings(args.dir)[: args.recordings]
     if not paths:
         raise SystemExit(f"{args.dir}: no recordings")
-    s = PatchSettings(patch_kind=args.patch_kind, margin_px=args.margin_px)
+    s = PatchSettings(
+        patch_kind=args.patch_kind, margin_px=args.margin_px, pixel_classes=args.pixel_classes
+    )
+    compared = args.margin_px > 0 or args.pixel_classes
     robot = open_recording(paths[0]).robot.get("name", "")
     try:
         fit = load_speed_normalisation(robot).fits[s.cost]
     except FileNotFoundError:
         fit = None
     frames = sum(len(open_recording(p).frames) for p in paths)
-    reference = PatchSettings(patch_kind=args.patch_kind)  # the same without a margin
+    reference = PatchSettings(patch_kind=args.patch_kind)  # without the margin and class maps
     ref = float("inf")
-    if args.margin_px:  # the reference first: it also brings the files into the page cache
+    if compared:  # the reference first: it also brings the files into the page cache
         ref = _timed(lambda: build_patch_dataset(paths, reference, fit))
     t0 = time.perf_counter()
     data = build_patch_dataset(paths, s, fit)
@@ -101,10 +107,15 @@ def main() -> None:
     print(f"{len(paths)} recordings of {args.dir}, {frames} frames, {args.threads} thread(s)")
     print(f"whole build: {dt:.1f} s, {frames / dt:.1f} frames/s, {n / dt:.1f} patches/s kept")
     print(f"kept {n} patches of {tuple(data['patches'].shape[-2:])} px; dropped {data['dropped']}")
-    if args.margin_px:  # a second build of each, both from a warm page cache: the best of 2
+    if compared:  # a second build of each, both from a warm page cache: the best of 2
         ref = min(ref, _timed(lambda: build_patch_dataset(paths, reference, fit)))
         dt = min(dt, _timed(lambda: build_patch_dataset(paths, s, fit)))
-        print(f"best of 2: without the margin {ref:.1f} s, with it {dt:.1f} s: "
+        what = " and ".join(
+            w
+            for w, on in (("the margin", args.margin_px), ("class maps", args.pixel_classes))
+            if on
+        )
+        print(f"best of 2: without {what} {ref:.1f} s, with {dt:.1f} s: "
               f"{dt / ref:.2f} x the time")  # fmt: skip
     stages = _stage_times(paths[0], s, args.sample_frames)
     total = sum(stages.values())
