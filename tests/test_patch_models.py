@@ -501,6 +501,7 @@ def test_a_patch_baseline_refuses_cell_labels():
         task.fit_baseline([(x, c, cells)])
 
 
+@pytest.mark.slow  # a minute: the default suite's 10-minute budget
 def test_a_net_trained_on_cell_labels_exports_and_evaluates_per_patch(tiny_overrides_for, tmp_path):
     from trav_nets.export import load_predictor
 
