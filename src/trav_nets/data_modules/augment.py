@@ -369,7 +369,7 @@ class RandomZoom(v2.Transform):
             if plain.dim() == 2:
                 return _like(zoom(plain, f[0], nearest=True), inpt)
             return _like(torch.stack([zoom(m, g, nearest=True) for m, g in zip(plain, f)]), inpt)
-        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+        if not _is_image(inpt):
             return inpt
         _check_images(inpt, "RandomZoom")
         images = inpt.as_subclass(torch.Tensor)
@@ -407,7 +407,7 @@ class RandomMirror(v2.Transform):
             if plain.dim() == 2:
                 return _like(plain.flip(-1) if bool(mirror[0]) else plain, inpt)
             return _like(torch.where(mirror[:, None, None], plain.flip(-1), plain), inpt)
-        if not isinstance(inpt, torch.Tensor) or inpt.dim() not in (3, 4):
+        if not _is_image(inpt):
             return inpt
         _check_images(inpt, "RandomMirror")
         images = inpt.as_subclass(torch.Tensor)
