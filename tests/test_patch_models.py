@@ -502,18 +502,23 @@ def test_a_patch_baseline_refuses_cell_labels():
 
 
 @pytest.mark.slow  # a minute: the default suite's 10-minute budget
-def test_a_net_trained_on_cell_labels_exports_and_evaluates_per_patch(tiny_overrides_for, tmp_path):
+def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_and_evaluates(
+    tiny_overrides_for, tmp_path
+):
+    """``experiment=patch_class`` (cell labels, a 16 px margin, the centre read) end to end."""
     from trav_nets.export import load_predictor
 
     target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
-                 "data.target=class", "data.class_labels=cells", "trainer.max_epochs=1",
-                 "model.net_kwargs.class_pool=centre", *tiny_overrides_for(target)]  # fmt: skip
+    overrides = ["experiment=patch_class", "model.net_kwargs.width=8", "trainer.max_epochs=1",
+                 *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
     results = train(cfg)
     run = Path(cfg.paths.output_dir)
     meta = load_predictor(run / "predictor.ts")[1]
     assert meta["labels"]["class_labels"] == "cells"
+    ckpt = torch.load(next((run / "checkpoints").glob("best*.ckpt")), weights_only=False)
+    assert ckpt["hyper_parameters"]["margin_px"] == 16
+    assert ckpt["hyper_parameters"]["net_kwargs"]["class_pool"] == "centre"
     assert 0.0 <= results["test/acc"] <= 1.0
     ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=0", "compare=false"],
                           tmp_path / "eval")  # fmt: skip
