@@ -29,11 +29,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import re
+import sys
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from patch_table import _method, _seed  # noqa: E402  (the folder's seed and method names)
 
 LIGHTINGS = ("all", "uniform", "nonuniform")
 PURITIES = ("all", "pure", "mixed")
@@ -56,10 +60,10 @@ class Predictions:
 
 def seed_of(folder: Path) -> str:
     """The seed in a folder's name (``..._s<seed>...``), as ``patch_table.py`` reads it."""
-    m = re.search(r"_s(\d+)", folder.name) or re.search(r"_s(\d+)", str(folder))
-    if not m:
+    seed = _seed(Path(folder.name))
+    if not seed.isdigit():
         raise SystemExit(f"paired_patches: no seed (_s<N>) in the folder name {folder}")
-    return m.group(1)
+    return seed
 
 
 def read_predictions(folder: str | Path, method: str | None = None) -> Predictions:
@@ -74,7 +78,7 @@ def read_predictions(folder: str | Path, method: str | None = None) -> Predictio
     if not rows:
         raise SystemExit(f"paired_patches: {path} holds no patches")
     columns = [c for c in rows[0] if c.endswith("/class")]
-    names = {re.sub(r"\s*\[(checkpoint|predictor)\]/class$", "", c): c for c in columns}
+    names = {_method(c.removesuffix("/class")): c for c in columns}
     if method is None:
         if len(names) != 1:
             raise SystemExit(
@@ -100,9 +104,9 @@ def read_predictions(folder: str | Path, method: str | None = None) -> Predictio
     )
 
 
-def set_name(recordings: np.ndarray) -> str:
-    """A held-out set's name: its recordings' common prefix (``park-s3-0000``), else a count."""
-    names = sorted(set(recordings.tolist()))
+def set_name(recordings: Iterable[str]) -> str:
+    """A held-out set's name: its recordings' common prefix (``park-s3``), else a count."""
+    names = sorted(set(recordings))
     prefix = names[0]
     for n in names[1:]:
         while not n.startswith(prefix):
@@ -120,6 +124,11 @@ class SetCounts:
     n: np.ndarray  # (R,)
     correct_a: np.ndarray  # (S, R)
     correct_b: np.ndarray  # (S, R)
+
+    def accuracies(self) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) accuracies of A and of B per seed, pooled over the set's patches."""
+        n = self.n.sum()
+        return self.correct_a.sum(axis=1) / n, self.correct_b.sum(axis=1) / n
 
 
 def _select(p: Predictions, lighting: str, purity: str) -> np.ndarray:
@@ -147,7 +156,7 @@ def _group(a: list[Predictions], b: list[Predictions]) -> tuple[Grouped, list[st
             if side in slot:
                 raise SystemExit(
                     f"paired_patches: two --{side} folders for the recordings of "
-                    f"{set_name(p.recording)} and seed {seed}: {slot[side].folder} and {p.folder}"
+                    f"{set_name(key)} and seed {seed}: {slot[side].folder} and {p.folder}"
                 )
             slot[side] = p
     seeds = sorted({seed for g in grouped.values() for seed in g}, key=lambda x: (len(x), x))
@@ -186,7 +195,7 @@ def count_sets(
     grouped, seeds = _group(a, b)
     sets = []
     for key in sorted(grouped):
-        per_seed, name = grouped[key], set_name(np.array(key))
+        per_seed, name = grouped[key], set_name(key)
         _check_pairs(per_seed, seeds, name)
         ref = per_seed[seeds[0]]["a"]
         keep = _select(ref, lighting, purity)
@@ -264,17 +273,16 @@ def main() -> None:
     )
     print("| set | recordings | patches | acc A | acc B | A - B, points | per seed |")
     print("|---|---|---|---|---|---|---|")
+    per_pair = []
     for c in sets:
-        n = c.n.sum()
-        acc_a, acc_b = c.correct_a.sum(axis=1) / n, c.correct_b.sum(axis=1) / n
+        acc_a, acc_b = c.accuracies()
         d = 100 * (acc_a - acc_b)
+        per_pair.append(d)
         print(
-            f"| {c.name} | {len(c.recordings)} | {n} | {acc_a.mean():.4f} | {acc_b.mean():.4f} "
-            f"| {d.mean():+.2f} | {', '.join(f'{x:+.2f}' for x in d)} |"
+            f"| {c.name} | {len(c.recordings)} | {c.n.sum()} | {acc_a.mean():.4f} | "
+            f"{acc_b.mean():.4f} | {d.mean():+.2f} | {', '.join(f'{x:+.2f}' for x in d)} |"
         )
-    per_pair = np.concatenate(
-        [100 * (c.correct_a - c.correct_b).sum(axis=1) / c.n.sum() for c in sets]
-    )
+    per_pair = np.concatenate(per_pair)
     print(
         f"\nA - B over the {len(sets)} sets: {100 * difference(sets)[0]:+.2f} points; "
         f"A ahead on {(per_pair > 0).sum()} of {per_pair.size} set-seed pairs, "

@@ -43,6 +43,11 @@ def _patches(recording: str, n_right: int, n_wrong: int, light="nonuniform", pur
     ] * n_wrong
 
 
+def _all_right(rows: list[tuple]) -> list[tuple]:
+    """The same patches, every one predicted as its label."""
+    return [(rec, light, label, purity, label) for rec, light, label, purity, _ in rows]
+
+
 def test_the_difference_is_pooled_within_a_set_averaged_over_seeds_then_over_sets(tmp_path):
     pp = _script()
     # set x (recordings x-01, x-02), set y (y-01); 10 patches per recording.
@@ -57,8 +62,7 @@ def test_the_difference_is_pooled_within_a_set_averaged_over_seeds_then_over_set
         ys = _patches("y-01", y1, 10 - y1)
         for name, rows in (("x", xs), ("y", ys)):
             a.append(pp.read_predictions(_folder(tmp_path / f"a_{name}_s{seed}", rows)))
-            ok = [(r[0], r[1], r[2], r[3], "grass") for r in rows]
-            b.append(pp.read_predictions(_folder(tmp_path / f"b_{name}_s{seed}", ok)))
+            b.append(pp.read_predictions(_folder(tmp_path / f"b_{name}_s{seed}", _all_right(rows))))
     seeds, sets = pp.count_sets(a, b, lighting="nonuniform")
     assert seeds == ["0", "1"] and [c.name for c in sets] == ["x", "y"]
     # set x: seed 0 (16 - 20) / 20 = -0.2, seed 1 (18 - 20) / 20 = -0.1 -> -0.15
@@ -76,9 +80,8 @@ def test_the_bootstrap_over_recordings_has_the_variance_of_a_mean_of_cluster_dra
     # recordings, whose bootstrap variance is the population variance of d over 8.
     k = np.array([20, 18, 15, 20, 12, 19, 17, 10])
     rows_a = [p for r, kr in enumerate(k) for p in _patches(f"w-{r:02d}", int(kr), 20 - int(kr))]
-    rows_b = [(r[0], r[1], r[2], r[3], "grass") for r in rows_a]
     a = [pp.read_predictions(_folder(tmp_path / "a_s0", rows_a))]
-    b = [pp.read_predictions(_folder(tmp_path / "b_s0", rows_b))]
+    b = [pp.read_predictions(_folder(tmp_path / "b_s0", _all_right(rows_a)))]
     _, sets = pp.count_sets(a, b)
     d = (k - 20) / 20
     reps = pp.bootstrap(sets, 40000, np.random.default_rng(1), resample_seeds=False)
@@ -141,31 +144,28 @@ def test_a_folder_with_several_methods_needs_one_named(tmp_path):
 
 def test_the_command_prints_the_per_set_table_and_both_intervals(tmp_path, capsys, monkeypatch):
     pp = _script()
-    for s in (0, 1, 2):
-        rows = _patches(f"w-0{s}", 8, 2) + _patches("w-09", 9, 1, purity=0.7)
-        _folder(tmp_path / f"a_s{s}", rows)
-        _folder(tmp_path / f"b_s{s}", [(r[0], r[1], r[2], r[3], "grass") for r in rows])
-    # every seed's recordings differ, so each seed's folders form a set of their own
-    monkeypatch.setattr(
-        "sys.argv",
-        [
-            "paired_patches.py",
-            "--a", *(str(tmp_path / f"a_s{s}") for s in (0, 1, 2)),
-            "--b", *(str(tmp_path / f"b_s{s}") for s in (0, 1, 2)),
-            "--purity", "mixed", "--replicates", "200",
-        ],
-    )  # fmt: skip
-    with pytest.raises(SystemExit, match="set w lacks"):
+
+    def run(where: Path, recording_of_seed) -> None:
+        for s in (0, 1, 2):
+            rows = _patches(recording_of_seed(s), 8, 2) + _patches("w-09", 9, 1, purity=0.7)
+            _folder(where / f"a_s{s}", rows)
+            _folder(where / f"b_s{s}", _all_right(rows))
+        monkeypatch.setattr(
+            "sys.argv",
+            [
+                "paired_patches.py",
+                "--a", *(str(where / f"a_s{s}") for s in (0, 1, 2)),
+                "--b", *(str(where / f"b_s{s}") for s in (0, 1, 2)),
+                "--purity", "mixed", "--replicates", "200",
+            ],
+        )  # fmt: skip
         pp.main()
+
+    # every seed's recordings differ, so each seed's folders form a set of their own
+    with pytest.raises(SystemExit, match="set w lacks"):
+        run(tmp_path / "apart", lambda s: f"w-0{s}")
     capsys.readouterr()
-    for s in (0, 1, 2):  # the same recordings for every seed: one set
-        for side in "ab":
-            (tmp_path / f"{side}_s{s}" / "predictions.csv").unlink()
-            (tmp_path / f"{side}_s{s}").rmdir()
-        rows = _patches("w-01", 8, 2) + _patches("w-09", 9, 1, purity=0.7)
-        _folder(tmp_path / f"a_s{s}", rows)
-        _folder(tmp_path / f"b_s{s}", [(r[0], r[1], r[2], r[3], "grass") for r in rows])
-    pp.main()
+    run(tmp_path / "together", lambda s: "w-01")  # the same recordings for every seed: one set
     out = capsys.readouterr().out
     # mixed patches only: w-09's 10, A right on 9, B on 10: -10 points on every seed
     assert "| w | 1 | 10 | 0.9000 | 1.0000 | -10.00 | -10.00, -10.00, -10.00 |" in out
