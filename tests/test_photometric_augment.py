@@ -12,6 +12,8 @@ from trav_nets.data_modules.augment import (
     RandomIlluminant,
     RandomMirror,
     RandomZoom,
+    cast_shadow,
+    flatten_shading,
     paste_borders,
     photometric_augmentation,
     zoom,
@@ -124,6 +126,82 @@ def test_stripe_shadow_darkens_only_the_band_between_two_parallel_lines():
     np.testing.assert_allclose(y[inside], 0.5)
     np.testing.assert_allclose(y[outside], 1.0)
     assert inside.sum() > 10 * width and outside.sum() > inside.sum()
+
+
+def _discrete_gaussian_gain(sigma: float, radius: int, omega: float) -> float:
+    """Gain of the normalised sampled Gaussian kernel on a sinusoid of angular frequency
+    ``omega`` (rad/pixel): sum_j k_j cos(omega j) / sum_j k_j."""
+    j = np.arange(-radius, radius + 1, dtype=np.float64)
+    k = np.exp(-0.5 * (j / sigma) ** 2)
+    return float((k * np.cos(omega * j)).sum() / k.sum())
+
+
+@pytest.mark.parametrize("amount", [0.0, 0.4, 1.0])
+def test_flatten_shading_scales_a_sinusoidal_log_detail_by_the_closed_form_gain(amount):
+    # L = log(I + e) = log(0.4) + A sin(omega x): the blur keeps g A sin (g: the sampled
+    # kernel's gain), so the result's log detail is (1 - amount (1 - g)) A sin
+    h, w, sigma, period, amp = 40, 96, 3.0, 8.0, 0.3
+    omega = 2 * np.pi / period
+    x = np.arange(w, dtype=np.float64)
+    log_i = np.log(0.4) + amp * np.sin(omega * x)[None, :].repeat(h, 0)
+    image = torch.from_numpy(np.exp(log_i) - 1 / 255).float()[None].repeat(3, 1, 1)
+    out = flatten_shading(image, amount, sigma)
+    g = _discrete_gaussian_gain(sigma, int(np.ceil(3 * sigma)), omega)
+    expected = np.log(0.4) + (1 - amount * (1 - g)) * amp * np.sin(omega * x)
+    inner = slice(16, w - 16)  # away from the reflected borders
+    got = np.log(out[0].numpy().astype(np.float64) + 1 / 255)
+    np.testing.assert_allclose(
+        got[:, inner], np.broadcast_to(expected, (h, w))[:, inner], atol=2e-5
+    )
+
+
+def test_cast_shadow_through_the_flatten_path_with_nothing_flattened_matches_the_plain_one():
+    x = patches(1, 32, 48)[0]
+    mask = torch.from_numpy(_numpy_mask(32, 48, 0.7, (20.0, 15.0), 6.0)).float()
+    a = cast_shadow(x, mask, 0.5)
+    b = cast_shadow(x, mask, 0.5, flatten=1e-12)  # the flatten path with nothing flattened
+    assert a.dtype == b.dtype == torch.uint8
+    assert int((a.int() - b.int()).abs().max()) <= 1  # one rounding apart at most
+
+
+def test_whole_shadow_darkens_every_pixel_and_flattens_its_detail():
+    torch.manual_seed(4)
+    shadow = RandomCastShadow(p=1.0, strength=(0.5, 0.5), whole_p=1.0, flatten=(1.0, 1.0))
+    x = 0.2 + 0.6 * torch.rand(3, 3, 40, 40)
+    params = shadow.make_params([x])
+    assert all(s["whole"] and s["flatten"] == 1.0 for s in params["shadows"])
+    y = shadow.transform(x, params)
+    # flatten 1: exp(blur(log(x + e))) - e, then half the light everywhere
+    for i in range(3):
+        ref = (flatten_shading(x[i], 1.0, 6.0) * 0.5).numpy()
+        np.testing.assert_allclose(y[i].numpy(), ref, atol=1e-6)
+    detail = lambda t: float((t - t.mean(dim=(-1, -2), keepdim=True)).std())  # noqa: E731
+    assert detail(y) < 0.25 * detail(0.5 * x), "the fine detail is mostly gone"
+
+
+def test_shadows_without_whole_or_flatten_draw_the_same_random_numbers_as_before():
+    x = torch.zeros(5, 3, 16, 16)
+    torch.manual_seed(7)
+    RandomCastShadow(p=1.0).make_params([x])
+    after_new = torch.rand(3)
+    torch.manual_seed(7)
+    torch.rand(5, 11)  # what a shadow drew before whole_p and flatten existed
+    np.testing.assert_array_equal(after_new.numpy(), torch.rand(3).numpy())
+    torch.manual_seed(7)
+    RandomCastShadow(p=1.0, whole_p=0.5).make_params([x])
+    assert not torch.equal(torch.rand(3), after_new), "the options draw their own numbers"
+
+
+def test_whole_shadows_come_with_the_asked_probability_and_never_as_stripes():
+    torch.manual_seed(5)
+    params = RandomCastShadow(p=1.0, whole_p=0.3, stripe_p=0.5).make_params(
+        [torch.zeros(4000, 3, 8, 8)]
+    )["shadows"]
+    whole = np.array([s["whole"] for s in params])
+    stripe = np.array([s["stripe_px"] > 0 for s in params])
+    assert not (whole & stripe).any()
+    # P(whole) = (1 - stripe_p) whole_p = 0.15; 4000 draws: sd 0.0056
+    assert abs(whole.mean() - 0.15) < 0.025
 
 
 def test_stripe_probability_one_gives_stripes_of_the_asked_widths():
@@ -308,6 +386,12 @@ def test_bad_arguments_name_themselves():
         RandomCastShadow(tint=1.5)
     with pytest.raises(ValueError, match="stripe_width"):
         RandomCastShadow(stripe_width=(0.0, 0.5))
+    with pytest.raises(ValueError, match="whole_p"):
+        RandomCastShadow(whole_p=1.2)
+    with pytest.raises(ValueError, match="flatten"):
+        RandomCastShadow(flatten=(0.5, 0.2))
+    with pytest.raises(ValueError, match="sigma_px"):
+        RandomCastShadow(sigma_px=0.0)
     with pytest.raises(ValueError, match="log_gain"):
         RandomIlluminant(log_gain=-0.1)
     with pytest.raises(ValueError, match="RandomMirror: p"):

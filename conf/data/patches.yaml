@@ -62,6 +62,9 @@ augment:                       # training patches only, per patch (lighting robu
   shadow_stripe_p: 0.3         # stripes: the shadows of trunks and poles
   scale: [0.7, 1.4]
   mirror_p: 0.0                # left-right mirror (about the forward axis)
+  shadow_whole_p: 0.0          # shadows (not stripes) that cover the whole patch: a building's or canopy's shade
+  shadow_flatten: [0.0, 0.0]   # fraction of the fine shading detail a shadow removes (the low sun's relief)
+  shadow_flatten_sigma_px: 6.0 # the scale of that detail, px (about 0.03 m at 64 px / 0.3 m)
 border_paste_p: 0.0            # mixed patches: a border strip from another training patch (augment.paste_borders)
 border_paste_max: 0.4          # its largest width, fraction of the side (< 0.5: never the centre)
 batch_size: 128

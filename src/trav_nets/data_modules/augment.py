@@ -32,6 +32,7 @@ import torch
 import torch.nn.functional as F
 from torchvision import tv_tensors
 from torchvision.transforms import v2
+from torchvision.transforms.v2 import functional as TF
 
 from trav_nets.nets.patch_cnn import check_margin
 
@@ -138,22 +139,69 @@ def stripe_mask(
     )
 
 
-def cast_shadow(
-    image: torch.Tensor, mask: torch.Tensor, strength: float | tuple[float, float, float]
+def flatten_shading(
+    image: torch.Tensor, amount: torch.Tensor | float, sigma_px: float
 ) -> torch.Tensor:
-    """Darken ``image`` by ``1 - strength * mask``.
+    """Remove the fraction ``amount`` of ``image``'s fine shading detail, in log intensity.
+
+    A surface lit by the sun shows its relief: ``I = albedo (ambient + sun cos(theta))``,
+    and under a low sun the ``cos(theta)`` term of stones and tufts dominates the fine
+    texture. In a cast shadow only the (near-isotropic) sky light is left, and that detail
+    fades. With ``L = log(I + e)`` (``e`` one grey level, so that black stays finite) and
+    ``B`` the Gaussian blur of ``L`` at ``sigma_px``, the result is
+    ``exp(L - amount (L - B)) - e``: the local geometric mean is kept, the detail around it
+    scaled by ``1 - amount`` (0: unchanged; 1: only the blurred image is left).
+
+    Args:
+        image: (3, H, W) RGB, uint8 or floating point in [0, 1].
+        amount: scalar, or (H, W) per pixel (a shadow's mask times its amount), in [0, 1].
+        sigma_px: the blur's standard deviation in pixels, > 0 (detail finer than about
+            ``2 pi sigma_px`` is flattened).
+
+    Returns:
+        (3, H, W) float32 in [0, 1] (not yet rounded: :func:`cast_shadow` rounds once).
+    """
+    x = image.to(torch.float32)
+    if not image.is_floating_point():
+        x = x / 255.0
+    eps = 1.0 / 255.0
+    log_i = torch.log(x + eps)
+    # torchvision pads by reflection; the kernel spans 3 sigma, within the image
+    radius = min(max(1, math.ceil(3.0 * float(sigma_px))), min(x.shape[-2:]) - 1)
+    blurred = TF.gaussian_blur(log_i, [2 * radius + 1] * 2, [float(sigma_px)] * 2)
+    a = torch.as_tensor(amount, dtype=torch.float32, device=image.device)
+    return (torch.exp(log_i - a * (log_i - blurred)) - eps).clamp_(0.0, 1.0)
+
+
+def cast_shadow(
+    image: torch.Tensor,
+    mask: torch.Tensor,
+    strength: float | tuple[float, float, float],
+    flatten: float = 0.0,
+    sigma_px: float = 6.0,
+) -> torch.Tensor:
+    """Darken ``image`` by ``1 - strength * mask``; with ``flatten`` > 0, also fade the fine
+    shading detail in the shadow (:func:`flatten_shading` by ``flatten * mask``).
 
     Args:
         image: (3, H, W) RGB, uint8 or floating point.
         mask: (H, W) in [0, 1], 1 in the shadow.
         strength: fraction of the light the shadow removes, in [0, 1]: one for all channels,
             or one per channel (R, G, B; a shadow lit by the blue sky keeps more blue).
+        flatten: fraction of the fine shading detail the shadow removes, in [0, 1].
+        sigma_px: the scale of that detail (:func:`flatten_shading`).
 
     Returns:
         Same shape and dtype (uint8 rounded to the nearest level).
     """
     s = torch.as_tensor(strength, dtype=torch.float32, device=image.device).reshape(-1, 1, 1)
-    return _scale_channels(image, 1.0 - s * mask.to(image.device))
+    mask = mask.to(image.device)
+    if float(flatten) <= 0.0:
+        return _scale_channels(image, 1.0 - s * mask)
+    out = flatten_shading(image, float(flatten) * mask, sigma_px) * (1.0 - s * mask)
+    if image.is_floating_point():
+        return out.clamp_(0.0, 1.0).to(image.dtype)
+    return (out * 255.0).round_().clamp_(0, 255).to(image.dtype)
 
 
 class RandomCastShadow(v2.Transform):
@@ -162,12 +210,16 @@ class RandomCastShadow(v2.Transform):
     For each image independently: a line through a uniform random point of the image at a
     uniform random angle; the pixels on one side (or, with probability ``stripe_p``, in a
     stripe between that line and a parallel one, :func:`stripe_mask`, whose width is
-    uniform in ``stripe_width`` times the shorter side: the shadow of a trunk) are
-    multiplied by ``1 - s`` with ``s`` uniform in ``strength``, across a soft edge whose
-    width is uniform in ``[0, edge_fraction * min(H, W)]`` pixels
+    uniform in ``stripe_width`` times the shorter side: the shadow of a trunk; or, with
+    probability ``whole_p``, the whole image: the shade of a building or a canopy that the
+    robot drives in) are multiplied by ``1 - s`` with ``s`` uniform in ``strength``,
+    across a soft edge whose width is uniform in ``[0, edge_fraction * min(H, W)]`` pixels
     (:func:`half_plane_mask`). With ``tint`` > 0 the strength differs per channel,
     ``s_c = clip(s * (1 + tint * u_c), 0, 1)`` with ``u_c`` uniform in [-1, 1]: the light
     left in a shadow (the sky's) has another colour than the light it blocks (the sun's).
+    With ``flatten`` (lo, hi) above zero, the shadow also removes a fraction uniform in
+    ``flatten`` of the fine shading detail under it (:func:`flatten_shading` at
+    ``sigma_px``): the relief that the low sun drew and the sky light does not.
 
     Args:
         p: probability that an image gets a shadow.
@@ -176,6 +228,11 @@ class RandomCastShadow(v2.Transform):
         tint: relative spread of the strength between channels, in [0, 1] (0: grey shadows).
         stripe_p: probability that a shadow is a stripe rather than a half-plane.
         stripe_width: (lo, hi) stripe width as a fraction of the shorter side, in (0, 2].
+        whole_p: probability that a shadow that is not a stripe covers the whole image.
+        flatten: (lo, hi) fraction of the fine shading detail removed, in [0, 1]
+            ((0, 0): none, and the shadows draw exactly the random numbers they drew before
+            the option existed).
+        sigma_px: scale of that detail in pixels (:func:`flatten_shading`), > 0.
     """
 
     def __init__(
@@ -186,6 +243,9 @@ class RandomCastShadow(v2.Transform):
         tint: float = 0.0,
         stripe_p: float = 0.0,
         stripe_width: tuple[float, float] = (0.1, 0.5),
+        whole_p: float = 0.0,
+        flatten: tuple[float, float] = (0.0, 0.0),
+        sigma_px: float = 6.0,
     ) -> None:
         super().__init__()
         self.p = _check_value(p, "RandomCastShadow: p", 0.0, 1.0)
@@ -200,18 +260,25 @@ class RandomCastShadow(v2.Transform):
             raise ValueError(
                 f"RandomCastShadow: stripe_width must be > 0, got {tuple(stripe_width)}"
             )
+        self.whole_p = _check_value(whole_p, "RandomCastShadow: whole_p", 0.0, 1.0)
+        self.flatten = _check_range(flatten, "RandomCastShadow: flatten", 0.0, 1.0)
+        self.sigma_px = _check_value(sigma_px, "RandomCastShadow: sigma_px", 1e-3, 1e3)
 
     def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
         """Per image: ``angle_rad``, ``point_xy``, ``edge_px``, ``strength`` (R, G, B; all
-        0: no shadow) and ``stripe_px`` (0: a half-plane)."""
+        0: no shadow), ``stripe_px`` (0: not a stripe), ``whole`` (the whole image in the
+        shadow) and ``flatten`` (the fraction of shading detail removed)."""
         image, n = _images_of(flat_inputs)
         _check_images(image, "RandomCastShadow")
         h, w = image.shape[-2], image.shape[-1]
         lo, hi = self.strength
         wlo, whi = self.stripe_width
+        flo, fhi = self.flatten
         u = torch.rand(n, 11)
+        # the options added later draw their numbers after, and only when on
+        extra = torch.rand(n, 2) if (self.whole_p > 0.0 or fhi > 0.0) else torch.ones(n, 2)
         shadows = []
-        for r in u.tolist():
+        for r, (r_whole, r_flat) in zip(u.tolist(), extra.tolist()):
             s = lo + (hi - lo) * r[0] if r[1] < self.p else 0.0
             per_channel = tuple(
                 min(max(s * (1.0 + self.tint * (2.0 * v - 1.0)), 0.0), 1.0) for v in r[6:9]
@@ -224,6 +291,8 @@ class RandomCastShadow(v2.Transform):
                     "point_xy": (r[3] * (w - 1), r[4] * (h - 1)),
                     "edge_px": r[5] * self.edge_fraction * min(h, w),
                     "stripe_px": stripe,
+                    "whole": stripe == 0.0 and r_whole < self.whole_p,
+                    "flatten": flo + (fhi - flo) * r_flat if fhi > 0.0 else 0.0,
                 }
             )
         return {"shadows": shadows}
@@ -239,13 +308,17 @@ class RandomCastShadow(v2.Transform):
             if max(s["strength"]) <= 0.0:
                 out.append(image)
                 continue
-            if s["stripe_px"] > 0.0:
+            if s.get("whole", False):
+                mask = torch.ones(h, w)
+            elif s["stripe_px"] > 0.0:
                 mask = stripe_mask(
                     h, w, s["angle_rad"], s["point_xy"], s["edge_px"], s["stripe_px"]
                 )
             else:
                 mask = half_plane_mask(h, w, s["angle_rad"], s["point_xy"], s["edge_px"])
-            out.append(cast_shadow(image, mask, s["strength"]))
+            out.append(
+                cast_shadow(image, mask, s["strength"], s.get("flatten", 0.0), self.sigma_px)
+            )
         result = torch.stack(out)
         return _like(result if inpt.dim() == 4 else result[0], inpt)
 
@@ -429,6 +502,9 @@ def photometric_augmentation(
     shadow_tint: float = 0.2,
     shadow_stripe_p: float = 0.3,
     mirror_p: float = 0.0,
+    shadow_whole_p: float = 0.0,
+    shadow_flatten: tuple[float, float] = (0.0, 0.0),
+    shadow_flatten_sigma_px: float = 6.0,
 ) -> v2.Transform:
     """The training augmentation of RGB ground patches (module docstring); the defaults
     are ``conf/data/patches.yaml``'s.
@@ -438,7 +514,8 @@ def photometric_augmentation(
     contrast and saturation factors uniform in ``[1 - x, 1 + x]``, hue shift uniform in
     ``[-hue, hue]``, applied in a random order), optional :class:`RandomIlluminant`
     (``illuminant``) and :class:`RandomCastShadow` (``shadow_p``, ``shadow_strength``,
-    ``shadow_tint``, ``shadow_stripe_p``).
+    ``shadow_tint``, ``shadow_stripe_p``, ``shadow_whole_p``, ``shadow_flatten``,
+    ``shadow_flatten_sigma_px``).
 
     Args:
         brightness, contrast, saturation: jitter strengths >= 0 (0: off).
@@ -451,6 +528,10 @@ def photometric_augmentation(
         shadow_stripe_p: probability that a shadow is a stripe (a trunk's) rather than a
             half-plane.
         mirror_p: probability of mirroring an image left-right (0: off).
+        shadow_whole_p: probability that a shadow (not a stripe) covers the whole image.
+        shadow_flatten: (lo, hi) fraction of the fine shading detail a shadow removes
+            ((0, 0): off).
+        shadow_flatten_sigma_px: the scale of that detail, pixels.
 
     Returns:
         A transform of (3, H, W) or (N, 3, H, W) uint8 / float-in-[0, 1] RGB images that
@@ -480,7 +561,15 @@ def photometric_augmentation(
     if float(illuminant) > 0.0:
         steps.append(RandomIlluminant(illuminant))
     steps.append(
-        RandomCastShadow(shadow_p, shadow_strength, tint=shadow_tint, stripe_p=shadow_stripe_p)
+        RandomCastShadow(
+            shadow_p,
+            shadow_strength,
+            tint=shadow_tint,
+            stripe_p=shadow_stripe_p,
+            whole_p=shadow_whole_p,
+            flatten=tuple(shadow_flatten),
+            sigma_px=shadow_flatten_sigma_px,
+        )
     )
     return v2.Compose(steps)
 
