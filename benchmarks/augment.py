@@ -11,9 +11,12 @@ patches cut from scikit-image's photos, for:
 * **default**: the present recipe (``conf/data/patches.yaml``: zoom, colour jitter,
   illuminant colour, tinted half-plane or stripe shadows up to 90 % dark), and
 * **reference**: the recipe before 2026-12-20 (no illuminant, grey half-plane shadows of
-  30-70 %), with everything else equal,
+  30-70 %), with everything else equal, and
+* **shade**: the default with 30 % of the half-plane shadows covering the whole patch and
+  every shadow fading 20-70 % of the fine shading detail under it
+  (``shadow_whole_p=0.3 shadow_flatten=[0.2, 0.7]``: a Gaussian blur in log intensity),
 
-and prints patches per second for each and their ratio. Each figure is the best of
+and prints patches per second for each and their ratios to the default. Each figure is the best of
 ``--repeats`` passes over the patches (after a warm-up pass); wall clock on a shared
 machine: upper bounds of the cost.
 """
@@ -37,6 +40,7 @@ RECIPES = {
         "shadow_tint": 0.0,
         "shadow_stripe_p": 0.0,
     },
+    "shade": {"shadow_whole_p": 0.3, "shadow_flatten": (0.2, 0.7)},
 }
 
 
@@ -87,6 +91,7 @@ def main() -> None:
     for name, rate in rates.items():
         print(f"  {name:<10} {rate:8.0f} patches/s  ({1e3 / rate:.3f} ms per patch)")
     print(f"  default / reference time: {rates['reference'] / rates['default']:.2f}x")
+    print(f"  shade / default time: {rates['default'] / rates['shade']:.2f}x")
 
 
 if __name__ == "__main__":

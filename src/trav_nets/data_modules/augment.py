@@ -32,7 +32,6 @@ import torch
 import torch.nn.functional as F
 from torchvision import tv_tensors
 from torchvision.transforms import v2
-from torchvision.transforms.v2 import functional as TF
 
 from trav_nets.nets.patch_cnn import check_margin
 
@@ -166,9 +165,14 @@ def flatten_shading(
         x = x / 255.0
     eps = 1.0 / 255.0
     log_i = torch.log(x + eps)
-    # torchvision pads by reflection; the kernel spans 3 sigma, within the image
+    # the sampled Gaussian over 3 sigma (within the image), separably, reflected at the borders
     radius = min(max(1, math.ceil(3.0 * float(sigma_px))), min(x.shape[-2:]) - 1)
-    blurred = TF.gaussian_blur(log_i, [2 * radius + 1] * 2, [float(sigma_px)] * 2)
+    j = torch.arange(-radius, radius + 1, dtype=torch.float32, device=image.device)
+    k = torch.exp(-0.5 * (j / float(sigma_px)) ** 2)
+    k = (k / k.sum()).expand(x.shape[0], 1, 1, -1)
+    padded = F.pad(log_i[None], (radius, radius, radius, radius), mode="reflect")
+    blurred = F.conv2d(padded, k, groups=x.shape[0])
+    blurred = F.conv2d(blurred, k.transpose(-1, -2), groups=x.shape[0])[0]
     a = torch.as_tensor(amount, dtype=torch.float32, device=image.device)
     return (torch.exp(log_i - a * (log_i - blurred)) - eps).clamp_(0.0, 1.0)
 
