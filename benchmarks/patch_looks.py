@@ -33,6 +33,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from trav_nets.data_modules.patches import PatchSettings, build_patch_dataset
+from trav_nets.recordings import list_recordings
+
 STATS = ("bright", "r/g", "b/g", "tex")
 
 
@@ -82,9 +85,6 @@ def inside(stats: dict[str, np.ndarray], box: np.ndarray) -> np.ndarray:
 
 
 def _load(folder: Path, max_recordings: int | None) -> dict:
-    from trav_nets.data_modules.patches import PatchSettings, build_patch_dataset
-    from trav_nets.recordings import list_recordings
-
     paths = list_recordings(folder)
     if max_recordings:
         paths = paths[:max_recordings]
