@@ -9,6 +9,7 @@ from torchvision.transforms.v2 import functional as TF
 
 from trav_nets.data_modules.augment import (
     RandomCastShadow,
+    RandomExposure,
     RandomIlluminant,
     RandomMirror,
     RandomZoom,
@@ -226,6 +227,46 @@ def test_illuminant_multiplies_each_channel_by_its_gain_and_saturates_at_255():
     assert np.ptp(gains[:, 0]) > 0.05 and np.ptp(gains, axis=1).max() > 0.05
 
 
+def test_exposure_multiplies_all_channels_by_one_gain_and_saturates_at_255():
+    torch.manual_seed(4)
+    t = RandomExposure(stops=(-1.5, 1.0))
+    x = patches(6)
+    params = t.make_params([x])
+    y = t.transform(x, params)
+    for i, g in enumerate(params["gains"]):
+        assert 2.0**-1.5 - 1e-6 <= g <= 2.0 + 1e-6
+        ref = np.clip(np.round(x[i].numpy().astype(np.float64) * g), 0, 255)
+        np.testing.assert_array_equal(y[i].numpy(), ref.astype(np.uint8))
+    xf = x.float() / 255
+    yf = t.transform(xf, params)
+    for i, g in enumerate(params["gains"]):
+        np.testing.assert_allclose(yf[i].numpy(), np.clip(xf[i].numpy() * g, 0, 1), atol=1e-6)
+
+
+def test_exposure_stops_are_uniform_in_log2_gain():
+    torch.manual_seed(9)
+    gains = np.asarray(
+        RandomExposure((-1.0, 1.0)).make_params([torch.zeros(4000, 3, 4, 4)])["gains"]
+    )
+    u = np.log2(gains)
+    assert u.min() >= -1.0 - 1e-6 and u.max() <= 1.0 + 1e-6
+    # uniform on [-1, 1]: mean 0 (sd of the mean 0.0091), a quarter below -0.5 (sd 0.0068)
+    assert abs(u.mean()) < 0.04
+    assert abs((u < -0.5).mean() - 0.25) < 0.03
+
+
+def test_exposure_off_adds_no_step_so_the_default_pipeline_is_unchanged():
+    def names(**kwargs):
+        return [type(t).__name__ for t in photometric_augmentation(**kwargs).transforms]
+
+    assert "RandomExposure" not in names()
+    on = names(exposure_stops=(-1.0, 1.0))
+    assert on.count("RandomExposure") == 1
+    assert [n for n in on if n != "RandomExposure"] == names()
+    # after the colour jitter (which may brighten), before the illuminant and the shadows
+    assert on.index("ColorJitter") < on.index("RandomExposure") < on.index("RandomIlluminant")
+
+
 def test_shadow_probability_zero_changes_nothing():
     torch.manual_seed(0)
     x = patches(4)
@@ -396,6 +437,10 @@ def test_bad_arguments_name_themselves():
         RandomIlluminant(log_gain=-0.1)
     with pytest.raises(ValueError, match="RandomMirror: p"):
         RandomMirror(1.5)
+    with pytest.raises(ValueError, match="RandomExposure: stops"):
+        RandomExposure((1.0, -1.0))
+    with pytest.raises(ValueError, match="exposure_stops"):
+        photometric_augmentation(exposure_stops=(-5.0, 0.0))
 
 
 def test_the_data_config_augmentation_is_the_function_default():

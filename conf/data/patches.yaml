@@ -65,6 +65,7 @@ augment:                       # training patches only, per patch (lighting robu
   shadow_whole_p: 0.0          # shadows (not stripes) that cover the whole patch: a building's or canopy's shade
   shadow_flatten: [0.0, 0.0]   # fraction of the fine shading detail a shadow removes (the low sun's relief)
   shadow_flatten_sigma_px: 6.0 # the scale of that detail, px (about 0.03 m at 64 px / 0.3 m)
+  exposure_stops: [0.0, 0.0]   # a gain 2**u common to R, G, B, u uniform in [lo, hi] stops (shade, exposure)
 border_paste_p: 0.0            # mixed patches: a border strip from another training patch (augment.paste_borders)
 border_paste_max: 0.4          # its largest width, fraction of the side (< 0.5: never the centre)
 batch_size: 128

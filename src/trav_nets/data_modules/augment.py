@@ -11,8 +11,9 @@ only means something while black is 0).
 :func:`photometric_augmentation` builds the whole pipeline; the data module calls it once
 and applies the result to each training sample in ``__getitem__`` (so that every sample
 draws its own factors: torchvision's colour jitter draws one set of factors per call,
-shared by all images of a batch tensor, whereas :class:`RandomIlluminant`,
-:class:`RandomCastShadow`, :class:`RandomZoom` and :class:`RandomMirror` draw per image).
+shared by all images of a batch tensor, whereas :class:`RandomExposure`,
+:class:`RandomIlluminant`, :class:`RandomCastShadow`, :class:`RandomZoom` and
+:class:`RandomMirror` draw per image).
 Randomness comes from torch's global generator, which ``DataLoader`` seeds differently in
 each worker; ``torch.manual_seed`` makes a sequence of calls repeatable.
 
@@ -375,6 +376,44 @@ class RandomIlluminant(v2.Transform):
         return _like(out, inpt)
 
 
+class RandomExposure(v2.Transform):
+    """Per image, a random exposure: one gain ``2 ** u`` for all three channels, ``u``
+    uniform in ``[lo, hi]`` stops (:func:`illuminate` with equal gains, saturating).
+
+    Light falls on the ground as a factor: the same gravel is several times darker in a
+    building's shade than in the sun, and a camera's exposure moves every pixel by one
+    factor too. ``ColorJitter``'s brightness factor is uniform in ``[1 - b, 1 + b]``, so it
+    rarely darkens by more than half (``b = 0.4``: never below 0.6); a gain uniform in
+    stops darkens and brightens alike, by up to ``2 ** -lo`` and ``2 ** hi`` times, so
+    that a net cannot tell a terrain by how bright it is within that range.
+
+    Args:
+        stops: (lo, hi) range of ``u``, each in [-4, 4] ((0, 0): the identity).
+    """
+
+    def __init__(self, stops: tuple[float, float] = (-1.0, 1.0)) -> None:
+        super().__init__()
+        self.stops = _check_range(stops, "RandomExposure: stops", -4.0, 4.0)
+
+    def make_params(self, flat_inputs: list[Any]) -> dict[str, Any]:
+        image, n = _images_of(flat_inputs)
+        _check_images(image, "RandomExposure")
+        lo, hi = self.stops
+        u = lo + (hi - lo) * torch.rand(n)
+        return {"gains": torch.exp2(u).tolist()}
+
+    def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
+        if not _is_image(inpt):  # class masks pass unchanged
+            return inpt
+        _check_images(inpt, "RandomExposure")
+        images = inpt.as_subclass(torch.Tensor)
+        if inpt.dim() == 3:
+            g = params["gains"][0]
+            return _like(illuminate(images, (g, g, g)), inpt)
+        out = torch.stack([illuminate(x, (g, g, g)) for x, g in zip(images, params["gains"])])
+        return _like(out, inpt)
+
+
 def zoom(image: torch.Tensor, factor: float, nearest: bool = False) -> torch.Tensor:
     """Scale ``image`` about its centre by ``factor``, keeping its size.
 
@@ -509,6 +548,7 @@ def photometric_augmentation(
     shadow_whole_p: float = 0.0,
     shadow_flatten: tuple[float, float] = (0.0, 0.0),
     shadow_flatten_sigma_px: float = 6.0,
+    exposure_stops: tuple[float, float] = (0.0, 0.0),
 ) -> v2.Transform:
     """The training augmentation of RGB ground patches (module docstring); the defaults
     are ``conf/data/patches.yaml``'s.
@@ -516,7 +556,8 @@ def photometric_augmentation(
     In order: optional :class:`RandomMirror` (``mirror_p``), optional
     :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,
     contrast and saturation factors uniform in ``[1 - x, 1 + x]``, hue shift uniform in
-    ``[-hue, hue]``, applied in a random order), optional :class:`RandomIlluminant`
+    ``[-hue, hue]``, applied in a random order), optional :class:`RandomExposure`
+    (``exposure_stops``), optional :class:`RandomIlluminant`
     (``illuminant``) and :class:`RandomCastShadow` (``shadow_p``, ``shadow_strength``,
     ``shadow_tint``, ``shadow_stripe_p``, ``shadow_whole_p``, ``shadow_flatten``,
     ``shadow_flatten_sigma_px``).
@@ -536,6 +577,8 @@ def photometric_augmentation(
         shadow_flatten: (lo, hi) fraction of the fine shading detail a shadow removes
             ((0, 0): off).
         shadow_flatten_sigma_px: the scale of that detail, pixels.
+        exposure_stops: (lo, hi) range, in stops, of a gain common to the three channels
+            ((0, 0): off).
 
     Returns:
         A transform of (3, H, W) or (N, 3, H, W) uint8 / float-in-[0, 1] RGB images that
@@ -562,6 +605,9 @@ def photometric_augmentation(
             hue=float(hue),
         )
     )
+    lo, hi = _check_range(exposure_stops, "photometric_augmentation: exposure_stops", -4.0, 4.0)
+    if (lo, hi) != (0.0, 0.0):
+        steps.append(RandomExposure((lo, hi)))
     if float(illuminant) > 0.0:
         steps.append(RandomIlluminant(illuminant))
     steps.append(
