@@ -1,4 +1,4 @@
-"""Photometric augmentation of training patches: patches per second, two recipes, one run.
+"""Photometric augmentation of training patches: patches per second, four recipes, one run.
 
     PYTHONPATH=src .venv/bin/python benchmarks/augment.py [--patches 512] [--size 64]
         [--repeats 3] [--threads 1]
@@ -14,7 +14,9 @@ patches cut from scikit-image's photos, for:
   30-70 %), with everything else equal, and
 * **shade**: the default with 30 % of the half-plane shadows covering the whole patch and
   every shadow fading 20-70 % of the fine shading detail under it
-  (``shadow_whole_p=0.3 shadow_flatten=[0.2, 0.7]``: a Gaussian blur in log intensity),
+  (``shadow_whole_p=0.3 shadow_flatten=[0.2, 0.7]``: a Gaussian blur in log intensity), and
+* **exposure**: the default with a gain common to R, G and B uniform in -1 to +1 stops
+  (``exposure_stops=[-1, 1]``, :class:`~trav_nets.data_modules.augment.RandomExposure`),
 
 and prints patches per second for each and their ratios to the default. Each figure is the best of
 ``--repeats`` passes over the patches (after a warm-up pass); wall clock on a shared
@@ -41,6 +43,7 @@ RECIPES = {
         "shadow_stripe_p": 0.0,
     },
     "shade": {"shadow_whole_p": 0.3, "shadow_flatten": (0.2, 0.7)},
+    "exposure": {"exposure_stops": (-1.0, 1.0)},
 }
 
 
@@ -92,6 +95,7 @@ def main() -> None:
         print(f"  {name:<10} {rate:8.0f} patches/s  ({1e3 / rate:.3f} ms per patch)")
     print(f"  default / reference time: {rates['reference'] / rates['default']:.2f}x")
     print(f"  shade / default time: {rates['default'] / rates['shade']:.2f}x")
+    print(f"  exposure / default time: {rates['default'] / rates['exposure']:.2f}x")
 
 
 if __name__ == "__main__":
