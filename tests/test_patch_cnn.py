@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -15,6 +16,7 @@ from trav_nets.nets.patch_cnn import (
     RGB_STD,
     STRIDE,
     crop_margin,
+    gaussian_kernel,
     margin_cells,
 )
 
@@ -245,6 +247,57 @@ def test_a_log_input_net_keeps_three_channels_and_its_output_changes_with_the_op
         got, _ = logged(x)
         ref, _ = plain(logged.log_rgb(x))
     torch.testing.assert_close(got, ref)
+
+
+@pytest.mark.parametrize("sigma", [0.8, 3.0, 16.0])
+def test_gaussian_kernel_is_opencvs_sampled_gaussian(sigma):
+    k = gaussian_kernel(sigma)
+    r = math.ceil(3 * sigma)
+    ref = cv2.getGaussianKernel(2 * r + 1, sigma, cv2.CV_64F).ravel()
+    np.testing.assert_allclose(k.numpy(), ref, atol=1e-7)
+    assert gaussian_kernel(0.0).tolist() == [1.0]
+
+
+def test_input_without_brightness_is_log_rgb_less_the_normalised_local_mean_of_log_intensity():
+    rgb = torch.randint(0, 256, (2, 3, 30, 41), dtype=torch.uint8)
+    sigma = 4.0
+    net = PatchCNN(3, width=8, local_norm_px=sigma)
+    got = net.without_brightness(normalise_rgb(rgb)).numpy()
+    e = CHROMA_EPS
+    log_rgb = np.log(rgb.numpy().astype(np.float64) / 255.0 + e)
+    log_rgb -= np.log(np.array(RGB_MEAN) + e)[None, :, None, None]
+    r = math.ceil(3 * sigma)
+
+    def blur(img):  # zero outside, like the net's padded convolution
+        return cv2.GaussianBlur(
+            img, (2 * r + 1, 2 * r + 1), sigma, sigmaY=sigma, borderType=cv2.BORDER_CONSTANT
+        )
+
+    ones = blur(np.ones(rgb.shape[-2:]))
+    for i in range(rgb.shape[0]):
+        level = blur(log_rgb[i].mean(axis=0)) / ones
+        np.testing.assert_allclose(got[i], log_rgb[i] - level[None], atol=2e-5)
+
+
+def test_a_net_without_brightness_reads_shaded_ground_as_sunlit_and_widens_its_field():
+    torch.manual_seed(0)
+    net = PatchCNN(3, width=8, local_norm_px=6.0).eval()
+    plain = PatchCNN(3, width=8, log_input=True).eval()
+    plain.load_state_dict(net.state_dict())
+    # mid-grey texture, far from black (CHROMA_EPS) and from saturation
+    rgb = (0.25 + 0.3 * torch.rand(1, 3, 64, 64)).clamp(0, 1)
+    with torch.no_grad():
+        sun, _ = net(normalise_rgb(rgb))
+        shade, _ = net(normalise_rgb(rgb * 0.4))
+        plain_sun, _ = plain(normalise_rgb(rgb))
+        plain_shade, _ = plain(normalise_rgb(rgb * 0.4))
+    # a uniform factor of light is one shift of the log intensity, which the local mean
+    # takes away (exactly but for e); the log input keeps it
+    assert float((shade - sun).abs().max()) < 0.02 * float(sun.abs().max())
+    assert float((plain_shade - plain_sun).abs().max()) > 10 * float((shade - sun).abs().max())
+    assert net.receptive_field_px == RECEPTIVE_FIELD_PX + 2 * math.ceil(3 * 6.0)
+    with pytest.raises(ValueError, match="local_norm_px"):
+        PatchCNN(3, local_norm_px=-1.0)
 
 
 def test_chroma_net_reads_five_channels_and_keeps_stride_and_field():

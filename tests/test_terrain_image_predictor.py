@@ -200,7 +200,9 @@ def test_example_frames_are_uint8_rgb():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"chroma": True}, {"log_input": True}], ids=["chroma", "log_input"]
+    "kwargs",
+    [{"chroma": True}, {"log_input": True}, {"local_norm_px": 8.0}],
+    ids=["chroma", "log_input", "local_norm"],
 )
 def test_a_chroma_or_log_input_net_exports_and_its_probs_at_cell_centres_are_the_eager_softmax(
     tmp_path, kwargs

@@ -86,6 +86,17 @@ three channels (five with ``chroma``, whose ratios are then computed from the sa
 On held-out park worlds it moved the class accuracy under non-uniform light inside the
 noise and lowered it under uniform light (docs/vision.md, section 7).
 
+Input without brightness (``local_norm_px`` = sigma > 0). Under non-uniform light the
+nets name shaded ground by its brightness: gravel in a building's shade is as dark as
+sunlit road and is called road, until it is brightened 2.5 times (docs/vision.md, section
+7, ``benchmarks/exposure_sweep.py``). With ``local_norm_px`` the net's input is the log
+RGB of ``log_input`` less the local mean of its log intensity, ``L = mean_c log(rgb_c +
+e)`` blurred by a Gaussian of ``sigma`` pixels (a normalised convolution: at the input's
+edge the mean is over the pixels inside). Any light that varies more slowly than
+``sigma`` is gone from the input: a shadow, the exposure, the ground's own albedo alike.
+The channels' differences (the colour, as ``chroma`` has it) and the contrast finer than
+``sigma`` (texture, edges) are kept. With ``chroma`` the ratios are added as before.
+
 Layers (``w`` = ``width``, every convolution 3x3 followed by the norm and a ReLU)::
 
     3 (5 with chroma) -> w/2 stride 2 | w/2 -> w stride 2 | w -> w | w -> 2w stride 2 |
@@ -221,6 +232,17 @@ def _conv(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Seque
     )
 
 
+def gaussian_kernel(sigma: float) -> torch.Tensor:
+    """(2 r + 1,) float32 weights of the Gaussian of ``sigma`` sampled at the integers
+    ``-r .. r``, ``r = ceil(3 sigma)``, summing to 1; ``[1.0]`` for sigma 0."""
+    if sigma <= 0.0:
+        return torch.ones(1)
+    r = math.ceil(3.0 * sigma)
+    t = torch.arange(-r, r + 1, dtype=torch.float64)
+    k = torch.exp(-0.5 * (t / sigma) ** 2)
+    return (k / k.sum()).to(torch.float32)
+
+
 class PatchCNN(nn.Module):
     """Normalised RGB ``(N, 3, H, W)`` -> dense ``(logits, cost)`` maps (module docstring).
 
@@ -241,6 +263,8 @@ class PatchCNN(nn.Module):
         input_mean, input_std: the normalisation of the input (:func:`normalise_rgb`),
             undone inside for the chromaticity and the log input (``chroma``,
             ``log_input``).
+        local_norm_px: sigma > 0, pixels: the input without brightness, log RGB less the
+            Gaussian local mean of its log intensity (module docstring); 0: off.
     """
 
     family: ClassVar[str] = "terrain_image"
@@ -257,6 +281,7 @@ class PatchCNN(nn.Module):
         input_mean: tuple[float, float, float] = RGB_MEAN,
         input_std: tuple[float, float, float] = RGB_STD,
         class_window: int = 0,
+        local_norm_px: float = 0.0,
     ) -> None:
         super().__init__()
         self.num_classes = int(num_classes)
@@ -283,8 +308,21 @@ class PatchCNN(nn.Module):
                 f"PatchCNN: class_window={class_window} pools the features itself; "
                 f"class_pool must be 'mean', got {class_pool!r}"
             )
-        # side of the input region a class cell depends on, px (wider with the window head)
-        self.receptive_field_px = RECEPTIVE_FIELD_PX + STRIDE * max(self.class_window - 1, 0)
+        sigma = float(local_norm_px)
+        if not (math.isfinite(sigma) and sigma >= 0.0):
+            raise ValueError(
+                f"PatchCNN: local_norm_px must be a sigma >= 0 (px), got {local_norm_px!r}"
+            )
+        self.local_norm_px = sigma
+        # the sampled 1-D Gaussian of the local mean (not in the state dict: fixed by sigma)
+        self.register_buffer("norm_kernel", gaussian_kernel(sigma), False)
+        # side of the input region a class cell depends on, px (wider with the window head,
+        # and by the local mean's reach on both sides without brightness)
+        self.receptive_field_px = (
+            RECEPTIVE_FIELD_PX
+            + STRIDE * max(self.class_window - 1, 0)
+            + (self.norm_kernel.numel() - 1)
+        )
         check_rgb_normalisation(input_mean, input_std, "PatchCNN")
         # not in the state dict: fixed by the constructor, and older checkpoints lack them
         self.register_buffer(
@@ -330,7 +368,12 @@ class PatchCNN(nn.Module):
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """(N, 2 w, ceil(H / 8), ceil(W / 8)) trunk features of normalised RGB ``x``, the
         heads' input (after the dropout)."""
-        h = self.log_rgb(x) if self.log_input else x
+        if self.local_norm_px > 0.0:
+            h = self.without_brightness(x)
+        elif self.log_input:
+            h = self.log_rgb(x)
+        else:
+            h = x
         if self.chroma:
             h = torch.cat([h, self.log_chromaticity(x)], dim=1)
         return self.dropout(self.trunk(h))
@@ -357,6 +400,22 @@ class PatchCNN(nn.Module):
         """``(N, 3, H, W)``: ``log(rgb + e) - log(input_mean + e)`` of the RGB in [0, 1] that
         normalised ``x`` came from (``e`` = CHROMA_EPS): zero at the mean colour."""
         return self._log_unnormalised(x) - torch.log(self.input_mean + self.chroma_eps)
+
+    def without_brightness(self, x: torch.Tensor) -> torch.Tensor:
+        """``(N, 3, H, W)``: :meth:`log_rgb` less the local mean of its log intensity, the
+        mean of the three channels blurred by the Gaussian of ``local_norm_px`` (borders:
+        the mean over the pixels inside)."""
+        log_rgb = self.log_rgb(x)
+        level = log_rgb.mean(dim=1, keepdim=True)
+        ones = torch.ones_like(level[:1])
+        return log_rgb - self._blur(level) / self._blur(ones)
+
+    def _blur(self, v: torch.Tensor) -> torch.Tensor:
+        """(N, 1, H, W) ``v`` convolved with the 2-D Gaussian of ``norm_kernel``, zero outside."""
+        k = self.norm_kernel
+        r = (k.numel() - 1) // 2
+        v = F.conv2d(v, k.reshape(1, 1, 1, -1), padding=(0, r))
+        return F.conv2d(v, k.reshape(1, 1, -1, 1), padding=(r, 0))
 
     def log_chromaticity(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 2, H, W)``: ``log((R + e) / (G + e))``, ``log((B + e) / (G + e))`` of the
