@@ -343,6 +343,18 @@ def illuminate(image: torch.Tensor, gains: tuple[float, float, float]) -> torch.
     return _scale_channels(image, g)
 
 
+def _illuminate_each(inpt: Any, gains: list, name: str) -> Any:
+    """``inpt`` (an image (3, H, W) or a batch (N, 3, H, W)) with image i under its channel
+    gains ``gains[i]`` (:func:`illuminate`); class masks pass unchanged."""
+    if not _is_image(inpt):
+        return inpt
+    _check_images(inpt, name)
+    images = inpt.as_subclass(torch.Tensor)
+    if inpt.dim() == 3:
+        return _like(illuminate(images, gains[0]), inpt)
+    return _like(torch.stack([illuminate(x, g) for x, g in zip(images, gains)]), inpt)
+
+
 class RandomIlluminant(v2.Transform):
     """Per image, a random illuminant colour: channel gains ``exp(u_c)``, ``u_c`` uniform in
     ``[-log_gain, log_gain]`` independently for R, G and B (:func:`illuminate`).
@@ -366,14 +378,7 @@ class RandomIlluminant(v2.Transform):
         return {"gains": torch.exp(u).tolist()}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
-        if not _is_image(inpt):  # class masks pass unchanged
-            return inpt
-        _check_images(inpt, "RandomIlluminant")
-        images = inpt.as_subclass(torch.Tensor)
-        if inpt.dim() == 3:
-            return _like(illuminate(images, params["gains"][0]), inpt)
-        out = torch.stack([illuminate(x, g) for x, g in zip(images, params["gains"])])
-        return _like(out, inpt)
+        return _illuminate_each(inpt, params["gains"], "RandomIlluminant")
 
 
 class RandomExposure(v2.Transform):
@@ -403,15 +408,8 @@ class RandomExposure(v2.Transform):
         return {"gains": torch.exp2(u).tolist()}
 
     def transform(self, inpt: Any, params: dict[str, Any]) -> Any:
-        if not _is_image(inpt):  # class masks pass unchanged
-            return inpt
-        _check_images(inpt, "RandomExposure")
-        images = inpt.as_subclass(torch.Tensor)
-        if inpt.dim() == 3:
-            g = params["gains"][0]
-            return _like(illuminate(images, (g, g, g)), inpt)
-        out = torch.stack([illuminate(x, (g, g, g)) for x, g in zip(images, params["gains"])])
-        return _like(out, inpt)
+        gains = [(g, g, g) for g in params["gains"]]
+        return _illuminate_each(inpt, gains, "RandomExposure")
 
 
 def zoom(image: torch.Tensor, factor: float, nearest: bool = False) -> torch.Tensor:
