@@ -10,12 +10,14 @@ from torch import nn
 
 from trav_nets.nets.heightmap_cnn import HeightmapCNN
 from trav_nets.nets.patch_cnn import PatchCNN, normalise_rgb
+from trav_nets.nets.patch_experts import PatchCNNExperts
 from trav_nets.nets.proprio_cnn import HammingSpectrogram, ProprioSpectrogramCNN
 
 #: net name -> class (constructor arguments are primitives)
 NETS: dict[str, type[nn.Module]] = {
     "heightmap_cnn": HeightmapCNN,
     "patch_cnn": PatchCNN,
+    "patch_cnn_experts": PatchCNNExperts,
     "proprio_cnn": ProprioSpectrogramCNN,
 }
 
@@ -24,6 +26,7 @@ __all__ = [
     "HammingSpectrogram",
     "HeightmapCNN",
     "PatchCNN",
+    "PatchCNNExperts",
     "ProprioSpectrogramCNN",
     "normalise_rgb",
 ]

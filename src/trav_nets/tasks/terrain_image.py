@@ -325,6 +325,9 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         meta["class_pool"] = str(getattr(self.net, "class_pool", "mean"))
         # cells of the window class head (PatchCNN class_window; 0: each cell's own 1x1 head)
         meta["class_window"] = int(getattr(self.net, "class_window", 0))
+        experts = getattr(self.net, "expert_kwargs", None)
+        if experts is not None:  # a product of experts (PatchCNNExperts): each one's own args
+            meta["experts"] = [dict(e) for e in experts]
         return meta
 
     def _build_model(self) -> None:
@@ -363,10 +366,25 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
     def model_name(self) -> str:
         return str(self.hparams.net)
 
-    def _net_outputs(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _the_net(self, net: torch.nn.Module | None = None) -> torch.nn.Module:
+        """``net``, or the task's own net; a RuntimeError before the layout is known."""
         if self.net is None:
             raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
-        logits, z = self.net.patch_outputs(normalise_rgb(patches), self.margin_px)
+        return self.net if net is None else net
+
+    def _trained_nets(self) -> list[torch.nn.Module]:
+        """The nets the training loss is computed on, one loss each: the experts of a
+        product of experts that trains them each on its own (PatchCNNExperts
+        ``train_each``), or the net itself."""
+        net = self._the_net()
+        if getattr(net, "train_each", False):
+            return list(net.members)
+        return [net]
+
+    def _net_outputs(
+        self, patches: torch.Tensor, net: torch.nn.Module | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        logits, z = self._the_net(net).patch_outputs(normalise_rgb(patches), self.margin_px)
         return logits[:, : self.n_classes], z
 
     def forward(self, patches: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -412,17 +430,33 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
     def _losses(self, batch: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
         """The loss, the class logits it was computed on (M, K), their labels (M,) and the
         loss's parts. M is the batch's patches, or with cell labels (``class`` (B, h, w),
-        ``data.class_labels=cells``) its patches' cells (:meth:`_cell_outputs`)."""
-        x, cost, y = batch
-        if y.dim() == 3:
-            logits, z, y = self._cell_outputs(x, y)
-        else:
-            logits, z = self._net_outputs(x)
-        loss, parts = self._loss_terms(F.log_softmax(logits, dim=1), z, cost, y)
-        return loss, logits, y, parts
+        ``data.class_labels=cells``) its patches' cells (:meth:`_cell_outputs`).
+
+        Experts trained each on its own (:meth:`_trained_nets`): the loss and its parts
+        are the sums of the experts' own, the logits their product (the sum of their
+        log-probabilities)."""
+        x, cost, labels = batch
+        losses: list[torch.Tensor] = []
+        parts: dict[str, torch.Tensor] = {}
+        log_probs: list[torch.Tensor] = []
+        for net in self._trained_nets():
+            if labels.dim() == 3:
+                logits, z, y = self._cell_outputs(x, labels, net)
+            else:
+                logits, z = self._net_outputs(x, net)
+                y = labels
+            log_p = F.log_softmax(logits, dim=1)
+            loss, own = self._loss_terms(log_p, z, cost, y)
+            losses.append(loss)
+            for k, v in own.items():
+                parts[k] = parts[k] + v if k in parts else v
+            log_probs.append(log_p)
+        if len(losses) == 1:
+            return losses[0], logits, y, parts
+        return torch.stack(losses).sum(), torch.stack(log_probs).sum(0), y, parts
 
     def _cell_outputs(
-        self, x: torch.Tensor, cells: torch.Tensor
+        self, x: torch.Tensor, cells: torch.Tensor, net: torch.nn.Module | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Each cell of the patches' own dense class map against the class under it.
 
@@ -430,15 +464,14 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
             x: (B, 3, H, W) uint8 patches with their margin.
             cells: (B, h, w) class of the ground under each cell of the net's map of ``x``
                 (cell u centred on pixel 8 u; -1: unknown).
+            net: the net (an expert of the task's net); None: the task's net.
 
         Returns:
             logits (B * h' * w', K) of the cells centred inside the patch itself (its
             margin's left out, :func:`margin_cells`), their classes (B * h' * w',) and the
             patches' costs (B,), the mean of the same cells' cost map.
         """
-        if self.net is None:
-            raise RuntimeError(f"{type(self).__name__}: no layout yet (call setup or pass it)")
-        logits, cost = self.net(normalise_rgb(x))
+        logits, cost = self._the_net(net)(normalise_rgb(x))
         if tuple(logits.shape[-2:]) != tuple(cells.shape[-2:]):
             raise ValueError(
                 f"cell labels {tuple(cells.shape[-2:])} do not match the net's map "
