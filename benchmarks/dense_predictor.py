@@ -2,7 +2,7 @@
 
     PYTHONPATH=src .venv/bin/python benchmarks/dense_predictor.py [--height 240] [--width 320]
         [--threads 2,1] [--seconds 3] [--classes 5] [--net-width 32] [--no-sliding]
-        [--frame-calibration data/patches_park] [--frame-factors 1,2,3]
+        [--frame-calibration data/patches_park] [--frame-factors 1,2,3] [--experts 16]
 
 One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`` entry
 (``torch.set_num_threads``):
@@ -22,7 +22,10 @@ One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`
   **distance-matched** ``eager`` and ``.ts``, the same predictor reading the frame in bands
   enlarged by ``--frame-factors`` as that camera's plan says
   (:mod:`trav_nets.export.frame_scales`); the frame then has the camera's size, whatever
-  ``--height`` and ``--width`` say.
+  ``--height`` and ``--width`` say;
+* with ``--experts S``: **experts** ``eager``, ``.ts`` and ``.pt2``, the predictor of a
+  product of two experts (:class:`trav_nets.nets.PatchCNNExperts`, ``experiment=
+  patch_class_experts``): the same PatchCNN and one without brightness at sigma S px.
 
 The cases are called in turn, one call each per round, for about ``--seconds`` per case
 (after a warm-up call each; the sliding window stops after 3 calls), so that load from other
@@ -59,7 +62,7 @@ from trav_nets.export import (
     quiet_jit,
     read_camera,
 )
-from trav_nets.nets import PatchCNN, normalise_rgb
+from trav_nets.nets import PatchCNN, PatchCNNExperts, normalise_rgb
 
 PATCH_PX = 64
 GOAL_FPS = 30.0
@@ -119,9 +122,12 @@ def build(
     out: Path,
     calibration: Path | None = None,
     factors: tuple[float, ...] = (),
+    experts_sigma: float = 0.0,
 ) -> tuple[PatchCNN, dict[str, Callable]]:
     """The net and the predictor's three forms (eager, .ts, .pt2), exported into ``out``;
-    with ``calibration``, also its distance-matched eager and .ts forms."""
+    with ``calibration``, also its distance-matched eager and .ts forms; with
+    ``experts_sigma`` > 0, the three forms of the product of the net and the net without
+    brightness at that sigma."""
     torch.manual_seed(0)
     net = PatchCNN(classes, width=width).eval()
     args = dict(
@@ -145,6 +151,16 @@ def build(
         forms["matched eager"] = matched
         path = export_predictor(matched, out, "matched", formats=("ts",))["paths"]["ts"]
         forms["matched .ts"] = load_predictor(path)[0]
+    if experts_sigma > 0:
+        torch.manual_seed(0)
+        pair = PatchCNNExperts(
+            classes, experts=[{}, {"local_norm_px": experts_sigma}], width=width
+        ).eval()
+        meta = predictor_meta(TerrainImagePredictor(pair, **args))
+        both = TerrainImagePredictor(pair, **args, meta_json=json.dumps(meta))
+        forms["experts eager"] = both
+        for fmt, path in export_predictor(both, out, "experts")["paths"].items():
+            forms[f"experts .{fmt}"] = load_predictor(path)[0]
     return net, forms
 
 
@@ -175,6 +191,7 @@ def main() -> None:
     ap.add_argument("--no-sliding", action="store_true", help="skip the sliding-window row")
     ap.add_argument("--frame-calibration", type=Path, default=None)
     ap.add_argument("--frame-factors", default="1,2,3")
+    ap.add_argument("--experts", type=float, default=0.0, help="sigma (px) of the 2nd expert")
     args = ap.parse_args()
 
     factors = tuple(float(f) for f in args.frame_factors.split(","))
@@ -184,7 +201,9 @@ def main() -> None:
     frame = example_frames(1, args.height, args.width, seed=0)
     x = normalise_rgb(frame)
     with tempfile.TemporaryDirectory() as tmp, quiet_jit():
-        net, forms = build(args.classes, args.net_width, Path(tmp), args.frame_calibration, factors)
+        net, forms = build(
+            args.classes, args.net_width, Path(tmp), args.frame_calibration, factors, args.experts
+        )
         trunk = resnet18_layer2()
         cases: dict[str, Callable[[], object]] = {
             name: (lambda m=m: m(frame)) for name, m in forms.items()
@@ -196,6 +215,9 @@ def main() -> None:
         flops = {name: flops_of(fn) for name, fn in cases.items() if ".ts" not in name}
         flops["predictor .ts"] = flops["predictor eager"]  # the counter does not see inside
         flops["predictor .pt2"] = flops["predictor eager"]
+        for fmt in (".ts", ".pt2"):
+            if "experts eager" in flops:
+                flops[f"experts {fmt}"] = flops["experts eager"]
         if "matched eager" in flops:
             flops["matched .ts"] = flops["matched eager"]
             plan = forms["matched eager"].frame_scales

@@ -502,14 +502,16 @@ def test_a_patch_baseline_refuses_cell_labels():
 
 
 @pytest.mark.slow  # a minute: the default suite's 10-minute budget
+@pytest.mark.parametrize("experiment", ["patch_class", "patch_class_experts"])
 def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_and_evaluates(
-    tiny_overrides_for, tmp_path
+    tiny_overrides_for, tmp_path, experiment
 ):
-    """``experiment=patch_class`` (cell labels, a 16 px margin, the centre read) end to end."""
+    """``experiment=patch_class`` (cell labels, a 16 px margin, the centre read) end to end,
+    and its product of two experts (``patch_class_experts``)."""
     from trav_nets.export import load_predictor
 
     target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = ["experiment=patch_class", "model.net_kwargs.width=8", "trainer.max_epochs=1",
+    overrides = [f"experiment={experiment}", "model.net_kwargs.width=8", "trainer.max_epochs=1",
                  *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
     results = train(cfg)
@@ -519,6 +521,9 @@ def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_
     ckpt = torch.load(next((run / "checkpoints").glob("best*.ckpt")), weights_only=False)
     assert ckpt["hyper_parameters"]["margin_px"] == 16
     assert ckpt["hyper_parameters"]["net_kwargs"]["class_pool"] == "centre"
+    if experiment == "patch_class_experts":  # both experts in the one exported predictor
+        assert meta["experts"] == [{}, {"local_norm_px": 16.0}]
+        assert meta["receptive_field_px"] == 71 + 96
     assert 0.0 <= results["test/acc"] <= 1.0
     ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=0", "compare=false"],
                           tmp_path / "eval")  # fmt: skip

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMAND_MODULES = ["trav_nets.recordings.cli", "trav_nets.spectra_cli"]
+COMMAND_MODULES = ["trav_nets.recordings.cli", "trav_nets.spectra_cli", "trav_nets.experts_cli"]
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
