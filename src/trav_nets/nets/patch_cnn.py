@@ -411,11 +411,26 @@ class PatchCNN(nn.Module):
         return log_rgb - self._blur(level) / self._blur(ones)
 
     def _blur(self, v: torch.Tensor) -> torch.Tensor:
-        """(N, 1, H, W) ``v`` convolved with the 2-D Gaussian of ``norm_kernel``, zero outside."""
-        k = self.norm_kernel
+        """(N, 1, H, W) ``v`` convolved with the 2-D Gaussian of ``norm_kernel``, zero outside.
+
+        Separable, each axis as a product with its banded (Toeplitz) matrix
+        (:meth:`_band`): the same sums as a zero-padded convolution, but through a matrix
+        product, about 20 times faster on the CPU than ``conv2d`` with a one-channel kernel
+        97 taps wide (``benchmarks/dense_predictor.py --experts 16``). The matrices take
+        ``4 (H^2 + W^2)`` bytes (30 MB for a 1920 x 1080 frame)."""
+        v = torch.matmul(v, self._band(v.shape[-1], v))
+        return torch.matmul(self._band(v.shape[-2], v), v)
+
+    def _band(self, n: int, like: torch.Tensor) -> torch.Tensor:
+        """(n, n) symmetric matrix ``B[i, j] = k[j - i + r]`` where ``|j - i| <= r`` (0
+        elsewhere), ``k`` = ``norm_kernel`` of ``2 r + 1`` taps: ``x @ B`` is the
+        zero-padded convolution of ``x`` with the (symmetric) kernel along its last axis."""
+        k = self.norm_kernel.to(like.dtype)
         r = (k.numel() - 1) // 2
-        v = F.conv2d(v, k.reshape(1, 1, 1, -1), padding=(0, r))
-        return F.conv2d(v, k.reshape(1, 1, -1, 1), padding=(r, 0))
+        i = torch.arange(n, device=like.device)
+        d = i[None, :] - i[:, None] + r
+        inside = (d >= 0) & (d <= 2 * r)
+        return k[d.clamp(0, 2 * r)] * inside.to(like.dtype)
 
     def log_chromaticity(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 2, H, W)``: ``log((R + e) / (G + e))``, ``log((B + e) / (G + e))`` of the
