@@ -221,6 +221,7 @@ COMMAND_ARGUMENTS = {
     ("validate",): ["path", "--decode-frames"],
     ("repair",): ["recording", "--stream", "--max-removed-fraction", "--dry-run"],
     ("spectra",): ["--sim", "--real", "--out", "--half-width", "--speed-band", "--segment-samples", "--window-s"],
+    ("experts",): ["runs", "--out", "--formats"],
 }  # fmt: skip
 
 
