@@ -61,19 +61,26 @@ def _net_kwargs(run: LoadedRun) -> dict[str, Any]:
     return dict(task.hparams.net_kwargs or {})
 
 
+def _comparable(key: str, value: Any) -> Any:
+    """A run's layout or cost value in a form that compares across runs."""
+    if key == "margin_px":  # runs from before the margin existed have none
+        return int(value or 0)
+    if key == "classes":
+        return [str(c) for c in value]
+    return value
+
+
 def _check_alike(runs: Sequence[LoadedRun]) -> None:
     """A ValueError naming the field and the two runs where their outputs mean different
     things (layout, cost standardisation)."""
     first = runs[0]
     for other in runs[1:]:
         for key in (*LAYOUT_KEYS, *COST_KEYS):
-            a, b = first.task.hparams.get(key), other.task.hparams.get(key)
-            if key in ("margin_px",):
-                a, b = int(a or 0), int(b or 0)
+            a, b = (_comparable(key, r.task.hparams.get(key)) for r in (first, other))
             if key in COST_KEYS and a is not None and b is not None:
                 same = math.isclose(float(a), float(b), rel_tol=1e-6)
             else:
-                same = (list(a) if key == "classes" else a) == (list(b) if key == "classes" else b)
+                same = a == b
             if not same:
                 raise ValueError(
                     f"trav_nets experts: {key} differs: {a!r} in {first.run_dir}, {b!r} in "
