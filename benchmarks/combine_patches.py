@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from patch_table import _method  # noqa: E402  (a column's method name)
+from patch_table import read_method_rows  # noqa: E402  (an evaluate folder's rows)
 
 KEY = ("recording", "frame", "centre_x", "centre_y")
 KEEP = ("recording", "frame", "t_frame", "lighting", "distance_m", "centre_x", "centre_y")
@@ -43,25 +43,8 @@ def read_probabilities(
 ) -> tuple[list[dict], list[str], np.ndarray]:
     """(rows, classes, probs (N, K)) of ``method`` in ``folder/predictions.csv``; a
     SystemExit naming the file and what is missing otherwise."""
-    path = Path(folder) / "predictions.csv"
-    if not path.is_file():
-        raise SystemExit(f"combine_patches: {path} not found (an evaluate.py output folder?)")
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise SystemExit(f"combine_patches: {path} holds no patches")
-    names = {
-        _method(c.removesuffix("/class")): c.removesuffix("/class")
-        for c in rows[0]
-        if c.endswith("/class")
-    }
-    if method is None:
-        if len(names) != 1:
-            raise SystemExit(f"combine_patches: {path} has the methods {sorted(names)}; name one")
-        method = next(iter(names))
-    if method not in names:
-        raise SystemExit(f"combine_patches: {path} has no method {method!r}: {sorted(names)}")
-    prefix = names[method] + "/p_"
+    path, rows, _, column = read_method_rows(folder, method, "combine_patches")
+    prefix = column + "/p_"
     columns = [c for c in rows[0] if c.startswith(prefix)]
     if not columns:
         raise SystemExit(f"combine_patches: {path}: method {method!r} has no class probabilities")

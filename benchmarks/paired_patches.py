@@ -28,7 +28,6 @@ from, and the per-seed differences of each set.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from patch_table import _method, _seed  # noqa: E402  (the folder's seed and method names)
+from patch_table import _seed, read_method_rows  # noqa: E402  (seeds, an evaluate folder's rows)
 
 LIGHTINGS = ("all", "uniform", "nonuniform")
 PURITIES = ("all", "pure", "mixed")
@@ -70,28 +69,13 @@ def read_predictions(folder: str | Path, method: str | None = None) -> Predictio
     """The ``predictions.csv`` of an ``evaluate.py`` folder, for ``method`` (the name before
     `` [checkpoint]/class`` or `` [predictor]/class``; None: the folder's only method)."""
     folder = Path(folder)
-    path = folder / "predictions.csv"
-    if not path.is_file():
-        raise SystemExit(f"paired_patches: {path} not found (an evaluate.py output folder?)")
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        raise SystemExit(f"paired_patches: {path} holds no patches")
-    columns = [c for c in rows[0] if c.endswith("/class")]
-    names = {_method(c.removesuffix("/class")): c for c in columns}
-    if method is None:
-        if len(names) != 1:
-            raise SystemExit(
-                f"paired_patches: {path} has the methods {sorted(names)}; name one "
-                "(--method-a / --method-b)"
-            )
-        method = next(iter(names))
-    if method not in names:
-        raise SystemExit(f"paired_patches: {path} has no method {method!r}: {sorted(names)}")
+    path, rows, method, column = read_method_rows(
+        folder, method, "paired_patches", " (--method-a / --method-b)"
+    )
     missing = [c for c in (*_KEY, "class", "lighting", "purity") if c not in rows[0]]
     if missing:
         raise SystemExit(f"paired_patches: {path} lacks the columns {missing}")
-    col = names[method]
+    col = column + "/class"
     return Predictions(
         folder=folder,
         method=method,

@@ -22,6 +22,7 @@ and the per-seed values in the order of the seeds.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import re
 from collections import defaultdict
@@ -32,6 +33,35 @@ import numpy as np
 
 def _method(name: str) -> str:
     return re.sub(r"\s*\[(checkpoint|predictor)\]$", "", name)
+
+
+def read_method_rows(
+    folder: str | Path, method: str | None, owner: str, hint: str = ""
+) -> tuple[Path, list[dict[str, str]], str, str]:
+    """``(path, rows, method, column)`` of an ``evaluate.py`` folder's ``predictions.csv`` for
+    ``method`` (the name before `` [checkpoint]/class`` or `` [predictor]/class``; None: the
+    folder's only method). ``method`` is the name found, ``column`` the method's column prefix (``<column>/class``,
+    ``<column>/p_<class>``). A SystemExit names ``owner``, the file and what is missing;
+    ``hint`` follows "name one" (e.g. the flags that name it)."""
+    path = Path(folder) / "predictions.csv"
+    if not path.is_file():
+        raise SystemExit(f"{owner}: {path} not found (an evaluate.py output folder?)")
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise SystemExit(f"{owner}: {path} holds no patches")
+    names = {
+        _method(c.removesuffix("/class")): c.removesuffix("/class")
+        for c in rows[0]
+        if c.endswith("/class")
+    }
+    if method is None:
+        if len(names) != 1:
+            raise SystemExit(f"{owner}: {path} has the methods {sorted(names)}; name one{hint}")
+        method = next(iter(names))
+    if method not in names:
+        raise SystemExit(f"{owner}: {path} has no method {method!r}: {sorted(names)}")
+    return path, rows, method, names[method]
 
 
 def _seed(path: Path) -> str:
