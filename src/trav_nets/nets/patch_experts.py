@@ -33,7 +33,7 @@ the experts' (about twice one net's for the default pair, ``benchmarks/dense_pre
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, List  # noqa: UP035 (TorchScript's local types)
+from typing import Any, ClassVar, List  # noqa: UP035 (TorchScript's list types)
 
 import torch
 from torch import nn
@@ -120,13 +120,13 @@ class PatchCNNExperts(nn.Module):
                 log-probabilities (its softmax is their normalised product).
             cost: (N, 1, ceil(H / 8), ceil(W / 8)), the mean of their normalised costs.
         """
-        log_p: List[torch.Tensor] = []  # noqa: UP006
+        logits: List[torch.Tensor] = []  # noqa: UP006
         costs: List[torch.Tensor] = []  # noqa: UP006
         for member in self.members:
-            logits, cost = member(x)
-            log_p.append(torch.log_softmax(logits, dim=1))
+            member_logits, cost = member(x)
+            logits.append(member_logits)
             costs.append(cost)
-        return torch.stack(log_p).sum(0), torch.stack(costs).mean(0)
+        return combine_experts(logits, costs)
 
     def patch_outputs(
         self, x: torch.Tensor, margin_px: int = 0
@@ -138,9 +138,10 @@ class PatchCNNExperts(nn.Module):
 
 
 def combine_experts(
-    logits: Sequence[torch.Tensor], costs: Sequence[torch.Tensor]
+    logits: List[torch.Tensor],  # noqa: UP006 (TorchScript scripts it from forward)
+    costs: List[torch.Tensor],  # noqa: UP006
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The product of experts of (N, K, ...) class logits (the sum of their log-softmax
     over dim 1) and the mean of their (N, ...) costs."""
     log_p = torch.stack([torch.log_softmax(v, dim=1) for v in logits]).sum(0)
-    return log_p, torch.stack(list(costs)).mean(0)
+    return log_p, torch.stack(costs).mean(0)
