@@ -404,22 +404,22 @@ class PatchCNN(nn.Module):
     def without_brightness(self, x: torch.Tensor) -> torch.Tensor:
         """``(N, 3, H, W)``: :meth:`log_rgb` less the local mean of its log intensity, the
         mean of the three channels blurred by the Gaussian of ``local_norm_px`` (borders:
-        the mean over the pixels inside)."""
+        the mean over the pixels inside).
+
+        The blur is separable, each axis a product with its banded (Toeplitz) matrix
+        (:meth:`_band`): the same sums as a zero-padded convolution, about 20 times faster
+        on the CPU than ``conv2d`` with a one-channel kernel 97 taps wide
+        (``benchmarks/dense_predictor.py --experts 16``). The kernel's mass inside the
+        input (the blur of ones, which normalises the mean at the borders) is the outer
+        product of the two matrices' sums. The matrices take ``4 (H^2 + W^2)`` bytes (19 MB
+        for a 1920 x 1080 frame)."""
         log_rgb = self.log_rgb(x)
         level = log_rgb.mean(dim=1, keepdim=True)
-        ones = torch.ones_like(level[:1])
-        return log_rgb - self._blur(level) / self._blur(ones)
-
-    def _blur(self, v: torch.Tensor) -> torch.Tensor:
-        """(N, 1, H, W) ``v`` convolved with the 2-D Gaussian of ``norm_kernel``, zero outside.
-
-        Separable, each axis as a product with its banded (Toeplitz) matrix
-        (:meth:`_band`): the same sums as a zero-padded convolution, but through a matrix
-        product, about 20 times faster on the CPU than ``conv2d`` with a one-channel kernel
-        97 taps wide (``benchmarks/dense_predictor.py --experts 16``). The matrices take
-        ``4 (H^2 + W^2)`` bytes (30 MB for a 1920 x 1080 frame)."""
-        v = torch.matmul(v, self._band(v.shape[-1], v))
-        return torch.matmul(self._band(v.shape[-2], v), v)
+        rows = self._band(x.shape[-2], x)
+        cols = self._band(x.shape[-1], x)
+        blurred = torch.matmul(rows, torch.matmul(level, cols))
+        mass = rows.sum(dim=1)[:, None] * cols.sum(dim=0)[None, :]
+        return log_rgb - blurred / mass
 
     def _band(self, n: int, like: torch.Tensor) -> torch.Tensor:
         """(n, n) symmetric matrix ``B[i, j] = k[j - i + r]`` where ``|j - i| <= r`` (0
