@@ -1,6 +1,5 @@
 """evaluate.py on heightmap images, the CLI shorthand, and Table 5 against scikit-learn."""
 
-import importlib.util
 import json
 
 import cv2
@@ -8,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from helpers import ROOT, compose_config
+from helpers import compose_config
 from trav_nets.eval.compare import compare_on_statistics, table_markdown
 from trav_nets.export import export_predictor, predictor_meta
 from trav_nets.run import evaluate
@@ -53,11 +52,10 @@ def test_evaluate_heightmap_image(tmp_path, fmt):
 
 
 def test_heightmap_shorthand():
-    spec = importlib.util.spec_from_file_location("evaluate_entry", ROOT / "evaluate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    from trav_nets.cli.jobs import ARGV_HOOKS
+
     argv = ["evaluate.py", "heightmap=a.png", "heightmap.size_m=10", "predictor_path=p.ts"]
-    assert mod._shorthand(argv) == [
+    assert ARGV_HOOKS["evaluate"](argv) == [
         "evaluate.py",
         "heightmap.path=a.png",
         "heightmap.size_m=10",

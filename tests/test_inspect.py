@@ -13,6 +13,7 @@ import pytest
 
 from _recording_factory import AMPLITUDE, TEST_ROBOT, G, make_recording
 from trav_nets.__main__ import main
+from trav_nets.cli import HYDRA_COMMANDS
 from trav_nets.geometry import quat_multiply, quat_to_matrix, yaw_to_quat
 from trav_nets.recordings import RecordingWriter, open_recording
 from trav_nets.recordings.format import read_stream_csv, write_stream_csv
@@ -232,14 +233,16 @@ def _help(*cmd: str) -> tuple[str, list[str]]:
     )
     assert run.returncode == 0 and run.stderr == "", (cmd, run.stderr)
     usage = run.stdout.split("\n\n")[0]
-    assert usage.startswith(" ".join(["usage: python -m trav_nets", *cmd])), usage
+    assert usage.startswith(" ".join(["usage: trav-nets", *cmd])), usage
+    if cmd in COMMAND_ARGUMENTS:  # a command's help says what it reads and writes
+        assert re.search(r"\b[Rr]eads\b", run.stdout) and "writes" in run.stdout.lower(), cmd
     listed = re.search(r"\{([a-z,]+)\}", usage)
     return usage, listed.group(1).split(",") if listed else []
 
 
 def test_module_help_lists_commands_that_run():
     _, top = _help()
-    assert top == list(dict.fromkeys(c[0] for c in COMMAND_ARGUMENTS))
+    assert top == [*HYDRA_COMMANDS, *dict.fromkeys(c[0] for c in COMMAND_ARGUMENTS)]
     for group in ("bag", "import"):
         _, subs = _help(group)
         assert subs == [c[1] for c in COMMAND_ARGUMENTS if c[0] == group]
@@ -248,3 +251,15 @@ def test_module_help_lists_commands_that_run():
         words = set(re.findall(r"[\w=<>-]+", usage.replace("[", " ").replace("]", " ")))
         missing = [a for a in arguments if a not in words]
         assert not missing, (cmd, missing, usage)
+
+
+@pytest.mark.parametrize("job", HYDRA_COMMANDS)
+def test_hydra_jobs_help_says_what_they_read_and_write(job):
+    """``python -m trav_nets <job> --help`` is Hydra's help with the job's own header."""
+    run = subprocess.run(
+        [sys.executable, "-m", "trav_nets", job, "--help"], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    header = run.stdout.split("\n")[0]
+    assert header.startswith(f"trav-nets {job}: ") and f"conf/{job}.yaml" in header, header
+    assert "== Config groups ==" in run.stdout or "Configuration groups" in run.stdout

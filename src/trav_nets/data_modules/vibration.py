@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from trav_nets.configs import conf_dir
+from trav_nets.configs import conf_dir, find_config
 from trav_nets.features import VIBRATION_COST_KINDS
 from trav_nets.labels import (
     DEFAULT_CHANNELS,
@@ -376,8 +376,9 @@ def _pair(data: Mapping[str, Any], key: str, where: str) -> tuple[float, float]:
 
 
 def speed_normalisation_path(robot: str) -> Path:
-    """``conf/vibration/<robot>.yaml``, where a robot's measured normalisation is kept."""
-    return conf_dir() / "vibration" / f"{robot}.yaml"
+    """``vibration/<robot>.yaml``, where a robot's measured normalisation is kept: the first
+    in the config search path (a user's own folder first), else where ours would be."""
+    return find_config("vibration", robot) or conf_dir() / "vibration" / f"{robot}.yaml"
 
 
 def load_speed_normalisation(path_or_robot: str | Path) -> SpeedNormalisation:

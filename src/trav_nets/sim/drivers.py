@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from trav_nets.configs import conf_dir, load_group
+from trav_nets.configs import find_config, load_group
 from trav_nets.geometry import quat_to_yaw
 from trav_nets.recordings.format import LEGACY_DRIVER_NAMES
 from trav_nets.sim._config import SimulateArgumentError
@@ -469,8 +469,9 @@ DRIVERS: dict[str, type[Driver]] = {
 
 
 def driver_defaults(kind: str) -> dict[str, Any]:
-    """The defaults of driver type ``kind``: ``conf/driver/<kind>.yaml`` ({} without a file)."""
-    if not (conf_dir() / "driver" / f"{kind}.yaml").is_file():
+    """The defaults of driver type ``kind``: ``driver/<kind>.yaml`` in the config search path
+    ({} without a file)."""
+    if find_config("driver", kind) is None:
         return {}
     return load_group("driver", kind)
 

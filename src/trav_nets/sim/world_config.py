@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from trav_nets.configs import conf_dir
+from trav_nets.configs import find_config, group_names
 from trav_nets.sim import _config as C
 from trav_nets.sim._config import WorldConfigError
 from trav_nets.sim._relief import GENERATORS
@@ -231,11 +231,21 @@ class TerrainClass:
 
 
 def load_world_config(name: str, conf_dir: str | Path | None = None) -> dict:
-    """Read ``conf/world/<name>.yaml`` (or a path to a YAML file) without Hydra."""
+    """Read ``world/<name>.yaml`` from the config search path (or a path to a YAML file).
+
+    ``conf_dir`` is a folder of world files to read instead (``<conf>/world``).
+    """
     path = Path(name)
-    if path.suffix not in (".yaml", ".yml"):
-        base = Path(conf_dir) if conf_dir is not None else _default_conf_dir()
-        path = base / f"{name}.yaml"
+    if path.suffix not in (".yaml", ".yml") and conf_dir is not None:
+        path = Path(conf_dir) / f"{name}.yaml"
+    elif path.suffix not in (".yaml", ".yml"):
+        found = find_config("world", name)
+        if found is None:
+            raise FileNotFoundError(
+                f"world config '{name}': no file world/{name}.yaml in the config search path; "
+                f"available: {group_names('world')}"
+            )
+        path = found
     if not path.is_file():
         raise FileNotFoundError(f"world config '{name}': no file {path}")
     with open(path) as f:
@@ -244,10 +254,6 @@ def load_world_config(name: str, conf_dir: str | Path | None = None) -> dict:
         raise WorldConfigError(f"world config file {path}: expected a mapping at top level")
     cfg.setdefault("name", path.stem)
     return cfg
-
-
-def _default_conf_dir() -> Path:
-    return conf_dir() / "world"
 
 
 _TOP_KEYS = set(DEFAULT_WORLD)

@@ -1,4 +1,4 @@
-"""``python -m trav_nets experts RUN RUN [...] --out DIR``: a product of experts from patch
+"""``trav-nets experts RUN RUN [...] --out DIR``: a product of experts from patch
 CNN runs trained apart (:mod:`trav_nets.run.experts`)."""
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     sp = sub.add_parser(
         "experts",
         help="one product-of-experts run (and predictor) from patch CNN runs trained apart",
+        description="Reads two or more patch CNN run directories; writes a new run directory "
+        "(config.yaml, checkpoints/best.ckpt, metrics.json, predictor.ts/.pt2) into --out.",
     )
     sp.add_argument("runs", type=Path, nargs="+", help="run directories (or checkpoints)")
     sp.add_argument("--out", type=Path, required=True, help="the new run directory")

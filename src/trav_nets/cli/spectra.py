@@ -1,5 +1,5 @@
-"""``python -m trav_nets spectra --sim DIR --real DIR --out DIR``: registered by
-``trav_nets.__main__``. Kept apart from ``trav_nets.run`` so that building the parser does not
+"""``trav-nets spectra --sim DIR --real DIR --out DIR``: registered by :mod:`trav_nets.cli`.
+Kept apart from ``trav_nets.run`` so that building the parser does not
 import Lightning; the command imports ``trav_nets.run.spectra`` when it runs.
 
 A bad input (a missing folder, one without imu recordings, no window at the matched speed)
@@ -16,7 +16,10 @@ from pathlib import Path
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``spectra`` command."""
     sp = sub.add_parser(
-        "spectra", help="simulated vs real vertical-acceleration PSD per class, matched speed"
+        "spectra",
+        help="simulated vs real vertical-acceleration PSD per class, matched speed",
+        description="Reads two folders of recordings with IMU streams; writes spectra.png and "
+        "TensorBoard figures into --out.",
     )
     sp.add_argument("--sim", type=Path, required=True, help="folder of simulated recordings")
     sp.add_argument("--real", type=Path, required=True, help="folder of real recordings")

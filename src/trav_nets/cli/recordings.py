@@ -1,5 +1,5 @@
 """Command-line commands for recordings: ``bag export|import``, ``import borealtc``, ``inspect``,
-``validate``, ``repair``. Registered by ``trav_nets.__main__``.
+``validate``, ``repair``. Registered by :mod:`trav_nets.cli`.
 
 A bad input (a missing path, a file where a folder is expected, a folder that is not a bag or
 not a recording, an unknown robot) prints one line ``trav_nets <command>: <message>`` naming
@@ -39,9 +39,18 @@ def _robot_arg(text: str) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this package's commands to the top-level parser's subparsers."""
-    bag = sub.add_parser("bag", help="export a recording to a ROS 2 bag, or import a ROS 1/2 bag")
+    bag = sub.add_parser(
+        "bag",
+        help="export a recording to a ROS 2 bag, or import a ROS 1/2 bag",
+        description="Convert between recordings (docs/recordings.md) and ROS bags.",
+    )
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, metavar="{export,import}")
-    ex = bag_sub.add_parser("export", help="recording -> ROS 2 bag (MCAP)")
+    ex = bag_sub.add_parser(
+        "export",
+        help="recording -> ROS 2 bag (MCAP)",
+        description="Reads a recording folder; writes one ROS 2 bag (OUT.mcap, or a bag folder "
+        "for sqlite3 / a .bag for ros1) with its streams, frames, calibration and /tf_static.",
+    )
     ex.add_argument("recording", type=Path, help="recording folder")
     ex.add_argument(
         "out", type=Path, help="output: OUT.mcap (one file) or a folder name (ROS 2 bag folder)"
@@ -62,7 +71,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="PNG recordings: put the PNG files on <rgb>/compressed instead of raw Images (smaller bag)",
     )
     ex.set_defaults(func=_bag_export)
-    im = bag_sub.add_parser("import", help="ROS bag (.bag, ROS 2 folder, .mcap, .db3) -> recording")
+    im = bag_sub.add_parser(
+        "import",
+        help="ROS bag (.bag, ROS 2 folder, .mcap, .db3) -> recording",
+        description="Reads a ROS 1 or ROS 2 bag and the robot config's topics; writes one "
+        "recording folder into OUT_DIR (written to a temporary folder, then renamed).",
+    )
     im.add_argument("bag", type=Path)
     im.add_argument("out_dir", type=Path, help="folder that receives the recording folder")
     im.add_argument(
@@ -91,7 +105,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     imp = sub.add_parser("import", help="import a dataset in another format")
     imp_sub = imp.add_subparsers(dest="import_command", required=True, metavar="{borealtc}")
-    bt = imp_sub.add_parser("borealtc", help="BorealTC CSV folders -> one recording per run")
+    bt = imp_sub.add_parser(
+        "borealtc",
+        help="BorealTC CSV folders -> one recording per drive",
+        description="Reads BorealTC's CSV folders (imu_*.csv, pro_*.csv per drive, a folder per "
+        "terrain); writes one recording per drive into OUT_DIR.",
+    )
     bt.add_argument("src_dir", type=Path)
     bt.add_argument("out_dir", type=Path)
     bt.add_argument("--overwrite", action="store_true")
@@ -99,7 +118,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     bt.add_argument("--max-removed-fraction", type=float, default=0.01)
     bt.set_defaults(func=_import_borealtc)
 
-    ins = sub.add_parser("inspect", help="summarise a recording or a folder of recordings")
+    ins = sub.add_parser(
+        "inspect",
+        help="summarise a recording or a folder of recordings",
+        description="Reads a recording or a folder of them; prints streams, rates, duration, "
+        "distance driven and terrain (or JSON). Writes nothing.",
+    )
     ins.add_argument("path", type=Path)
     ins.add_argument(
         "--json", action="store_true", help="print a JSON list, one object per recording"
@@ -112,7 +136,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     ins.set_defaults(func=_inspect)
 
-    val = sub.add_parser("validate", help="check recordings; exit status 1 when any is invalid")
+    val = sub.add_parser(
+        "validate",
+        help="check recordings; exit status 1 when any is invalid",
+        description="Reads a recording or a folder of them and checks them against the format "
+        "(docs/recordings.md); prints each problem. Writes nothing.",
+    )
     val.add_argument("path", type=Path)
     val.add_argument(
         "--decode-frames",
@@ -122,7 +151,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     val.set_defaults(func=_validate)
 
     rep = sub.add_parser(
-        "repair", help="remove bad stream samples (NaN/inf, non-increasing time) with a count"
+        "repair",
+        help="remove bad stream samples (NaN/inf, non-increasing time) with a count",
+        description="Reads a recording; rewrites its bad streams in place (each written to a "
+        "temporary file, then renamed) and prints what it removed and what remains wrong.",
     )
     rep.add_argument("recording", type=Path)
     rep.add_argument(
