@@ -10,8 +10,9 @@ import torch
 
 from helpers import straight_segments_driver, tiny_world
 from trav_nets.data_modules import HeightmapTraversalDataModule
+from trav_nets.data_modules.base import split_worlds
 from trav_nets.data_modules.cache import fingerprint_key
-from trav_nets.data_modules.heightmap import label_recording, split_worlds
+from trav_nets.data_modules.heightmap import label_recording
 from trav_nets.maps import extract_patches
 from trav_nets.recordings import list_recordings
 
@@ -83,10 +84,10 @@ def test_recordings_of_one_world_never_straddle_splits(tiny_recordings, tmp_path
     assert len(set(world.values())) == len(world) // 2  # every world has two recordings
     dm = make_dm(recs, tmp_path, cache_dir=None)
     dm.setup()
-    per_split = {s: {world[n] for n in dm.recording_names(s)} for s in ("train", "val", "test")}
+    per_split = {s: {world[n] for n in dm.split_recordings(s)} for s in ("train", "val", "test")}
     assert per_split["train"].isdisjoint(per_split["val"] | per_split["test"])
     assert per_split["val"].isdisjoint(per_split["test"])
-    assert sum(len(dm.recording_names(s)) for s in per_split) == len(world)
+    assert sum(len(dm.split_recordings(s)) for s in per_split) == len(world)
     assert dm.summary()["test"]["worlds"] == 1 and dm.summary()["test"]["recordings"] == 2
 
 

@@ -1,7 +1,9 @@
 """Cached datasets and LightningDataModules built from recordings.
 
-One module per model family; each data module class names its ``family`` and is listed in
-:data:`DATA_MODULES` (what the registry tests and ``train.py``'s compatibility check read).
+One module per model family, each a subclass of
+:class:`trav_nets.data_modules.base.RecordingDataModule` (what they share: finding or
+simulating recordings, the cached build, the split by world, ``setup()``); each data
+module class names its ``family`` and is listed in :data:`DATA_MODULES` (what the registry tests and ``train.py``'s compatibility check read).
 A data module provides, besides Lightning's hooks: ``summary()`` (samples per split),
 ``predictor_meta()`` (what its labels mean, for meta.json) and ``example_inputs()``
 (inputs for the exporter's parity check). ``heightmap``/``seed004``: oriented heightmap

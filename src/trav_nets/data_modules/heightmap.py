@@ -31,33 +31,27 @@ from __future__ import annotations
 
 import copy
 import functools
-import json
 import logging
 from pathlib import Path
 from typing import Any, ClassVar
 
-import lightning as L
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
 from trav_nets.configs import load_group
-from trav_nets.data_modules.cache import fingerprint, load_or_build
-from trav_nets.data_modules.loaders import SplitLoaders
+from trav_nets.data_modules.base import RecordingDataModule, world_of
 from trav_nets.features import centre_heights
 from trav_nets.geometry import quat_to_yaw, quat_up_z
 from trav_nets.labels import advancement_labels
 from trav_nets.labels.advancement import PAPER_PROGRESS_RATIO, progress_threshold_m
 from trav_nets.maps.grid import extract_patches
-from trav_nets.recordings import list_recordings, open_recording
+from trav_nets.recordings import open_recording
 from trav_nets.recordings.format import read_json
-from trav_nets.sim import simulate_recordings, write_kinematic_recordings
 
 log = logging.getLogger(__name__)
 
 BUILD_VERSION = 4  # 4: worlds per recording; 3: 3: windows leading into a capsize or getting stuck are negatives
-
-SOURCES = ("sim", "kinematic")
 
 
 @functools.cache
@@ -75,99 +69,6 @@ def _straight_segments_duration_s(driver: dict[str, Any]) -> float:
     per_segment = float(driver["segment_duration_s"]) + float(driver["settle_s"])
     # with slack: the driver itself ends the recording after its last segment
     return int(driver["segments_per_recording"]) * per_segment * 1.1 + 5.0
-
-
-def _may_generate(recordings_dir: Path, generate: bool | str, default_dir: str | None) -> bool:
-    if generate == "auto":
-        return default_dir is not None and recordings_dir.resolve() == Path(default_dir).resolve()
-    if isinstance(generate, bool):
-        return generate
-    raise ValueError(f"data.generate={generate!r}: expected true, false or 'auto'")
-
-
-def ensure_recordings(
-    recordings_dir: Path,
-    source: str,
-    simulate: dict[str, Any] | None,
-    generate: bool | str = "auto",
-    default_dir: str | None = None,
-    duration_s: float | None = None,
-) -> list[Path]:
-    """Recordings in ``recordings_dir``, simulating them first when there are none.
-
-    Recordings are simulated only where asked: into ``default_dir`` (the data config's
-    ``default_recordings_dir``) with ``generate="auto"``, or anywhere with ``generate=True``.
-    A missing or empty folder elsewhere is an error naming it, so a mistyped path never
-    fills an unrelated folder with simulated data. Where recordings may be simulated, a
-    folder holding fewer than ``simulate["recordings"]`` is topped up: the simulator keeps
-    the complete recordings of the same config and writes the missing ones (one that is of
-    another config or damaged stops it with an error naming it), so a default data set
-    made by an older, smaller config grows to the config's size instead of being used as
-    it is. A folder of one's own recordings (no generation there) is used as it is.
-
-    Args:
-        recordings_dir: the data folder.
-        source: "sim" (MuJoCo) or "kinematic" (the fast stand-in).
-        simulate: recordings, seed, workers, progress and the composed world, robot and
-            driver configs; optionally ``camera`` (default False: proprioception and
-            geometry only), ``lighting`` and ``recordings_per_world`` (``simulate.py``'s).
-        generate: True, False or "auto" (see above).
-        default_dir: the folder "auto" generates into.
-        duration_s: simulated time per recording (default: what the straight-segments
-            driver needs for all its segments).
-    """
-    recordings_dir = Path(recordings_dir)
-    may_generate = _may_generate(recordings_dir, generate, default_dir)
-    if recordings_dir.is_dir():
-        # Sub-folders that are not recordings are reported (warning), never silently dropped.
-        found = list_recordings(recordings_dir)
-        asked = int(simulate["recordings"]) if simulate and "recordings" in simulate else 0
-        if found and (len(found) >= asked or not may_generate):
-            return found
-        if found:
-            log.info(
-                "%s holds %d of the %d recordings data.simulate.recordings asks for: "
-                "simulating the missing ones",
-                recordings_dir,
-                len(found),
-                asked,
-            )
-    state = "is an empty folder" if recordings_dir.is_dir() else "does not exist"
-    if not may_generate:
-        raise FileNotFoundError(
-            f"data.recordings_dir={recordings_dir} {state} (no recordings); recordings are "
-            f"simulated only into data.default_recordings_dir={default_dir} or with "
-            "data.generate=true"
-        )
-    if not simulate:
-        raise FileNotFoundError(
-            f"data.recordings_dir={recordings_dir} holds no recordings and data.simulate is empty"
-        )
-    if source not in SOURCES:
-        raise ValueError(f"data.source={source!r}: expected one of {list(SOURCES)}")
-    sim = dict(simulate)
-    log.info("producing the recordings of %s with the %s source", recordings_dir, source)
-    common = {
-        "recordings": int(sim["recordings"]),
-        "seed": int(sim["seed"]),
-        "world": sim["world"],
-        "robot": sim["robot"],
-        "driver": dict(sim["driver"]),
-        "progress": bool(sim.get("progress", True)),
-    }
-    if source == "sim":
-        extra = {k: sim[k] for k in ("lighting", "recordings_per_world") if k in sim}
-        simulate_recordings(
-            recordings_dir,
-            duration_s=duration_s or _straight_segments_duration_s(common["driver"]),
-            camera=bool(sim.get("camera", False)),
-            workers=int(sim.get("workers", 2)),
-            **extra,
-            **common,
-        )
-    else:
-        write_kinematic_recordings(recordings_dir, **common)
-    return list_recordings(recordings_dir)
 
 
 def label_recording(
@@ -288,52 +189,6 @@ def build_heightmap_dataset(
     return data
 
 
-def world_of(path: Path) -> str:
-    """The world a recording was driven in (``meta.world`` name and seed), else its own name.
-
-    Recordings of one simulated world share terrain; imported recordings carry no world,
-    so each counts as a world of its own.
-    """
-    world = read_json(path / "recording.json", f"recording '{path.name}'").get("meta", {})
-    world = world.get("world") if isinstance(world, dict) else None
-    if isinstance(world, dict) and "seed" in world:
-        return f"{world.get('name', 'world')}/{world['seed']}"
-    return f"recording/{path.name}"
-
-
-def split_worlds(
-    worlds: list[str], val_worlds: float, test_worlds: float, seed: int
-) -> dict[str, list[int]]:
-    """Recording indices per split, whole worlds to each split (no terrain in two splits).
-
-    Args:
-        worlds: (R,) the world of each recording.
-        val_worlds, test_worlds: fractions (< 1) or counts (>= 1) of the worlds held out.
-        seed: seed of the world shuffle.
-    """
-    unique = list(dict.fromkeys(worlds))
-    n = len(unique)
-
-    def count(f: float) -> int:
-        return int(f) if f >= 1 else int(round(f * n))
-
-    n_test, n_val = count(test_worlds), count(val_worlds)
-    if n >= 3:
-        n_test, n_val = max(n_test, 1), max(n_val, 1)
-    if n_test + n_val >= n:
-        raise ValueError(
-            f"split: {n} worlds cannot give {n_val} val and {n_test} test worlds and keep one "
-            "for training"
-        )
-    order = [unique[i] for i in np.random.default_rng(seed).permutation(n)]
-    chosen = {
-        "test": set(order[:n_test]),
-        "val": set(order[n_test : n_test + n_val]),
-        "train": set(order[n_test + n_val :]),
-    }
-    return {k: [i for i, w in enumerate(worlds) if w in v] for k, v in chosen.items()}
-
-
 class PatchDataset(Dataset):
     """(patch (1, S, S) float32, label ()) pairs; fetches whole batches via ``__getitems__``."""
 
@@ -352,7 +207,7 @@ class PatchDataset(Dataset):
         return self.patches[ii].float(), self.labels[ii]
 
 
-class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
+class HeightmapTraversalDataModule(RecordingDataModule):
     """Oriented heightmap patches labelled by simulated traversal, split by world.
 
     Args:
@@ -383,10 +238,9 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
         batch_size, num_workers, pin_memory: DataLoader settings.
     """
 
-    #: the model family this data feeds (tasks of the same family train on it)
     family: ClassVar[str] = "heightmap"
-    #: conf/data/<name>.yaml: the home of this module's defaults
     config_name: ClassVar[str] = "heightmap_sim"
+    build_version: ClassVar[int] = BUILD_VERSION
 
     def __init__(
         self,
@@ -408,7 +262,7 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
         num_workers: int = 0,
         pin_memory: bool = False,
     ) -> None:
-        super().__init__()
+        super().__init__(recordings_dir, simulate)
         # one home for the defaults of the data set: conf/data/heightmap_sim.yaml
         given = {
             "patch_size": patch_size,
@@ -422,14 +276,7 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
         resolved = {k: defaults[k] if v is None else v for k, v in given.items()}
         self.save_hyperparameters(logger=False)
         self.hparams.update(resolved)
-        self.recordings_dir = Path(recordings_dir)
-        self.simulate = dict(simulate or {})
         self.labels_cfg = {**defaults.get("labels", {}), **dict(resolved["labels"] or {})}
-        self.data: dict[str, Any] | None = None
-        self.splits: dict[str, list[int]] = {}
-        self.masks: dict[str, torch.Tensor] = {}  # split -> (N,) bool over the built samples
-        self.datasets: dict[str, PatchDataset] = {}
-        self.recording_paths: list[Path] = []
 
     @property
     def speed_m_s(self) -> float | None:
@@ -437,8 +284,7 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
         speed = dict(self.simulate.get("driver") or {}).get("speed_m_s")
         return None if speed is None else float(speed)
 
-    @staticmethod
-    def files_read(path: Path) -> list[str]:
+    def files_read(self, path: Path) -> list[str]:
         """The files of recording ``path`` that its labels and patches are built from."""
         streams = read_json(path / "recording.json", f"recording '{path.name}'").get("streams", {})
         pose = streams.get("pose", {}).get("file", "streams/pose.csv")
@@ -454,13 +300,15 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
             "speed_m_s": self.speed_m_s,
         }
 
-    def fingerprint(self, paths: list[Path]) -> dict[str, Any]:
-        """Everything the built tensors depend on (contents, not names or sizes)."""
-        return fingerprint(paths, self.files_read, self.build_config(), BUILD_VERSION)
+    def recordings_source(self) -> str:
+        return str(self.hparams.source)
 
     def simulation_duration_s(self) -> float | None:
-        """Simulated time per recording when recordings are generated (None: the default)."""
-        return None
+        """Simulated time that lets the straight-segments driver finish all its segments."""
+        driver = self.simulate.get("driver")
+        if super().simulation_duration_s() or not driver:
+            return super().simulation_duration_s()
+        return _straight_segments_duration_s(dict(driver))
 
     def build(self, paths: list[Path]) -> dict[str, Any]:
         """Patches and labels of ``paths`` (the layout of :func:`build_heightmap_dataset`)."""
@@ -473,57 +321,13 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
             float(self.hparams.patch_offset_m),
         )
 
-    def prepare_data(self) -> None:
-        self._load()
-
-    def _load(self) -> dict[str, Any]:
-        if self.data is not None:
-            return self.data
-        paths = ensure_recordings(
-            self.recordings_dir,
-            self.hparams.source,
-            self.simulate,
-            self.hparams.generate,
-            self.hparams.default_recordings_dir,
-            self.simulation_duration_s(),
-        )
-        self.recording_paths = paths
-        self.data = load_or_build(
-            self.hparams.cache_dir,
-            self.config_name,
-            self.recordings_dir,
-            self.fingerprint(paths),
-            lambda: self.build(paths),
-        )
-        return self.data
-
-    def setup(self, stage: str | None = None) -> None:
-        if self.datasets:
-            return
-        data = self._load()
-        n = len(data["recordings"])
-        if self.hparams.test_all_recordings:
-            self.splits = {"train": [], "val": [], "test": list(range(n))}
-        else:
-            self.splits = split_worlds(
-                data["worlds"],
-                self.hparams.val_worlds,
-                self.hparams.test_worlds,
-                self.hparams.split_seed,
-            )
-        for name, members in self.splits.items():
-            mask = torch.isin(data["recording_index"], torch.as_tensor(members, dtype=torch.int64))
-            self.masks[name] = mask
+    def make_datasets(self, data: dict[str, Any]) -> None:
+        self.masks = self.split_masks(data["recording_index"])
+        for name, mask in self.masks.items():
             self.datasets[name] = PatchDataset(data["patches"][mask], data["label"][mask])
-        log.info("heightmap data: %s", json.dumps(self.summary()))
-        self._check_not_empty()
 
-    def _check_not_empty(self) -> None:
-        """A split without samples is an error naming the folder and what it holds."""
-        needed = ["test"] if self.hparams.test_all_recordings else ["train", "val", "test"]
-        empty = [s for s in needed if len(self.datasets[s]) == 0]
-        if not empty:
-            return
+    def empty_split_message(self, empty: list[str]) -> str:
+        """Which drivers the recordings' segments have, and which ones labels are made from."""
         drivers = sorted(
             {
                 str(seg.get("driver"))
@@ -531,7 +335,7 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
                 for seg in open_recording(p).segments
             }
         )
-        raise ValueError(
+        return (
             f"data.recordings_dir={self.recordings_dir}: no labelled samples in the "
             f"{'/'.join(empty)} split ({len(self.recording_paths)} recordings; their segments "
             f"are driven by {drivers or 'no driver'}, labels are made from "
@@ -602,14 +406,11 @@ class HeightmapTraversalDataModule(SplitLoaders, L.LightningDataModule):
             )
         return self.data[key][self.masks[split]]
 
-    def recording_names(self, split: str) -> list[str]:
-        return [self.data["recordings"][i] for i in self.splits[split]]
-
     def heightmap(
         self, split: str = "val", index: int = 0
     ) -> tuple[np.ndarray, float, tuple[float, float]]:
         """(heights (H, W) float32, resolution_m, origin_xy) of one recording's world."""
-        names = self.recording_names(split) or self.recording_names("test")
+        names = self.split_recordings(split) or self.split_recordings("test")
         truth = open_recording(self.recordings_dir / names[index]).truth
         return (
             np.asarray(truth.heights, dtype=np.float32),

@@ -54,23 +54,19 @@ cell of the patch CNN's map (cell u centred on pixel 8 u).
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-import lightning as L
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 from torchvision import tv_tensors
 
 from trav_nets.data_modules.augment import check_border_paste, paste_borders
-from trav_nets.data_modules.cache import fingerprint, load_or_build
-from trav_nets.data_modules.heightmap import ensure_recordings, split_worlds, world_of
-from trav_nets.data_modules.loaders import SplitLoaders
+from trav_nets.data_modules.base import SPLITS, RecordingDataModule, world_of
 from trav_nets.data_modules.vibration import load_speed_normalisation, recording_samples
 from trav_nets.features.vibration import VIBRATION_COST_KINDS, vibration_cost
 from trav_nets.labels.footprint import (
@@ -101,7 +97,6 @@ TARGETS = ("vibration", "class")
 #: what a training patch's class label is (``data.class_labels``): the class under its
 #: centre, or the class under each of its cells (module docstring)
 CLASS_LABELS = ("patch", "cells")
-SPLITS = ("train", "val", "test")
 POSE_STREAMS = ("pose", "odometry")
 #: why a candidate patch was not kept (counted in ``dropped``)
 DROP_REASONS = (
@@ -702,7 +697,7 @@ def _remapped(ids: torch.Tensor, remap: torch.Tensor, chunk: int = 1024) -> torc
     return out
 
 
-class PatchDataModule(SplitLoaders, L.LightningDataModule):
+class PatchDataModule(RecordingDataModule):
     """Rectified ground patches with vibration and class targets, split by world.
 
     Args:
@@ -737,6 +732,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
 
     family: ClassVar[str] = "terrain_image"
     config_name: ClassVar[str] = "patches"
+    build_version: ClassVar[int] = BUILD_VERSION
 
     def __init__(
         self,
@@ -775,7 +771,7 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         num_workers: int = 0,
         pin_memory: bool = False,
     ) -> None:
-        super().__init__()
+        super().__init__(recordings_dir, simulate)
         if target not in TARGETS:
             raise ValueError(f"data.target={target!r}: expected one of {TARGETS}")
         cells = _check_class_labels(class_labels, target, border_paste_p)
@@ -800,16 +796,9 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             pixel_classes=cells and not test_all_recordings,
         )
         self.save_hyperparameters(logger=False, ignore=["augment"])
-        self.recordings_dir = Path(recordings_dir)
-        self.simulate = dict(simulate or {})
         self.augment = augment
         check_border_paste(border_paste_p, border_paste_max)
-        self.data: dict[str, Any] | None = None
         self.normalisation: dict[str, Any] | None = None
-        self.splits: dict[str, list[int]] = {}
-        self.masks: dict[str, torch.Tensor] = {}
-        self.datasets: dict[str, PatchDataset] = {}
-        self.recording_paths: list[Path] = []
 
     # ------------------------------------------------------------------ building
     def _speed_fit(self, paths: Sequence[Path]) -> SpeedFit | None:
@@ -853,22 +842,11 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         }
         return fit
 
-    def prepare_data(self) -> None:
-        self._load()
+    def files_read(self, path: Path) -> list[str]:
+        return _files_read(path)
 
-    def _load(self) -> dict[str, Any]:
-        if self.data is not None:
-            return self.data
-        sim = dict(self.simulate)
-        paths = ensure_recordings(
-            self.recordings_dir,
-            "sim",
-            sim,
-            self.hparams.generate,
-            self.hparams.default_recordings_dir,
-            float(sim["duration_s"]) if sim.get("duration_s") else None,
-        )
-        self.recording_paths = paths
+    def load(self, paths: list[Path]) -> dict[str, Any]:
+        """The patches of ``paths`` (cached), their costs normalised by the speed fit."""
         fit = self._speed_fit(paths)
         config = {"settings": self.settings.to_json(), "normalisation": self.normalisation}
 
@@ -876,34 +854,18 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
             log.info("building patches of %d recordings in %s", len(paths), self.recordings_dir)
             return build_patch_dataset(paths, self.settings, fit)
 
-        self.data = load_or_build(
-            self.hparams.cache_dir,
-            self.config_name,
-            self.recordings_dir,
-            fingerprint(paths, _files_read, config, BUILD_VERSION),
-            build,
-        )
-        return self.data
+        return self.cached(paths, config, build)
 
     # ------------------------------------------------------------------ splitting
-    def setup(self, stage: str | None = None) -> None:
-        if self.datasets:
-            return
-        data = self._load()
-        n_rec = len(data["recordings"])
-        if self.hparams.test_all_recordings:
-            self.splits = {"train": [], "val": [], "test": list(range(n_rec))}
-        else:
-            self.splits = split_worlds(
-                data["worlds"],
-                self.hparams.val_worlds,
-                self.hparams.test_worlds,
-                int(self.hparams.split_seed),
-            )
+    def make_datasets(self, data: dict[str, Any]) -> None:
         self._make_datasets(list(data["class_names"]))
-        if not self.hparams.test_all_recordings and len(self.datasets["train"]) == 0:
-            raise ValueError(f"data.recordings_dir={self.recordings_dir}: no training patches")
-        log.info("patch data: %s", json.dumps(self.summary()))
+
+    def needed_splits(self) -> list[str]:
+        """Training needs patches; an empty val or test split is reported by the run."""
+        return [] if self.hparams.test_all_recordings else ["train"]
+
+    def empty_split_message(self, empty: list[str]) -> str:
+        return f"data.recordings_dir={self.recordings_dir}: no training patches"
 
     def _make_datasets(self, classes: list[str]) -> None:
         """Datasets of the splits, classes labelled by ``classes`` (-1: not among them).
@@ -917,10 +879,9 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
         remap = torch.tensor([classes.index(n) if n in classes else -1 for n in names] + [-1])
         labels = remap[data["terrain_class"]]  # -1 indexes the trailing -1
         self.classes_ = list(classes)
-        rec = data["recording"]
+        self.masks = self.split_masks(data["recording"])
         for name in SPLITS:
-            mask = torch.isin(rec, torch.as_tensor(self.splits[name], dtype=torch.int64))
-            self.masks[name] = mask
+            mask = self.masks[name]
             y = labels[mask]
             train = name == "train"
             if train and self.hparams.target != "class":
@@ -1029,9 +990,6 @@ class PatchDataModule(SplitLoaders, L.LightningDataModule):
                     recording.truth.class_at, centre[rows], heading[rows], size, grid
                 )
         return torch.from_numpy(out)
-
-    def split_recordings(self, split: str) -> list[str]:
-        return [self.data["recordings"][i] for i in self.splits.get(split, [])]
 
     def summary(self) -> dict[str, Any]:
         """Patches, recordings, worlds, classes and lighting per split; drops."""

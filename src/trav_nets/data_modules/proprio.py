@@ -6,8 +6,8 @@ Pipeline, from configured folder to batches:
    BorealTC (``python -m trav_nets import borealtc SRC OUT``: one class per recording, its
    ``meta.terrain``), from a bag, or simulated. When the folder holds none and it is the data
    config's own ``default_recordings_dir`` (a simulated park, Husky, random goals, camera
-   off), they are simulated first, as the heightmap data is
-   (:func:`trav_nets.data_modules.heightmap.ensure_recordings`).
+   off), they are simulated first, as every family's data is
+   (:func:`trav_nets.data_modules.base.ensure_recordings`).
 2. **Windows.** :func:`trav_nets.data_modules.vibration.vibration_windows` cuts every
    recording into windows of ``window_s`` every ``hop_s`` at ``rate_hz`` (default: the
    recordings' common IMU rate) on the ``channels`` (``auto``: ``imu`` plus ``motors`` when
@@ -49,14 +49,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
-import lightning as L
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from trav_nets.data_modules.cache import fingerprint, load_or_build
-from trav_nets.data_modules.heightmap import ensure_recordings
-from trav_nets.data_modules.loaders import SplitLoaders
+from trav_nets.data_modules.base import RecordingDataModule
 from trav_nets.data_modules.vibration import vibration_windows
 from trav_nets.recordings.format import read_json
 
@@ -289,7 +286,7 @@ class WindowDataset(Dataset):
         return self.windows[ii], self.labels[ii]
 
 
-class ProprioDataModule(SplitLoaders, L.LightningDataModule):
+class ProprioDataModule(RecordingDataModule):
     """Labelled proprioceptive windows of a folder of recordings (module docstring).
 
     Args:
@@ -319,10 +316,9 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         batch_size, num_workers, pin_memory: DataLoader settings.
     """
 
-    #: the model family this data feeds
     family: ClassVar[str] = "proprio"
-    #: conf/data/<name>.yaml: the home of this module's defaults
     config_name: ClassVar[str] = "proprio"
+    build_version: ClassVar[int] = BUILD_VERSION
 
     def __init__(
         self,
@@ -349,7 +345,7 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
         num_workers: int = 0,
         pin_memory: bool = False,
     ) -> None:
-        super().__init__()
+        super().__init__(recordings_dir, simulate)
         if split not in PROTOCOLS:
             raise ValueError(f"data.split={split!r}: expected one of {list(PROTOCOLS)}")
         if int(n_folds) < 2:
@@ -363,17 +359,11 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             if not 0.0 < float(f) < 1.0:
                 raise ValueError(f"data.{name}={f}: expected a fraction in (0, 1)")
         self.save_hyperparameters(logger=False)
-        self.recordings_dir = Path(recordings_dir)
-        self.simulate = dict(simulate or {})
-        self.data: dict[str, Any] | None = None
         self.train_data: dict[str, Any] | None = None  # the train_hop_s cut (None: not set)
-        self.recording_paths: list[Path] = []
         self.window_split: torch.Tensor | None = None  # (N,) 0/1/2, -1: left out
         self.class_names: list[str] = []
         self.class_map: torch.Tensor | None = None  # built class id -> kept class id (-1)
         self.left_out: dict[str, str] = {}
-        self.datasets: dict[str, WindowDataset] = {}
-        self.masks: dict[str, torch.Tensor] = {}
 
     # ------------------------------------------------------------------ building
     def build_config(self, channels: Sequence[str], hop_s: float | None = None) -> dict[str, Any]:
@@ -390,38 +380,22 @@ class ProprioDataModule(SplitLoaders, L.LightningDataModule):
             "max_yaw_rate": None if hp.max_yaw_rate is None else float(hp.max_yaw_rate),
         }
 
-    def prepare_data(self) -> None:
-        self._load()
+    def files_read(self, path: Path) -> list[str]:
+        return _files_read(path)
 
-    def _load(self) -> dict[str, Any]:
-        if self.data is not None:
-            return self.data
-        sim = dict(self.simulate)
-        paths = ensure_recordings(
-            self.recordings_dir,
-            "sim",
-            sim,
-            self.hparams.generate,
-            self.hparams.default_recordings_dir,
-            float(sim["duration_s"]) if sim.get("duration_s") else None,
-        )
-        self.recording_paths = paths
+    def load(self, paths: list[Path]) -> dict[str, Any]:
+        """The windows of ``paths`` (cached), and the denser training cut of
+        ``train_hop_s`` into ``self.train_data`` when it is set."""
         channels = resolve_channels(paths, self.hparams.channels)
-        self.data = self._built(paths, self.build_config(channels))
+        data = self._built(paths, self.build_config(channels))
         train_hop = self.hparams.get("train_hop_s")
         if train_hop is not None and not self.hparams.test_all_recordings:
             self.train_data = self._built(paths, self.build_config(channels, float(train_hop)))
-        return self.data
+        return data
 
     def _built(self, paths: list[Path], config: dict[str, Any]) -> dict[str, Any]:
         """The windows of ``paths`` under ``config``, from the cache when it has them."""
-        return load_or_build(
-            self.hparams.cache_dir,
-            self.config_name,
-            self.recordings_dir,
-            fingerprint(paths, _files_read, config, BUILD_VERSION),
-            lambda: build_proprio_dataset(paths, **config),
-        )
+        return self.cached(paths, config, lambda: build_proprio_dataset(paths, **config))
 
     # ------------------------------------------------------------------ splitting
     def _assign(self, data: dict[str, Any]) -> torch.Tensor:

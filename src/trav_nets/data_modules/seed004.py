@@ -25,7 +25,8 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule, world_of
+from trav_nets.data_modules.base import world_of
+from trav_nets.data_modules.heightmap import HeightmapTraversalDataModule
 from trav_nets.features import centre_heights
 from trav_nets.labels.seed004 import path_square_patch, run_from_segment
 from trav_nets.recordings import open_recording

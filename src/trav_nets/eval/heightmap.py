@@ -248,7 +248,7 @@ def evaluate_test_split(
     res = float(datamodule.hparams.patch_resolution_m)
     _figures(out, {name.split(" [")[0]: (p_test, y_test)}, p_test, x_test, y_test, res)
     headings = int(options.get("headings", 8))
-    for i, rec in enumerate(datamodule.recording_names("test")[: int(options.get("maps", 1))]):
+    for i, rec in enumerate(datamodule.split_recordings("test")[: int(options.get("maps", 1))]):
         heights, res_m, origin = datamodule.heightmap("test", i)
         maps = oriented_traversability_maps(predict, heights, res_m, origin, headings, meta=meta)
         save_map_outputs(heights, res_m, origin, maps, out / "maps", rec)

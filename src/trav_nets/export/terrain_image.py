@@ -3,7 +3,7 @@
 Contract (docs/predictors.md, ``kind: "terrain_image"``)::
 
     frames:  (N, 3, H, W) uint8 RGB camera frames (or rectified top-down images),
-             channel-first, any H, W >= 64. Pixels above the horizon may hold any value
+             channel-first, any H, W >= patch_size_px. Pixels above the horizon may hold any value
              (their outputs mean nothing).
     returns: (probs, cost)
              probs: (N, K, H, W) float32 class probabilities, summing to 1 over K at every
@@ -33,9 +33,9 @@ method (eager and ``.ts``) is the plain x1 reading of any size, for patches and 
 images.
 
 The same module is scripted (``.ts``) and exported (``.pt2``, with dynamic batch, height
-and width, height and width >= 64; only the batch is dynamic when distance-matched). It
+and width, height and width >= patch_size_px; only the batch is dynamic when distance-matched). It
 checks its input and fails with a message naming ``frames`` and what was expected: rank
-other than 4, channels other than 3, dtype other than uint8, height or width below 64 (or,
+other than 4, channels other than 3, dtype other than uint8, height or width below ``patch_size_px`` (one training patch; or,
 distance-matched, another size than the calibrated one).
 """
 
@@ -56,9 +56,6 @@ from trav_nets.export.frame_scales import DEFAULT_FACTORS, FrameScales, frame_pl
 from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE, check_rgb_normalisation
 
 KIND = "terrain_image"
-
-#: smallest frame side the predictor accepts, pixels (one training patch)
-MIN_SIDE_PX = 64
 
 
 def fold_batch_norm(net: nn.Module) -> nn.Module:
@@ -171,7 +168,8 @@ class TerrainImagePredictor(nn.Module):
         self.patch_size_px = int(patch_size_px)
         self.patch_size_m = float(patch_size_m)
         self.stride = int(getattr(net, "stride", STRIDE))
-        self.min_side_px = int(MIN_SIDE_PX)
+        # a frame must hold one training patch: the geometry is the data's (meta.json)
+        self.min_side_px = self.patch_size_px
         self.input_mean = [float(v) for v in input_mean]
         self.input_std = [float(v) for v in input_std]
         # x / 255 then (x - mean) / std, as one multiply-add: x * scale + shift
@@ -189,16 +187,16 @@ class TerrainImagePredictor(nn.Module):
         self.bands = [] if frame_scales is None else [b.as_tuple() for b in frame_scales.bands]
         self.frame_height = 0 if frame_scales is None else int(frame_scales.height)
         self.frame_width = 0 if frame_scales is None else int(frame_scales.width)
-        if frame_scales is not None and min(self.frame_height, self.frame_width) < MIN_SIDE_PX:
+        if frame_scales is not None and min(self.frame_height, self.frame_width) < self.min_side_px:
             raise ValueError(
                 f"TerrainImagePredictor: frame_scales is for {self.frame_height}x"
-                f"{self.frame_width} frames; the predictor reads frames of >= {MIN_SIDE_PX} px"
+                f"{self.frame_width} frames; the predictor reads frames of >= {self.min_side_px} px"
             )
         for r0, r1, c0, c1, f in self.bands:  # each crop, enlarged, one training patch at least
-            if int((c1 - c0) * f) < MIN_SIDE_PX:
+            if int((c1 - c0) * f) < self.min_side_px:
                 raise ValueError(
                     f"TerrainImagePredictor: frame_scales band rows {r0}-{r1} reads rows "
-                    f"{c0}-{c1} x{f:g}: {int((c1 - c0) * f)} rows, expected >= {MIN_SIDE_PX}"
+                    f"{c0}-{c1} x{f:g}: {int((c1 - c0) * f)} rows, expected >= {self.min_side_px}"
                 )
 
     def with_frame_scales(self, plan: FrameScales | None) -> TerrainImagePredictor:
@@ -343,7 +341,7 @@ class TerrainImagePredictor(nn.Module):
 
     @torch.jit.export
     def unscaled(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The frames read once as they are (any size >= 64): the forward of a predictor
+        """The frames read once as they are (any size >= patch_size_px): the forward of a predictor
         without ``frame_scales``; for patches and rectified top-down images."""
         self._check(frames, False)
         return self._unscaled(frames)
@@ -425,7 +423,7 @@ class TerrainImagePredictor(nn.Module):
         return {name: dict(axes) for name in (self.input_name, *self.output_names)}
 
     def dynamic_shapes(self) -> dict[int, Any]:
-        """torch.export dimensions of ``frames``: batch, height and width (>= 64); only the
+        """torch.export dimensions of ``frames``: batch, height and width (>= patch_size_px); only the
         batch when distance-matched (the bands are for one frame size)."""
         batch = torch.export.Dim("batch", min=1, max=1 << 16)
         if self.frame_scales is not None:

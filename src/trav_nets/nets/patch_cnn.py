@@ -17,11 +17,14 @@ module (patches) and the exported predictor (whole uint8 frames) both call
 Fully convolutional. Every layer is a padded ("same") convolution, three of them with
 stride 2, so an ``(N, 3, H, W)`` input gives dense maps of ``ceil(H / 8) x ceil(W / 8)``
 cells (:data:`STRIDE` = 8): output cell ``(u, v)`` is centred on input pixel
-``(8 u, 8 v)``. Its receptive field is 71 x 71 px (:data:`RECEPTIVE_FIELD_PX`), a little
-more than the 64 x 64 px (0.3 m) rectified ground patches it is trained on. Training
-reduces the dense maps to one output per patch (:meth:`PatchCNN.patch_outputs`, 8 x 8
-cells for a 64 px patch); the predictor applies the same weights to a whole frame in one
-pass (about 0.19 GMAC for 320 x 240 at the default width).
+``(8 u, 8 v)``. Its receptive field is 71 x 71 px (:data:`RECEPTIVE_FIELD_PX`). The net
+takes inputs of any size: the patch geometry (pixels per side and the ground they cover,
+``data.patch_px`` and ``data.patch_m``; 64 px and 0.3 m in ``conf/data/patches.yaml``) is
+the data's, and travels with the predictor in meta.json (``patch_size_px``,
+``patch_size_m``). Training reduces the dense maps to one output per patch
+(:meth:`PatchCNN.patch_outputs`, 8 x 8 cells for a 64 px patch); the predictor applies the
+same weights to a whole frame in one pass (about 0.19 GMAC for 320 x 240 at the default
+width).
 
 Patch pooling of the class head (``class_pool``). The cost is always the mean of the
 cost map over the patch: its target is the vibration of a stretch of wheel track longer

@@ -101,7 +101,7 @@ class TraversabilityFigures(L.Callback):
                 res,
                 origin,
                 maps,
-                title=f"{split} recording {dm.recording_names(split)[0]}",
+                title=f"{split} recording {dm.split_recordings(split)[0]}",
             )
             tb.add_figure(f"{split}/traversability_map", fig, global_step=step)
             plt.close(fig)
