@@ -51,7 +51,8 @@ import torch
 import torch.nn.functional as F
 
 from trav_nets.baselines.gaussian_process import GaussianProcess
-from trav_nets.eval.seed000 import _options, _Section, _skipped, write_sections
+from trav_nets.eval.seed000 import _options
+from trav_nets.eval.seed000_report import _Section, _skipped, write_sections
 from trav_nets.features.vibration import amplitude_distance
 from trav_nets.features.visual_contrast import (
     TNUD_SCALES,
