@@ -252,17 +252,11 @@ def _compile(
     return model
 
 
-def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str, str, str, bool]:
-    """MJCF of the four wheels, their motors (and steering servos), and contact exclusions.
-
-    Returns:
-        wheel bodies, actuators, the ``<contact>`` block ("" if none), whether it steers.
-    """
+def _wheel_size(robot: Mapping[str, Any]) -> tuple[str, str]:
+    """The wheels' geom type and its MJCF ``size`` (``wheel_shape``: sphere, cylinder or
+    ellipsoid)."""
     r = float(robot["wheel_radius_m"])
     ww = float(robot["wheel_width_m"])
-    track = float(robot["track_m"])
-    base = float(robot["wheelbase_m"])
-    m_wheel = float(robot["wheel_mass_kg"])
     wheel_shape = str(robot.get("wheel_shape", "sphere"))
     if wheel_shape not in ("sphere", "cylinder", "ellipsoid"):
         raise ValueError(
@@ -273,21 +267,39 @@ def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str,
         "cylinder": f"{r:.6g} {ww / 2:.6g}",
         "ellipsoid": f"{r:.6g} {r:.6g} {ww / 2:.6g}",
     }[wheel_shape]
+    return wheel_shape, wheel_size
+
+
+def _steer_range_deg(robot: Mapping[str, Any]) -> float | None:
+    """The front knuckles' joint range, deg, of an ``ackermann`` robot; None for ``skid``."""
     steering = str(robot.get("steering", "skid"))
     if steering not in STEERING_MODES:
         raise ValueError(
             f"robot '{robot.get('name')}': steering must be one of {STEERING_MODES}, got '{steering}'"
         )
-    ackermann = steering == "ackermann"
-    if ackermann:
-        max_steer = float(robot.get("max_steer_deg", 0.0))
-        if not 0.0 < max_steer < 90.0:
-            raise ValueError(
-                f"robot '{robot.get('name')}': steering 'ackermann' needs max_steer_deg in (0, 90)"
-            )
-        # the inner wheel turns further than the bicycle-model angle (Ackermann geometry)
-        inner = np.degrees(np.arctan(base / (base / np.tan(np.radians(max_steer)) - track / 2)))
-        steer_range = inner + 5.0
+    if steering != "ackermann":
+        return None
+    track = float(robot["track_m"])
+    base = float(robot["wheelbase_m"])
+    max_steer = float(robot.get("max_steer_deg", 0.0))
+    if not 0.0 < max_steer < 90.0:
+        raise ValueError(
+            f"robot '{robot.get('name')}': steering 'ackermann' needs max_steer_deg in (0, 90)"
+        )
+    # the inner wheel turns further than the bicycle-model angle (Ackermann geometry)
+    inner = np.degrees(np.arctan(base / (base / np.tan(np.radians(max_steer)) - track / 2)))
+    return inner + 5.0
+
+
+def _wheel_bodies_xml(
+    robot: Mapping[str, Any], tyre: Mapping[str, Any], steer_range: float | None
+) -> str:
+    """MJCF bodies of the four wheels (the front ones on steering knuckles when steered)."""
+    r = float(robot["wheel_radius_m"])
+    track = float(robot["track_m"])
+    base = float(robot["wheelbase_m"])
+    m_wheel = float(robot["wheel_mass_kg"])
+    wheel_shape, wheel_size = _wheel_size(robot)
     wheel_xml = []
     for name, sx_, sy_ in (("fl", 1, 1), ("fr", 1, -1), ("rl", -1, 1), ("rr", -1, -1)):
         wheel = f"""
@@ -299,7 +311,7 @@ def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str,
               rgba="0.1 0.1 0.1 1" group="0"/>
       </body>"""
         at = f"{sx_ * base / 2:.6g} {sy_ * track / 2:.6g} {r:.6g}"
-        if ackermann and sx_ > 0:
+        if steer_range is not None and sx_ > 0:
             # a steering knuckle (vertical hinge, position servo) carries each front wheel
             wheel_xml.append(
                 f"""
@@ -312,15 +324,13 @@ def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str,
             )
         else:
             wheel_xml.append(wheel.replace("{pos}", at))
+    return "".join(wheel_xml)
+
+
+def _actuators_xml(robot: Mapping[str, Any], steer_range: float | None) -> str:
+    """MJCF of the wheel motors (velocity servos) and, when steered, the steering servos."""
+    ackermann = steer_range is not None
     torque = float(robot["max_wheel_torque_nm"])
-    # MuJoCo skips parent-child contacts only: a steered wheel's parent is its knuckle
-    exclude_xml = (
-        "  <contact>\n"
-        + "".join(f'    <exclude body1="chassis" body2="wheel_{n}"/>\n' for n in ("fl", "fr"))
-        + "  </contact>\n"
-        if ackermann
-        else ""
-    )
 
     def motor_gain(n: str) -> Any:
         # rear-wheel drive through the differential: the front wheels of a car roll freely
@@ -339,35 +349,46 @@ def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str,
             f'ctrlrange="-{np.radians(steer_range):.6g} {np.radians(steer_range):.6g}"/>'
             for n in ("fl", "fr")
         )
+    return actuator_xml
 
-    return "".join(wheel_xml), actuator_xml, exclude_xml, ackermann
 
+def _wheels_xml(robot: Mapping[str, Any], tyre: Mapping[str, Any]) -> tuple[str, str, str, bool]:
+    """MJCF of the four wheels, their motors (and steering servos), and contact exclusions.
 
-def build_model(
-    world: Any, robot: Mapping[str, Any], lighting: Lighting, options: ModelOptions | None = None
-) -> BuiltModel:
-    """Compile the MuJoCo model of ``robot`` on ``world``.
-
-    Args:
-        world: a ``trav_nets.sim.terrain.World``.
-        robot: robot description (``conf/robot/*.yaml``).
-        lighting: the recording's lighting.
-        options: physics and rendering options.
+    Returns:
+        wheel bodies, actuators, the ``<contact>`` block ("" if none), whether it steers.
     """
-    options = options or ModelOptions()
-    blen, bwid, bhei = (float(v) for v in robot["body_size_m"])
-    clearance = float(robot["ground_clearance_m"])
-    m_wheel = float(robot["wheel_mass_kg"])
-    m_body = float(robot["mass_kg"]) - 4 * m_wheel
-    if m_body <= 0:
-        raise ValueError(f"robot '{robot.get('name')}': mass_kg must exceed 4 * wheel_mass_kg")
-    tyre = robot.get("tyre", {})
-    bumper = robot["bumper"]
-    sensors = robot["sensors"]
-    cam_cfg = sensors["camera"]
-    T_base_cam = camera_transform(cam_cfg["T_base_cam"])
-    T_base_imu = imu_transform(sensors["imu"]["T_base_imu"])
+    steer_range = _steer_range_deg(robot)
+    ackermann = steer_range is not None
+    wheel_xml = _wheel_bodies_xml(robot, tyre, steer_range)
+    # MuJoCo skips parent-child contacts only: a steered wheel's parent is its knuckle
+    exclude_xml = (
+        "  <contact>\n"
+        + "".join(f'    <exclude body1="chassis" body2="wheel_{n}"/>\n' for n in ("fl", "fr"))
+        + "  </contact>\n"
+        if ackermann
+        else ""
+    )
+    return wheel_xml, _actuators_xml(robot, steer_range), exclude_xml, ackermann
 
+
+@dataclass
+class _Terrain:
+    """The two height fields (``size`` (4,), geom ``pos`` (3,), normalised ``data``
+    (H, W)) of the collision and the visual terrain, the model's extent, m, and the
+    texture as PNG."""
+
+    size: np.ndarray
+    pos: np.ndarray
+    data: np.ndarray
+    vsize: np.ndarray
+    vpos: np.ndarray
+    vdata: np.ndarray
+    extent: float
+    texture_png: bytes
+
+
+def _terrain(world: Any, options: ModelOptions) -> _Terrain:
     size, pos, data = _hfield_geometry(
         world.heights, world.resolution_m, np.asarray(world.origin_xy)
     )
@@ -381,24 +402,11 @@ def build_model(
         texture = cv2.resize(texture, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     # MuJoCo maps image row 0 to the +y edge of a height field; our texture row 0 is at min y.
     texture_png = _png_bytes(np.ascontiguousarray(texture[::-1]))
+    return _Terrain(size, pos, data, vsize, vpos, vdata, extent, texture_png)
 
-    # Camera in MuJoCo's convention: looks along -z, y up. x_gl = x_cv, y_gl = -y_cv.
-    R_cv = T_base_cam[:3, :3]
-    cam_xyaxes = np.concatenate([R_cv[:, 0], -R_cv[:, 1]])
-    imu_quat = matrix_to_quat(T_base_imu[:3, :3])
-    width, height = int(cam_cfg["width"]), int(cam_cfg["height"])
-    near = float(cam_cfg.get("near_m", 0.05))
-    far = float(cam_cfg.get("far_m", 40.0))
 
-    sun = lighting.sun_dir
-    uniform = lighting.mode == "uniform"
-    head_amb = lighting.ambient if uniform else lighting.ambient
-    head_dif = 0.25 if uniform else 0.05
-    sun_dif = _fmt(np.asarray(lighting.sun_rgb) * (0.35 if uniform else 0.9))
-    sun_pos = _fmt(-sun * 15.0)
-
-    wheel_xml, actuator_xml, exclude_xml, ackermann = _wheels_xml(robot, tyre)
-
+def _obstacles_xml(world: Any) -> str:
+    """MJCF geoms of the world's obstacles: rigid ones collide, vegetation only renders."""
     obstacle_xml = []
     for i, ob in enumerate(world.obstacles):
         quat = ob.quat
@@ -410,38 +418,53 @@ def build_model(
             f'    <geom name="obstacle_{i}" type="{ob.kind}" pos="{_fmt(ob.pos)}" size="{_fmt(ob.size)}" '
             f'quat="{_fmt(quat)}" rgba="{_fmt(ob.rgba)}" {collide}/>'
         )
+    return chr(10).join(obstacle_xml)
 
-    bx, by, bz = (float(v) for v in bumper["size_m"])
-    bumper_x = blen / 2 + bx / 2
-    cone = str(robot.get("friction_cone", "pyramidal"))
-    impratio = float(robot.get("impratio", 1.0))
-    xml = f"""
-<mujoco model="{robot.get("name", "rover")}_on_{world.name}">
-  <compiler angle="degree" autolimits="true"/>
-  <option timestep="{options.timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="{cone}" impratio="{impratio}"
-          noslip_iterations="{options.noslip_iterations}"/>
-  <statistic extent="{extent:.6g}" center="0 0 0"/>
-  <visual>
+
+def _visual_xml(
+    options: ModelOptions, extent: float, cam_cfg: Mapping[str, Any], lighting: Lighting
+) -> str:
+    """The ``<visual>`` block: offscreen size, shadows, clip planes, headlight and fog."""
+    width, height = int(cam_cfg["width"]), int(cam_cfg["height"])
+    near = float(cam_cfg.get("near_m", 0.05))
+    far = float(cam_cfg.get("far_m", 40.0))
+    uniform = lighting.mode == "uniform"
+    head_amb = lighting.ambient if uniform else lighting.ambient
+    head_dif = 0.25 if uniform else 0.05
+    return f"""  <visual>
     <global offwidth="{max(width, 640)}" offheight="{max(height, 480)}"/>
     <quality shadowsize="{options.shadow_size}" offsamples="0"/>
     <map znear="{near / extent:.6g}" zfar="{far / extent:.6g}" shadowclip="0.6" haze="0.3" fogstart="0.8" fogend="2.0"/>
     <headlight ambient="{head_amb} {head_amb} {head_amb}" diffuse="{head_dif} {head_dif} {head_dif}" specular="0 0 0"/>
     <rgba fog="0.75 0.8 0.85 1" haze="0.8 0.85 0.9 1"/>
-  </visual>
-  <asset>
-    <hfield name="terrain_collision" nrow="{{collision_rows}}" ncol="{{collision_cols}}" size="{_fmt(size)}"/>
-    <hfield name="terrain_visual" nrow="{vdata.shape[0]}" ncol="{vdata.shape[1]}" size="{_fmt(vsize)}"/>
-    <texture name="terrain" type="2d" file="terrain.png"/>
-    <material name="terrain" texture="terrain" texrepeat="1 1" texuniform="false" specular="0" shininess="0" reflectance="0"/>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" rgb2="0.9 0.92 0.95" width="256" height="256"/>
-  </asset>
-  <worldbody>
-    <geom name="terrain_collision" type="hfield" hfield="terrain_collision" pos="{_fmt(pos)}" group="{GROUP_COLLISION_TERRAIN}"
-          friction="0 0 0" rgba="0.5 0.5 0.5 1"/>
-    <geom name="terrain_visual" type="hfield" hfield="terrain_visual" pos="{_fmt(vpos)}" material="terrain"
-          contype="0" conaffinity="0" group="{GROUP_VISUAL}"/>
-{chr(10).join(obstacle_xml)}
-    <body name="chassis" pos="0 0 0">
+  </visual>"""
+
+
+def _chassis_xml(
+    robot: Mapping[str, Any],
+    m_body: float,
+    T_base_cam: np.ndarray,
+    T_base_imu: np.ndarray,
+    lighting: Lighting,
+    wheel_xml: str,
+) -> str:
+    """The chassis body: its box, the bumper (geom and touch site), the IMU site, the
+    camera, the sun (tracking the chassis) and the wheels."""
+    blen, bwid, bhei = (float(v) for v in robot["body_size_m"])
+    clearance = float(robot["ground_clearance_m"])
+    bumper = robot["bumper"]
+    cam_cfg = robot["sensors"]["camera"]
+    # Camera in MuJoCo's convention: looks along -z, y up. x_gl = x_cv, y_gl = -y_cv.
+    R_cv = T_base_cam[:3, :3]
+    cam_xyaxes = np.concatenate([R_cv[:, 0], -R_cv[:, 1]])
+    imu_quat = matrix_to_quat(T_base_imu[:3, :3])
+    sun = lighting.sun_dir
+    uniform = lighting.mode == "uniform"
+    sun_dif = _fmt(np.asarray(lighting.sun_rgb) * (0.35 if uniform else 0.9))
+    sun_pos = _fmt(-sun * 15.0)
+    bx, by, bz = (float(v) for v in bumper["size_m"])
+    bumper_x = blen / 2 + bx / 2
+    return f"""    <body name="chassis" pos="0 0 0">
       <freejoint name="base"/>
       <geom name="chassis" type="box" size="{blen / 2:.6g} {bwid / 2:.6g} {bhei / 2:.6g}" pos="0 0 {clearance + bhei / 2:.6g}"
             mass="{m_body:.6g}" rgba="0.75 0.1 0.1 1" friction="0.5 0.01 0.001"/>
@@ -454,20 +477,11 @@ def build_model(
       <light name="sun" mode="track" directional="true" castshadow="{"false" if uniform else "true"}"
              pos="{sun_pos}" dir="{_fmt(sun)}" diffuse="{sun_dif}" specular="0 0 0" ambient="0 0 0"/>
 {wheel_xml}
-    </body>
-  </worldbody>
-{exclude_xml}  <actuator>
-{actuator_xml}
-  </actuator>
-  <sensor>
-    <accelerometer name="accel" site="imu"/>
-    <gyro name="gyro" site="imu"/>
-    <touch name="bumper" site="bumper"/>
-  </sensor>
-</mujoco>
-"""
-    label = f"robot '{robot.get('name')}' on world '{world.name}'"
-    model = _compile(xml, texture_png, data, vdata, label)
+    </body>"""
+
+
+def _indices(model: mujoco.MjModel, ackermann: bool) -> dict[str, Any]:
+    """The :class:`BuiltModel` fields of geom, joint, actuator, body, sensor and light ids."""
 
     def gid(name: str) -> int:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
@@ -481,12 +495,7 @@ def build_model(
 
     wheel_joints = np.array([jid(f"wheel_{n}") for n in WHEELS])
     base_joint = jid("base")
-    return BuiltModel(
-        model=model,
-        robot=dict(robot),
-        lighting=lighting,
-        T_base_cam=T_base_cam,
-        T_base_imu=T_base_imu,
+    return dict(
         terrain_geom=gid("terrain_collision"),
         wheel_geoms=np.array([gid(f"wheel_{n}") for n in WHEELS]),
         wheel_joints=wheel_joints,
@@ -508,7 +517,76 @@ def build_model(
             else [],
             int,
         ),
+    )
+
+
+def build_model(
+    world: Any, robot: Mapping[str, Any], lighting: Lighting, options: ModelOptions | None = None
+) -> BuiltModel:
+    """Compile the MuJoCo model of ``robot`` on ``world``.
+
+    Args:
+        world: a ``trav_nets.sim.terrain.World``.
+        robot: robot description (``conf/robot/*.yaml``).
+        lighting: the recording's lighting.
+        options: physics and rendering options.
+    """
+    options = options or ModelOptions()
+    m_wheel = float(robot["wheel_mass_kg"])
+    m_body = float(robot["mass_kg"]) - 4 * m_wheel
+    if m_body <= 0:
+        raise ValueError(f"robot '{robot.get('name')}': mass_kg must exceed 4 * wheel_mass_kg")
+    tyre = robot.get("tyre", {})
+    sensors = robot["sensors"]
+    T_base_cam = camera_transform(sensors["camera"]["T_base_cam"])
+    T_base_imu = imu_transform(sensors["imu"]["T_base_imu"])
+    ter = _terrain(world, options)
+    wheel_xml, actuator_xml, exclude_xml, ackermann = _wheels_xml(robot, tyre)
+    chassis_xml = _chassis_xml(robot, m_body, T_base_cam, T_base_imu, lighting, wheel_xml)
+    cone = str(robot.get("friction_cone", "pyramidal"))
+    impratio = float(robot.get("impratio", 1.0))
+    xml = f"""
+<mujoco model="{robot.get("name", "rover")}_on_{world.name}">
+  <compiler angle="degree" autolimits="true"/>
+  <option timestep="{options.timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="{cone}" impratio="{impratio}"
+          noslip_iterations="{options.noslip_iterations}"/>
+  <statistic extent="{ter.extent:.6g}" center="0 0 0"/>
+{_visual_xml(options, ter.extent, sensors["camera"], lighting)}
+  <asset>
+    <hfield name="terrain_collision" nrow="{{collision_rows}}" ncol="{{collision_cols}}" size="{_fmt(ter.size)}"/>
+    <hfield name="terrain_visual" nrow="{ter.vdata.shape[0]}" ncol="{ter.vdata.shape[1]}" size="{_fmt(ter.vsize)}"/>
+    <texture name="terrain" type="2d" file="terrain.png"/>
+    <material name="terrain" texture="terrain" texrepeat="1 1" texuniform="false" specular="0" shininess="0" reflectance="0"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" rgb2="0.9 0.92 0.95" width="256" height="256"/>
+  </asset>
+  <worldbody>
+    <geom name="terrain_collision" type="hfield" hfield="terrain_collision" pos="{_fmt(ter.pos)}" group="{GROUP_COLLISION_TERRAIN}"
+          friction="0 0 0" rgba="0.5 0.5 0.5 1"/>
+    <geom name="terrain_visual" type="hfield" hfield="terrain_visual" pos="{_fmt(ter.vpos)}" material="terrain"
+          contype="0" conaffinity="0" group="{GROUP_VISUAL}"/>
+{_obstacles_xml(world)}
+{chassis_xml}
+  </worldbody>
+{exclude_xml}  <actuator>
+{actuator_xml}
+  </actuator>
+  <sensor>
+    <accelerometer name="accel" site="imu"/>
+    <gyro name="gyro" site="imu"/>
+    <touch name="bumper" site="bumper"/>
+  </sensor>
+</mujoco>
+"""
+    label = f"robot '{robot.get('name')}' on world '{world.name}'"
+    model = _compile(xml, ter.texture_png, ter.data, ter.vdata, label)
+    return BuiltModel(
+        model=model,
+        robot=dict(robot),
+        lighting=lighting,
+        T_base_cam=T_base_cam,
+        T_base_imu=T_base_imu,
+        **_indices(model, ackermann),
         xml=xml,
-        texture_png=texture_png,
-        visual_data=vdata,
+        texture_png=ter.texture_png,
+        visual_data=ter.vdata,
     )
