@@ -159,12 +159,7 @@ def simulate_recording(
     robot_cfg = load_robot_config(robot)
     driver_cfg = to_plain(driver)
     world_name = world_name_of(world)
-    if duration_s <= 0:
-        raise SimulateArgumentError(f"duration_s must be positive, got {duration_s}")
-    if recordings_per_world < 1:
-        raise SimulateArgumentError(
-            f"recordings_per_world must be >= 1, got {recordings_per_world}"
-        )
+    _check_budget(duration_s, recordings_per_world)
     world_seed, drive_seq = recording_seeds(seed, index, recordings_per_world)
     generator = generator_meta(
         recording_config(
@@ -184,32 +179,82 @@ def simulate_recording(
         )
     )
     rng_drive, rng_sensors, rng_light = (np.random.default_rng(s) for s in drive_seq.spawn(3))
-    if isinstance(world, World):
-        w, world_seed = world, world.seed
-    else:
-        world_cfg = load_world_config(world) if isinstance(world, str) else to_plain(world)
-        w = generate_world(world_cfg, world_seed)
+    w, world_seed = _world_of(world, world_seed)
     light = Lighting.sample(lighting_mode_for(lighting, index, rng_light), rng_light)
-    options = ModelOptions.from_config(physics)
-    built = build_model(w, robot_cfg, light, options)
-    rover = Rover(built, w)
-    sensors_cfg = robot_cfg["sensors"]
-    sensors = Sensors(rover, sensors_cfg, options.timestep_s, rng_sensors)
-    drv = make_driver(driver_cfg, rng_drive)
-    cam_cfg = sensors_cfg["camera"]
-    use_camera = bool(camera) and bool(cam_cfg["enabled"])
+    sim = _set_up(w, robot_cfg, driver_cfg, light, physics, rng_sensors, rng_drive)
     meta = {
         "world": {"name": world_name, "seed": world_seed},
         "dataset": {"seed": seed, "index": index, "recordings_per_world": recordings_per_world},
         "lighting": light.to_dict(),
         "driver": driver_cfg,
-        "physics": dataclasses.asdict(options),
+        "physics": dataclasses.asdict(sim.options),
         "duration_budget_s": duration_s,
         "generator": generator,
     }
-    writer = RecordingWriter(
+    name = recording_name(world_name, seed, index)
+    with _recording_writer(out_dir, name, robot_cfg, meta, overwrite) as writer:
+        _record(writer, sim, camera, rng_light, duration_s, world_name, world_seed)
+    return writer.final_path
+
+
+def _check_budget(duration_s: float, recordings_per_world: int) -> None:
+    if duration_s <= 0:
+        raise SimulateArgumentError(f"duration_s must be positive, got {duration_s}")
+    if recordings_per_world < 1:
+        raise SimulateArgumentError(
+            f"recordings_per_world must be >= 1, got {recordings_per_world}"
+        )
+
+
+def _world_of(world: str | Mapping[str, Any] | World, world_seed: int) -> tuple[World, int]:
+    """The world (generated from its config with ``world_seed`` unless given) and its seed."""
+    if isinstance(world, World):
+        return world, world.seed
+    world_cfg = load_world_config(world) if isinstance(world, str) else to_plain(world)
+    return generate_world(world_cfg, world_seed), world_seed
+
+
+@dataclasses.dataclass
+class _Simulation:
+    """One recording's world, robot, model, rover, sensors and driver."""
+
+    world: World
+    robot: dict[str, Any]
+    options: ModelOptions
+    built: Any
+    rover: Rover
+    sensors: Sensors
+    driver: Any
+
+
+def _set_up(
+    world: World,
+    robot_cfg: dict[str, Any],
+    driver_cfg: dict[str, Any],
+    light: Lighting,
+    physics: Mapping[str, Any] | None,
+    rng_sensors: np.random.Generator,
+    rng_drive: np.random.Generator,
+) -> _Simulation:
+    options = ModelOptions.from_config(physics)
+    built = build_model(world, robot_cfg, light, options)
+    rover = Rover(built, world)
+    sensors = Sensors(rover, robot_cfg["sensors"], options.timestep_s, rng_sensors)
+    drv = make_driver(driver_cfg, rng_drive)
+    return _Simulation(world, robot_cfg, options, built, rover, sensors, drv)
+
+
+def _recording_writer(
+    out_dir: str | Path,
+    name: str,
+    robot_cfg: Mapping[str, Any],
+    meta: dict[str, Any],
+    overwrite: bool,
+) -> RecordingWriter:
+    cam_cfg = robot_cfg["sensors"]["camera"]
+    return RecordingWriter(
         out_dir,
-        recording_name(world_name, seed, index),
+        name,
         robot={k: robot_cfg[k] for k in ROBOT_DESCRIPTION_KEYS if k in robot_cfg},
         source="sim",
         meta=meta,
@@ -217,43 +262,67 @@ def simulate_recording(
         rgb_format=str(cam_cfg["rgb_format"]),
         depth_format=str(cam_cfg["depth_format"]),
     )
-    with writer:
-        cam = _camera(built, rover, cam_cfg, rng_light) if use_camera else None
-        _drive(writer, rover, sensors, drv, cam, sensors_cfg, options.timestep_s, duration_s)
-        writer.set_calibration(
-            camera=_camera_calibration(cam_cfg, built) if use_camera else None,
-            imu={
-                "T_base_imu": built.T_base_imu.tolist(),
-                "rate_hz": float(sensors_cfg["imu"]["rate_hz"]),
-            },
-            gravity_m_s2=float(-built.model.opt.gravity[2]),
-            bumper={"force_threshold_n": float(robot_cfg["bumper"]["force_threshold_n"])},
+
+
+def _record(
+    writer: RecordingWriter,
+    sim: _Simulation,
+    camera: bool,
+    rng_light: np.random.Generator,
+    duration_s: float,
+    world_name: str,
+    world_seed: int,
+) -> None:
+    """Drive, then write the calibration, streams, segments, outcome and ground truth."""
+    sensors_cfg = sim.robot["sensors"]
+    cam_cfg = sensors_cfg["camera"]
+    use_camera = bool(camera) and bool(cam_cfg["enabled"])
+    built, drv = sim.built, sim.driver
+    cam = _camera(built, sim.rover, cam_cfg, rng_light) if use_camera else None
+    _drive(
+        writer, sim.rover, sim.sensors, drv, cam, sensors_cfg, sim.options.timestep_s, duration_s
+    )
+    writer.set_calibration(
+        camera=_camera_calibration(cam_cfg, built) if use_camera else None,
+        imu={
+            "T_base_imu": built.T_base_imu.tolist(),
+            "rate_hz": float(sensors_cfg["imu"]["rate_hz"]),
+        },
+        gravity_m_s2=float(-built.model.opt.gravity[2]),
+        bumper={"force_threshold_n": float(sim.robot["bumper"]["force_threshold_n"])},
+    )
+    _add_streams(writer, sim.sensors)
+    writer.set_segments(drv.segments)
+    writer.set_outcome(overall_outcome(drv.segments))
+    _set_truth(writer, sim.world, world_name, world_seed)
+
+
+def _add_streams(writer: RecordingWriter, sensors: Sensors) -> None:
+    for stream, (t, values) in sensors.streams().items():
+        columns, units, frame = STREAM_COLUMNS[stream]
+        writer.add_stream(
+            stream,
+            t,
+            values,
+            columns=columns,
+            units=units,
+            frame=frame,
+            rate_hz=sensors.buffers[stream].rate_hz,
         )
-        for stream, (t, values) in sensors.streams().items():
-            columns, units, frame = STREAM_COLUMNS[stream]
-            writer.add_stream(
-                stream,
-                t,
-                values,
-                columns=columns,
-                units=units,
-                frame=frame,
-                rate_hz=sensors.buffers[stream].rate_hz,
-            )
-        writer.set_segments(drv.segments)
-        writer.set_outcome(overall_outcome(drv.segments))
-        writer.set_truth(
-            heights=w.heights,
-            heights_macro=w.heights_macro,
-            class_map=w.class_map,
-            obstacle_map=w.obstacle_map,
-            resolution_m=w.resolution_m,
-            origin_xy=np.asarray(w.origin_xy).tolist(),
-            classes={int(k): v for k, v in w.class_names().items()},
-            obstacles=[dataclasses.asdict(o) for o in w.obstacles],
-            world={"name": world_name, "seed": world_seed, "config": w.config},
-        )
-    return writer.final_path
+
+
+def _set_truth(writer: RecordingWriter, w: World, world_name: str, world_seed: int) -> None:
+    writer.set_truth(
+        heights=w.heights,
+        heights_macro=w.heights_macro,
+        class_map=w.class_map,
+        obstacle_map=w.obstacle_map,
+        resolution_m=w.resolution_m,
+        origin_xy=np.asarray(w.origin_xy).tolist(),
+        classes={int(k): v for k, v in w.class_names().items()},
+        obstacles=[dataclasses.asdict(o) for o in w.obstacles],
+        world={"name": world_name, "seed": world_seed, "config": w.config},
+    )
 
 
 def _camera(built: Any, rover: Rover, cam_cfg: Mapping[str, Any], rng: np.random.Generator):
@@ -407,16 +476,9 @@ def simulate_recordings(
         OutputConflictError: see above.
     """
     out_dir = _output_folder(out_dir)
-    recordings = _integer("recordings", recordings, 0)
-    start = _integer("start", start, 0)
-    seed = _integer("seed", seed, 0)
-    workers = _integer("workers", workers, 1)
-    recordings_per_world = _integer("recordings_per_world", recordings_per_world, 1)
-    if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or duration_s <= 0:
-        raise SimulateArgumentError(f"duration_s={duration_s!r}: expected a number > 0 (seconds)")
-    lighting_mode_for(lighting, 0, np.random.default_rng(0))  # an unknown policy fails here
-    if to_plain(driver).get("type") not in DRIVERS:
-        make_driver(to_plain(driver), np.random.default_rng(0))  # the error lists the types
+    recordings, start, seed, workers, recordings_per_world = _checked_arguments(
+        recordings, start, seed, workers, recordings_per_world, duration_s, lighting, driver
+    )
     world_name = world_name_of(world)
     kwargs = {
         "seed": seed,
@@ -429,14 +491,79 @@ def simulate_recordings(
         "recordings_per_world": recordings_per_world,
         "physics": to_plain(physics) if physics else None,
     }
-    base = data_set_config(**kwargs)
     indices = list(range(start, start + recordings))
     paths = {i: out_dir / recording_name(world_name, seed, i) for i in indices}
+    states = _existing_states(paths, data_set_config(**kwargs), seed, recordings_per_world)
+    conflicts = _prepare_output(out_dir, paths, states, overwrite)
+    todo = [i for i in indices if states[i][0] != COMPLETE]
+    if camera and todo:
+        choose_gl_backend()
+    t0 = time.perf_counter()
+    jobs = [(str(out_dir), i, {**kwargs, "overwrite": i in conflicts}) for i in todo]
+    results = _run_jobs(jobs, workers, progress, f"simulating {world_name}")
+    wall_s = time.perf_counter() - t0
+    if summary:
+        _print_summary(out_dir, list(paths.values()), len(indices) - len(todo), results, wall_s)
+    _raise_failures(results, len(todo), world_name, seed)
+    return [paths[i] for i in indices]
+
+
+def _raise_failures(
+    results: list[tuple[int, str, float, str]], attempted: int, world_name: str, seed: int
+) -> None:
+    """One RuntimeError naming every recording whose job failed, with its error."""
+    failures = sorted((i, err) for i, _, _, err in results if err)
+    if failures:
+        lines = "\n".join(f"  {recording_name(world_name, seed, i)}: {err}" for i, err in failures)
+        raise RuntimeError(
+            f"{len(failures)} of {attempted} recordings failed (the others are written):\n{lines}"
+        )
+
+
+def _checked_arguments(
+    recordings: Any,
+    start: Any,
+    seed: Any,
+    workers: Any,
+    recordings_per_world: Any,
+    duration_s: Any,
+    lighting: str,
+    driver: Mapping[str, Any],
+) -> tuple[int, int, int, int, int]:
+    """The counts of :func:`simulate_recordings` as ints, or SimulateArgumentError (or the
+    driver's or lighting's error) naming the first bad argument."""
+    counts = (
+        _integer("recordings", recordings, 0),
+        _integer("start", start, 0),
+        _integer("seed", seed, 0),
+        _integer("workers", workers, 1),
+        _integer("recordings_per_world", recordings_per_world, 1),
+    )
+    if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or duration_s <= 0:
+        raise SimulateArgumentError(f"duration_s={duration_s!r}: expected a number > 0 (seconds)")
+    lighting_mode_for(lighting, 0, np.random.default_rng(0))  # an unknown policy fails here
+    if to_plain(driver).get("type") not in DRIVERS:
+        make_driver(to_plain(driver), np.random.default_rng(0))  # the error lists the types
+    return counts
+
+
+def _existing_states(
+    paths: Mapping[int, Path], base: dict[str, Any], seed: int, recordings_per_world: int
+) -> dict[int, tuple[str, str]]:
+    """Index -> ``sim.resume.existing_state`` of the folder each recording is to be in."""
     states = {}
-    for i in indices:
+    for i, path in paths.items():
         cfg = recording_config(base, i, recording_seeds(seed, i, recordings_per_world)[0])
-        states[i] = existing_state(paths[i], cfg, config_sha1(cfg))
-    conflicts = [i for i in indices if states[i][0] not in (MISSING, COMPLETE)]
+        states[i] = existing_state(path, cfg, config_sha1(cfg))
+    return states
+
+
+def _prepare_output(
+    out_dir: Path, paths: Mapping[int, Path], states: Mapping[int, tuple[str, str]], overwrite: bool
+) -> list[int]:
+    """Stop on folders of another config, damaged or not recordings (unless ``overwrite``);
+    create ``out_dir`` and remove dead writers' folders. Returns the conflicting indices."""
+    conflicts = [i for i in paths if states[i][0] not in (MISSING, COMPLETE)]
     if conflicts and not overwrite:
         raise OutputConflictError(
             conflict_message(out_dir, [(paths[i].name, *states[i]) for i in conflicts])
@@ -445,27 +572,7 @@ def simulate_recordings(
     remove_stale_writer_folders(out_dir)
     for i in conflicts:
         log.warning("%s: %s (%s): re-simulating it (overwrite)", paths[i].name, *states[i])
-    todo = [i for i in indices if states[i][0] != COMPLETE]
-    if camera and todo:
-        choose_gl_backend()
-    t0 = time.perf_counter()
-    jobs = [(str(out_dir), i, {**kwargs, "overwrite": i in conflicts}) for i in todo]
-    results = _run_jobs(jobs, workers, progress, f"simulating {world_name}")
-    if summary:
-        _print_summary(
-            out_dir,
-            [paths[i] for i in indices],
-            len(indices) - len(todo),
-            results,
-            time.perf_counter() - t0,
-        )
-    failures = sorted((i, err) for i, _, _, err in results if err)
-    if failures:
-        lines = "\n".join(f"  {recording_name(world_name, seed, i)}: {err}" for i, err in failures)
-        raise RuntimeError(
-            f"{len(failures)} of {len(todo)} recordings failed (the others are written):\n{lines}"
-        )
-    return [paths[i] for i in indices]
+    return conflicts
 
 
 def _integer(name: str, value: Any, minimum: int) -> int:
