@@ -116,28 +116,15 @@ def advancement_labels(
     up_z = np.asarray(up_z, dtype=np.float64)
     cos_max = np.cos(np.deg2rad(max_tilt_deg))
     t_fail = _failure_time(t, up_z, t_start, t_end, outcome, cos_max)
-    first = max(t_start + skip_start_s, t[0])
-    if t_fail is None:
-        last = min(t_end - skip_end_s, t[-1]) - window_s
-    elif outcome == "capsized":  # windows up to the tip, also those that run into it
-        last = min(t_fail, t[-1] - window_s)
-    else:  # stuck: up to the end, which is not skipped
-        last = min(t_end, t[-1]) - window_s
+    first, last = _labelled_span(
+        t, t_start, t_end, skip_start_s, skip_end_s, window_s, t_fail, outcome
+    )
     if last < first:
         return _empty()
     ts = first + stride_s * np.arange(int(np.floor((last - first) / stride_s + 1e-9)) + 1)
-    yaw_u = np.unwrap(np.asarray(yaw, dtype=np.float64))
-    x0 = np.interp(ts, t, xy[:, 0])
-    y0 = np.interp(ts, t, xy[:, 1])
-    x1 = np.interp(ts + window_s, t, xy[:, 0])
-    y1 = np.interp(ts + window_s, t, xy[:, 1])
-    h = np.interp(ts, t, yaw_u)
-    adv = (x1 - x0) * np.cos(h) + (y1 - y0) * np.sin(h)
+    x0, y0, h, adv = _advancement(t, xy, yaw, ts, window_s)
     label = adv >= threshold_m
-    upright = (np.interp(ts, t, up_z) >= cos_max) & (np.interp(ts + window_s, t, up_z) >= cos_max)
-    # a flip anywhere inside the window also disqualifies the step
-    inside = np.searchsorted(t, ts), np.searchsorted(t, ts + window_s, side="right")
-    upright &= np.array([up_z[a:b].min() if b > a else 1.0 for a, b in zip(*inside)]) >= cos_max
+    upright = _upright(t, up_z, ts, window_s, cos_max)
     keep = upright
     if t_fail is not None:
         leads_in = ts + window_s >= t_fail - failure_horizon_s
@@ -153,6 +140,54 @@ def advancement_labels(
         advancement_m=adv[keep],
         label=label[keep],
     )
+
+
+def _labelled_span(
+    t: np.ndarray,
+    t_start: float,
+    t_end: float,
+    skip_start_s: float,
+    skip_end_s: float,
+    window_s: float,
+    t_fail: float | None,
+    outcome: str | None,
+) -> tuple[float, float]:
+    """First and last start time of a labelled window, seconds (last < first: none)."""
+    first = max(t_start + skip_start_s, t[0])
+    if t_fail is None:
+        last = min(t_end - skip_end_s, t[-1]) - window_s
+    elif outcome == "capsized":  # windows up to the tip, also those that run into it
+        last = min(t_fail, t[-1] - window_s)
+    else:  # stuck: up to the end, which is not skipped
+        last = min(t_end, t[-1]) - window_s
+    return first, last
+
+
+def _advancement(
+    t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, ts: np.ndarray, window_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Start x, y, heading (unwrapped) and the advancement along that heading over
+    ``window_s`` of the windows starting at ``ts`` (S,); all (S,), metres and radians."""
+    yaw_u = np.unwrap(np.asarray(yaw, dtype=np.float64))
+    x0 = np.interp(ts, t, xy[:, 0])
+    y0 = np.interp(ts, t, xy[:, 1])
+    x1 = np.interp(ts + window_s, t, xy[:, 0])
+    y1 = np.interp(ts + window_s, t, xy[:, 1])
+    h = np.interp(ts, t, yaw_u)
+    adv = (x1 - x0) * np.cos(h) + (y1 - y0) * np.sin(h)
+    return x0, y0, h, adv
+
+
+def _upright(
+    t: np.ndarray, up_z: np.ndarray, ts: np.ndarray, window_s: float, cos_max: float
+) -> np.ndarray:
+    """(S,) bool: the robot is upright (up axis z >= ``cos_max``) at the start and end of
+    each window and at every pose inside it."""
+    upright = (np.interp(ts, t, up_z) >= cos_max) & (np.interp(ts + window_s, t, up_z) >= cos_max)
+    # a flip anywhere inside the window also disqualifies the step
+    inside = np.searchsorted(t, ts), np.searchsorted(t, ts + window_s, side="right")
+    upright &= np.array([up_z[a:b].min() if b > a else 1.0 for a, b in zip(*inside)]) >= cos_max
+    return upright
 
 
 def _failure_time(
