@@ -553,6 +553,40 @@ def _headline(figs: Mapping[str, dict], name: str) -> dict[str, float]:
     return out
 
 
+def _class_pool_and_margin(meta: Mapping[str, Any], datamodule: Any) -> tuple[str, int]:
+    """How the model's class output is read (``"centre"`` or ``"mean"``) and the test
+    patches' margin, px (a warning when it is not the one the model was trained with)."""
+    # a net trained on its patches' centre cells is read there; every other pooling of
+    # the net's (mean of logits, mean of probabilities) is read as the mean probability
+    class_pool = "centre" if meta.get("class_pool") == "centre" else "mean"
+    margin = int(datamodule.settings.margin_px)
+    if margin != int(meta.get("margin_px") or 0):
+        log.warning(
+            "evaluate.py: the model was trained on patches with margin_px=%s, the test "
+            "patches have data.margin_px=%s", meta.get("margin_px") or 0, margin,
+        )  # fmt: skip
+    return class_pool, margin
+
+
+def _write_tables(
+    out: Path, name: str, text: str, figs: Mapping[str, Any], classes: list, unit: str
+) -> None:
+    """``table.md``, ``table.json`` (the figures, confusion counts as lists) and the
+    model's ``confusion.png``."""
+    write_text(out / "table.md", text)
+    saved = {k: v for k, v in figs.items() if k != "confusion"}
+    saved.update(
+        confusion_counts={n: m.tolist() for n, m in figs["confusion"].items()},
+        class_names=classes,
+        cost_unit=unit,
+    )
+    write_json(out / "table.json", saved)
+    if name in figs["confusion"]:
+        fig = class_confusion_figure(figs["confusion"][name], classes, f"{name}, test")
+        fig.savefig(out / "confusion.png", dpi=120)
+        plt.close(fig)
+
+
 def evaluate_terrain_image(
     predict: Predict,
     datamodule: Any,
@@ -589,15 +623,7 @@ def evaluate_terrain_image(
         raise ValueError(
             f"data.recordings_dir={datamodule.recordings_dir}: the test split holds no patches"
         )
-    # a net trained on its patches' centre cells is read there; every other pooling of
-    # the net's (mean of logits, mean of probabilities) is read as the mean probability
-    class_pool = "centre" if meta.get("class_pool") == "centre" else "mean"
-    margin = int(datamodule.settings.margin_px)
-    if margin != int(meta.get("margin_px") or 0):
-        log.warning(
-            "evaluate.py: the model was trained on patches with margin_px=%s, the test "
-            "patches have data.margin_px=%s", meta.get("margin_px") or 0, margin,
-        )  # fmt: skip
+    class_pool, margin = _class_pool_and_margin(meta, datamodule)
     read_patches, read_frames, read_x1 = _readers(predict, meta, datamodule, options)
     probs, cost = patch_predictions(
         read_patches, test.images, class_pool=class_pool, margin_px=margin
@@ -618,19 +644,8 @@ def evaluate_terrain_image(
     if learned and getattr(predict, "dense", True) and n_pixel > 0:
         text += _pixel_section(read_frames, read_x1, datamodule, classes, n_pixel, results)
     print(text)
-    write_text(out / "table.md", text)
-    saved = {k: v for k, v in figs.items() if k != "confusion"}
-    saved.update(
-        confusion_counts={n: m.tolist() for n, m in figs["confusion"].items()},
-        class_names=classes,
-        cost_unit=unit,
-    )
-    write_json(out / "table.json", saved)
+    _write_tables(out, name, text, figs, classes, unit)
     write_text(out / "predictions.csv", predictions_csv(methods, datamodule, classes, purity))
-    if name in figs["confusion"]:
-        fig = class_confusion_figure(figs["confusion"][name], classes, f"{name}, test")
-        fig.savefig(out / "confusion.png", dpi=120)
-        plt.close(fig)
     n_frames = int(options.get("frames", 4)) if getattr(predict, "dense", True) else 0
     frames = frame_figures(read_frames, datamodule, classes, n_frames, out, name, learned, unit)
     for _, fig in frames:
