@@ -583,26 +583,13 @@ def photometric_augmentation(
         keeps shape and dtype; all strengths and probabilities zero and ``scale=None``
         give the identity.
     """
-    for name, value in (("brightness", brightness), ("contrast", contrast)):
-        if float(value) < 0:
-            raise ValueError(f"photometric_augmentation: {name} must be >= 0, got {value}")
-    if float(saturation) < 0:
-        raise ValueError(f"photometric_augmentation: saturation must be >= 0, got {saturation}")
-    if not 0.0 <= float(hue) <= 0.5:
-        raise ValueError(f"photometric_augmentation: hue must be in [0, 0.5], got {hue}")
+    jitter = _colour_jitter(brightness, contrast, saturation, hue)
     steps: list[v2.Transform] = []
     if float(mirror_p) > 0.0:
         steps.append(RandomMirror(mirror_p))
     if scale is not None:
         steps.append(RandomZoom(scale))
-    steps.append(
-        v2.ColorJitter(
-            brightness=float(brightness),
-            contrast=float(contrast),
-            saturation=float(saturation),
-            hue=float(hue),
-        )
-    )
+    steps.append(jitter)
     lo, hi = _check_range(exposure_stops, "photometric_augmentation: exposure_stops", -4.0, 4.0)
     if (lo, hi) != (0.0, 0.0):
         steps.append(RandomExposure((lo, hi)))
@@ -620,6 +607,25 @@ def photometric_augmentation(
         )
     )
     return v2.Compose(steps)
+
+
+def _colour_jitter(
+    brightness: float, contrast: float, saturation: float, hue: float
+) -> v2.ColorJitter:
+    """``v2.ColorJitter`` of :func:`photometric_augmentation`'s strengths, checked."""
+    for name, value in (("brightness", brightness), ("contrast", contrast)):
+        if float(value) < 0:
+            raise ValueError(f"photometric_augmentation: {name} must be >= 0, got {value}")
+    if float(saturation) < 0:
+        raise ValueError(f"photometric_augmentation: saturation must be >= 0, got {saturation}")
+    if not 0.0 <= float(hue) <= 0.5:
+        raise ValueError(f"photometric_augmentation: hue must be in [0, 0.5], got {hue}")
+    return v2.ColorJitter(
+        brightness=float(brightness),
+        contrast=float(contrast),
+        saturation=float(saturation),
+        hue=float(hue),
+    )
 
 
 def check_border_paste(p: float, max_frac: float) -> tuple[float, float]:
