@@ -39,12 +39,26 @@ def _robot_arg(text: str) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this package's commands to the top-level parser's subparsers."""
+    _register_bag(sub)
+    _register_import(sub)
+    _register_inspect(sub)
+    _register_validate(sub)
+    _register_repair(sub)
+
+
+def _register_bag(sub: argparse._SubParsersAction) -> None:
+    """``bag export`` and ``bag import``."""
     bag = sub.add_parser(
         "bag",
         help="export a recording to a ROS 2 bag, or import a ROS 1/2 bag",
         description="Convert between recordings (docs/recordings.md) and ROS bags.",
     )
     bag_sub = bag.add_subparsers(dest="bag_command", required=True, metavar="{export,import}")
+    _register_bag_export(bag_sub)
+    _register_bag_import(bag_sub)
+
+
+def _register_bag_export(bag_sub: argparse._SubParsersAction) -> None:
     ex = bag_sub.add_parser(
         "export",
         help="recording -> ROS 2 bag (MCAP)",
@@ -71,6 +85,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="PNG recordings: put the PNG files on <rgb>/compressed instead of raw Images (smaller bag)",
     )
     ex.set_defaults(func=_bag_export)
+
+
+def _register_bag_import(bag_sub: argparse._SubParsersAction) -> None:
     im = bag_sub.add_parser(
         "import",
         help="ROS bag (.bag, ROS 2 folder, .mcap, .db3) -> recording",
@@ -103,6 +120,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     im.add_argument("--depth-tolerance-s", type=float, default=0.02)
     im.set_defaults(func=_bag_import)
 
+
+def _register_import(sub: argparse._SubParsersAction) -> None:
+    """``import borealtc``."""
     imp = sub.add_parser("import", help="import a dataset in another format")
     imp_sub = imp.add_subparsers(dest="import_command", required=True, metavar="{borealtc}")
     bt = imp_sub.add_parser(
@@ -118,6 +138,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     bt.add_argument("--max-removed-fraction", type=float, default=0.01)
     bt.set_defaults(func=_import_borealtc)
 
+
+def _register_inspect(sub: argparse._SubParsersAction) -> None:
     ins = sub.add_parser(
         "inspect",
         help="summarise a recording or a folder of recordings",
@@ -136,6 +158,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     ins.set_defaults(func=_inspect)
 
+
+def _register_validate(sub: argparse._SubParsersAction) -> None:
     val = sub.add_parser(
         "validate",
         help="check recordings; exit status 1 when any is invalid",
@@ -150,6 +174,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     val.set_defaults(func=_validate)
 
+
+def _register_repair(sub: argparse._SubParsersAction) -> None:
     rep = sub.add_parser(
         "repair",
         help="remove bad stream samples (NaN/inf, non-increasing time) with a count",
