@@ -389,6 +389,7 @@ class _Terrain:
 
 
 def _terrain(world: Any, options: ModelOptions) -> _Terrain:
+    """The collision and visual height fields of ``world`` and its texture, resized."""
     size, pos, data = _hfield_geometry(
         world.heights, world.resolution_m, np.asarray(world.origin_xy)
     )

@@ -198,6 +198,7 @@ def simulate_recording(
 
 
 def _check_budget(duration_s: float, recordings_per_world: int) -> None:
+    """SimulateArgumentError for a drive budget <= 0 or fewer than one recording per world."""
     if duration_s <= 0:
         raise SimulateArgumentError(f"duration_s must be positive, got {duration_s}")
     if recordings_per_world < 1:
@@ -236,6 +237,7 @@ def _set_up(
     rng_sensors: np.random.Generator,
     rng_drive: np.random.Generator,
 ) -> _Simulation:
+    """Build the model of the robot on ``world``, its rover, sensors and driver."""
     options = ModelOptions.from_config(physics)
     built = build_model(world, robot_cfg, light, options)
     rover = Rover(built, world)
@@ -251,6 +253,7 @@ def _recording_writer(
     meta: dict[str, Any],
     overwrite: bool,
 ) -> RecordingWriter:
+    """The writer of recording ``name``: the robot's description and its camera's formats."""
     cam_cfg = robot_cfg["sensors"]["camera"]
     return RecordingWriter(
         out_dir,
@@ -298,6 +301,7 @@ def _record(
 
 
 def _add_streams(writer: RecordingWriter, sensors: Sensors) -> None:
+    """Every sensor stream with its columns, units, frame and rate."""
     for stream, (t, values) in sensors.streams().items():
         columns, units, frame = STREAM_COLUMNS[stream]
         writer.add_stream(
@@ -312,6 +316,7 @@ def _add_streams(writer: RecordingWriter, sensors: Sensors) -> None:
 
 
 def _set_truth(writer: RecordingWriter, w: World, world_name: str, world_seed: int) -> None:
+    """The world's ground truth: heights, classes, obstacles and its config."""
     writer.set_truth(
         heights=w.heights,
         heights_macro=w.heights_macro,
