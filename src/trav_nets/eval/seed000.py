@@ -114,6 +114,10 @@ from trav_nets.eval.seed000_report import (
     save_figure,
     write_sections,
 )
+
+# the sections' private parts stay importable from here, as before the split
+from trav_nets.eval.seed000_report import _Section as _Section
+from trav_nets.eval.seed000_report import _skipped as _skipped
 from trav_nets.eval.seed000_retrain import RETRAIN_SHORT, _retrain, retrain_visual, traversed_split
 from trav_nets.eval.seed000_tables import (
     PAPER_NAMES,
