@@ -1,26 +1,16 @@
-"""benchmarks/combine_patches.py: two methods' class probabilities combined patch by patch."""
+"""``trav-nets combine`` (:mod:`trav_nets.eval.paired`): two methods' class probabilities
+combined patch by patch."""
 
 from __future__ import annotations
 
 import csv
-import importlib.util
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "benchmarks" / "combine_patches.py"
-
-
-def _module(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+from trav_nets.cli import main
+from trav_nets.eval.paired import combine, read_predictions
 
 
 def _write(folder: Path, method: str, probs: list[list[float]], labels: list[str]) -> Path:
@@ -40,13 +30,13 @@ def _write(folder: Path, method: str, probs: list[list[float]], labels: list[str
     return folder
 
 
-def _run(*args) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True, cwd=ROOT
-    )
+def _run(capsys, *args) -> tuple[int, str]:
+    """``trav-nets combine ARGS``: the exit status and what it printed to stderr."""
+    code = main(["combine", *map(str, args)])
+    return code, capsys.readouterr().err
 
 
-def test_product_and_mean_are_the_hand_computed_combinations(tmp_path):
+def test_product_and_mean_are_the_hand_computed_combinations(tmp_path, capsys):
     a = [[0.9, 0.1], [0.3, 0.7], [0.5, 0.5]]
     b = [[0.2, 0.8], [0.6, 0.4], [1.0, 0.0]]
     labels = ["gravel", "gravel", "road"]
@@ -58,32 +48,31 @@ def test_product_and_mean_are_the_hand_computed_combinations(tmp_path):
         ("mean", [[0.55, 0.45], [0.45, 0.55], [0.75, 0.25]]),
     ):
         out = tmp_path / f"{rule}_s0"
-        done = _run(da, db, out, "--rule", rule, "--name", "both")
-        assert done.returncode == 0, done.stderr
+        code, err = _run(capsys, da, db, out, "--rule", rule, "--name", "both")
+        assert code == 0, err
         rows = list(csv.DictReader((out / "predictions.csv").open()))
         got = [[float(r["both/p_gravel"]), float(r["both/p_road"])] for r in rows]
         np.testing.assert_allclose(got, expected, rtol=1e-6)
         assert [r["both/class"] for r in rows] == [
             "gravel" if p[0] > p[1] else "road" for p in expected
         ]
-        # the output is a method as paired_patches reads it
-        pred = _module("paired_patches").read_predictions(out)
+        # the output is a method as `table paired` reads it
+        pred = read_predictions(out)
         assert pred.method == "both" and list(pred.label) == labels
 
 
 def test_two_sure_experts_of_different_classes_fall_back_on_the_mean():
-    combine = _module("combine_patches").combine
     got = combine(np.array([[1.0, 0.0]]), np.array([[0.0, 1.0]]), "product")
     np.testing.assert_allclose(got, [[0.5, 0.5]])
-    with pytest.raises(SystemExit, match="--rule 'max'"):
+    with pytest.raises(ValueError, match="--rule 'max'"):
         combine(np.ones((1, 2)), np.ones((1, 2)), "max")
 
 
-def test_folders_of_different_patches_or_without_a_method_are_refused_naming_them(tmp_path):
+def test_folders_of_different_patches_or_without_a_method_are_refused_naming_them(tmp_path, capsys):
     da = _write(tmp_path / "a_s0", "patch_cnn", [[0.9, 0.1], [0.3, 0.7]], ["gravel", "road"])
     db = _write(tmp_path / "b_s0", "patch_cnn", [[0.9, 0.1]], ["gravel"])
-    done = _run(da, db, tmp_path / "out_s0")
-    assert done.returncode != 0 and "do not hold the same patches" in done.stderr
-    done = _run(da, da, tmp_path / "out_s0", "--method-a", "AdaBoost")
-    assert done.returncode != 0 and "no method 'AdaBoost'" in done.stderr
+    code, err = _run(capsys, da, db, tmp_path / "out_s0")
+    assert code == 2 and "do not hold the same patches" in err
+    code, err = _run(capsys, da, da, tmp_path / "out_s0", "--method-a", "AdaBoost")
+    assert code == 2 and "no method 'AdaBoost'" in err
     assert not (tmp_path / "out_s0" / "predictions.csv").exists()

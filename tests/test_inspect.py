@@ -223,6 +223,11 @@ COMMAND_ARGUMENTS = {
     ("repair",): ["recording", "--stream", "--max-removed-fraction", "--dry-run"],
     ("spectra",): ["--sim", "--real", "--out", "--half-width", "--speed-band", "--segment-samples", "--window-s"],
     ("experts",): ["runs", "--out", "--formats"],
+    ("table", "runs"): ["folder", "--by", "--metric"],
+    ("table", "heightmap"): ["dirs"],
+    ("table", "patches"): ["dirs", "--paired-with"],
+    ("table", "paired"): ["--a", "--b", "--method-a", "--method-b", "--lighting", "--purity", "--replicates", "--rng"],
+    ("combine",): ["a", "b", "out", "--rule", "--name", "--method-a", "--method-b"],
 }  # fmt: skip
 
 
@@ -243,7 +248,7 @@ def _help(*cmd: str) -> tuple[str, list[str]]:
 def test_module_help_lists_commands_that_run():
     _, top = _help()
     assert top == [*HYDRA_COMMANDS, *dict.fromkeys(c[0] for c in COMMAND_ARGUMENTS)]
-    for group in ("bag", "import"):
+    for group in ("bag", "import", "table"):
         _, subs = _help(group)
         assert subs == [c[1] for c in COMMAND_ARGUMENTS if c[0] == group]
     for cmd, arguments in COMMAND_ARGUMENTS.items():

@@ -1,28 +1,19 @@
-"""benchmarks/paired_patches.py: the paired accuracy difference over sets and seeds, and its
-bootstrap over recordings and seeds, against hand counts and closed forms."""
+"""``trav-nets table paired`` (:mod:`trav_nets.eval.paired`): the paired accuracy difference
+over sets and seeds, and its bootstrap over recordings and seeds, against hand counts and
+closed forms."""
 
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from trav_nets.cli import main
+from trav_nets.eval import paired as pp
+
 HEADER = ["recording", "frame", "centre_x", "centre_y", "lighting", "class", "purity"]
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "paired_patches", ROOT / "benchmarks" / "paired_patches.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def _folder(path: Path, rows: list[tuple], method: str = "m") -> Path:
@@ -49,7 +40,6 @@ def _all_right(rows: list[tuple]) -> list[tuple]:
 
 
 def test_the_difference_is_pooled_within_a_set_averaged_over_seeds_then_over_sets(tmp_path):
-    pp = _script()
     # set x (recordings x-01, x-02), set y (y-01); 10 patches per recording.
     # B (reference): all right. A: per seed, right counts below.
     a_right = {  # seed -> (x-01, x-02, y-01)
@@ -69,12 +59,11 @@ def test_the_difference_is_pooled_within_a_set_averaged_over_seeds_then_over_set
     # set y: seed 0 -0.1, seed 1 0.0 -> -0.05; over the sets -0.10
     assert pp.difference(sets)[0] == pytest.approx(-0.10)
     # the light filter: none of the patches is under uniform light
-    with pytest.raises(SystemExit, match="no patch is uniform"):
+    with pytest.raises(ValueError, match="no patch is uniform"):
         pp.count_sets(a, b, lighting="uniform")
 
 
 def test_the_bootstrap_over_recordings_has_the_variance_of_a_mean_of_cluster_draws(tmp_path):
-    pp = _script()
     # one set, one seed, 8 recordings of 20 patches each; B always right, A right on
     # k_r of recording r: the statistic is the mean of d_r = (k_r - 20) / 20 over the drawn
     # recordings, whose bootstrap variance is the population variance of d over 8.
@@ -91,7 +80,6 @@ def test_the_bootstrap_over_recordings_has_the_variance_of_a_mean_of_cluster_dra
 
 
 def test_resampling_seeds_adds_the_variance_of_the_seed_mean(tmp_path):
-    pp = _script()
     # one recording (no recording variance), 4 seeds whose differences are -0.5, -0.3,
     # 0.0, +0.2: the bootstrap variance of their mean is their population variance over 4.
     right_a = {0: 5, 1: 7, 2: 10, 3: 10}
@@ -113,59 +101,50 @@ def test_resampling_seeds_adds_the_variance_of_the_seed_mean(tmp_path):
 
 
 def test_folders_whose_patches_differ_are_named(tmp_path):
-    pp = _script()
     a = [pp.read_predictions(_folder(tmp_path / "a_s0", _patches("w-01", 3, 1)))]
     b = [pp.read_predictions(_folder(tmp_path / "b_s0", _patches("w-01", 2, 1)))]
-    with pytest.raises(SystemExit, match=r"b_s0/predictions\.csv does not hold the patches"):
+    with pytest.raises(ValueError, match=r"b_s0/predictions\.csv does not hold the patches"):
         pp.count_sets(a, b)
 
 
 def test_a_set_lacking_a_seed_of_one_method_is_refused(tmp_path):
-    pp = _script()
     rows = _patches("w-01", 3, 1)
     a = [pp.read_predictions(_folder(tmp_path / f"a_s{s}", rows)) for s in (0, 1)]
     b = [pp.read_predictions(_folder(tmp_path / "b_s0", rows))]
-    with pytest.raises(SystemExit, match="set w lacks --b seed 1"):
+    with pytest.raises(ValueError, match="set w lacks --b seed 1"):
         pp.count_sets(a, b)
 
 
 def test_a_folder_with_several_methods_needs_one_named(tmp_path):
-    pp = _script()
     folder = _folder(tmp_path / "a_s0", _patches("w-01", 1, 0))
     text = (folder / "predictions.csv").read_text().splitlines()
     text[0] = text[0].replace("m [checkpoint]/p_grass", "n [predictor]/class")
     (folder / "predictions.csv").write_text("\n".join(text) + "\n")
-    with pytest.raises(SystemExit, match=r"has the methods \['m', 'n'\]; name one"):
+    with pytest.raises(ValueError, match=r"has the methods \['m', 'n'\]; name one"):
         pp.read_predictions(folder)
     assert pp.read_predictions(folder, "n").method == "n"
-    with pytest.raises(SystemExit, match="has no method 'x'"):
+    with pytest.raises(ValueError, match="has no method 'x'"):
         pp.read_predictions(folder, "x")
 
 
-def test_the_command_prints_the_per_set_table_and_both_intervals(tmp_path, capsys, monkeypatch):
-    pp = _script()
-
-    def run(where: Path, recording_of_seed) -> None:
+def test_the_command_prints_the_per_set_table_and_both_intervals(tmp_path, capsys):
+    def run(where: Path, recording_of_seed) -> int:
         for s in (0, 1, 2):
             rows = _patches(recording_of_seed(s), 8, 2) + _patches("w-09", 9, 1, purity=0.7)
             _folder(where / f"a_s{s}", rows)
             _folder(where / f"b_s{s}", _all_right(rows))
-        monkeypatch.setattr(
-            "sys.argv",
-            [
-                "paired_patches.py",
-                "--a", *(str(where / f"a_s{s}") for s in (0, 1, 2)),
-                "--b", *(str(where / f"b_s{s}") for s in (0, 1, 2)),
-                "--purity", "mixed", "--replicates", "200",
-            ],
-        )  # fmt: skip
-        pp.main()
+        return main([
+            "table", "paired",
+            "--a", *(str(where / f"a_s{s}") for s in (0, 1, 2)),
+            "--b", *(str(where / f"b_s{s}") for s in (0, 1, 2)),
+            "--purity", "mixed", "--replicates", "200",
+        ])  # fmt: skip
 
     # every seed's recordings differ, so each seed's folders form a set of their own
-    with pytest.raises(SystemExit, match="set w lacks"):
-        run(tmp_path / "apart", lambda s: f"w-0{s}")
-    capsys.readouterr()
-    run(tmp_path / "together", lambda s: "w-01")  # the same recordings for every seed: one set
+    assert run(tmp_path / "apart", lambda s: f"w-0{s}") == 2
+    assert "trav_nets table paired: set w lacks" in capsys.readouterr().err
+    # the same recordings for every seed: one set
+    assert run(tmp_path / "together", lambda s: "w-01") == 0
     out = capsys.readouterr().out
     # mixed patches only: w-09's 10, A right on 9, B on 10: -10 points on every seed
     assert "| w | 1 | 10 | 0.9000 | 1.0000 | -10.00 | -10.00, -10.00, -10.00 |" in out

@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "trav_nets.cli.recordings",
     "trav_nets.cli.spectra",
     "trav_nets.cli.experts",
+    "trav_nets.cli.tables",
 ]
 
 #: the Hydra jobs (:mod:`trav_nets.cli.jobs`); their help is Hydra's own (``train --help``)
