@@ -228,6 +228,7 @@ COMMAND_ARGUMENTS = {
     ("table", "patches"): ["dirs", "--paired-with"],
     ("table", "paired"): ["--a", "--b", "--method-a", "--method-b", "--lighting", "--purity", "--replicates", "--rng"],
     ("combine",): ["a", "b", "out", "--rule", "--name", "--method-a", "--method-b"],
+    ("calibrate", "speed"): ["recordings", "--robot", "--out", "--overwrite", "--terrain-class", "--cost", "--window-s", "--min-speed", "--reference-speed"],
 }  # fmt: skip
 
 
@@ -248,7 +249,7 @@ def _help(*cmd: str) -> tuple[str, list[str]]:
 def test_module_help_lists_commands_that_run():
     _, top = _help()
     assert top == [*HYDRA_COMMANDS, *dict.fromkeys(c[0] for c in COMMAND_ARGUMENTS)]
-    for group in ("bag", "import", "table"):
+    for group in ("bag", "import", "table", "calibrate"):
         _, subs = _help(group)
         assert subs == [c[1] for c in COMMAND_ARGUMENTS if c[0] == group]
     for cmd, arguments in COMMAND_ARGUMENTS.items():

@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "trav_nets.cli.spectra",
     "trav_nets.cli.experts",
     "trav_nets.cli.tables",
+    "trav_nets.cli.calibrate",
 ]
 
 #: the Hydra jobs (:mod:`trav_nets.cli.jobs`); their help is Hydra's own (``train --help``)

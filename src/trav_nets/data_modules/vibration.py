@@ -44,10 +44,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 import yaml
 
 from trav_nets.configs import conf_dir, find_config
-from trav_nets.features import VIBRATION_COST_KINDS
+from trav_nets.features import CMU_BAND_HZ, VIBRATION_COST_KINDS, vibration_cost
 from trav_nets.labels import (
     DEFAULT_CHANNELS,
     DEFAULT_WINDOW_S,
@@ -55,6 +56,7 @@ from trav_nets.labels import (
     RecordingSamples,
     SpeedFit,
     VibrationWindows,
+    fit_class_speed_normalisation,
     label_windows,
 )
 from trav_nets.labels.vibration import (
@@ -382,7 +384,7 @@ def speed_normalisation_path(robot: str) -> Path:
 
 
 def load_speed_normalisation(path_or_robot: str | Path) -> SpeedNormalisation:
-    """Read a speed normalisation file (``benchmarks/vibration_speed_fit.py --write``).
+    """Read a speed normalisation file (``trav-nets calibrate speed``).
 
     Args:
         path_or_robot: a ``.yaml`` file, or a robot name (``conf/vibration/<robot>.yaml``).
@@ -398,7 +400,7 @@ def load_speed_normalisation(path_or_robot: str | Path) -> SpeedNormalisation:
         have = sorted(q.stem for q in p.parent.glob("*.yaml")) if p.parent.is_dir() else []
         raise FileNotFoundError(
             f"speed normalisation file {p} not found (robots with one: {have}); measure it "
-            "with python benchmarks/vibration_speed_fit.py --write"
+            "with trav-nets calibrate speed RECORDINGS --robot NAME (docs/simulation.md)"
         )
     try:
         data = yaml.safe_load(p.read_text())
@@ -468,3 +470,83 @@ def speed_normalisation_yaml(
     text = yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
     lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
     return lines + text
+
+
+def fit_speed_normalisation(
+    recordings: Sequence[Recording | str | Path],
+    *,
+    robot: str,
+    terrain_class: str | None = None,
+    cost: str = "amplitude_distance",
+    window_s: float = DEFAULT_WINDOW_S,
+    min_speed_m_s: float = 0.05,
+    reference_speed_m_s: float | None = None,
+    command: str = "",
+    path: Path | None = None,
+) -> SpeedNormalisation:
+    """Fit ``cost = a speed^b`` for every cost kind on one terrain class of a robot's drives.
+
+    The recordings are cut into ``window_s`` windows of ``a_vertical``
+    (:func:`vibration_windows`, labelled by ``meta.terrain`` or the simulator's truth), each
+    window's cost computed (``trav_nets.features.vibration_cost``: amplitude distance, m/s^2;
+    band power 1-30 Hz, (m/s^2)^2) and fitted on the windows' mean speed
+    (``trav_nets.labels.fit_class_speed_normalisation``). :func:`speed_normalisation_yaml`
+    writes the result as :func:`load_speed_normalisation` reads it.
+
+    Args:
+        recordings: the drives (folders or opened), each with an ``imu`` stream and a speed
+            source (pose, odometry, motors or wheels), on the class at several speeds.
+        robot: the robot's name, stored in the file.
+        terrain_class: the class to fit on; None: the recordings' only class.
+        cost: the cost kind the vibration target uses (one of ``VIBRATION_COST_KINDS``).
+        window_s: window length, seconds.
+        min_speed_m_s: slower windows are left out of the fits.
+        reference_speed_m_s: the speed costs are normalised to; None: the fitted windows'
+            median speed.
+        command: the command that made it, stored in the file.
+        path: where it will be written (``SpeedNormalisation.path``).
+
+    Raises:
+        ValueError naming the argument: an unknown cost kind or class, several classes and
+        no ``terrain_class``, too few windows at different speeds; RecordingError naming
+        the recording for a bad one.
+    """
+    if cost not in VIBRATION_COST_KINDS:
+        raise ValueError(f"cost {cost!r}: expected one of {list(VIBRATION_COST_KINDS)}")
+    w = vibration_windows(recordings, window_s=window_s, channels=(VERTICAL_CHANNEL,))
+    present = sorted({w.class_names[k] for k in np.unique(w.labels)})
+    if terrain_class is None:
+        if len(present) != 1:
+            raise ValueError(
+                f"terrain class: the recordings' windows are of the classes {present}; name one"
+            )
+        terrain_class = present[0]
+    if terrain_class not in present:
+        raise ValueError(
+            f"terrain class {terrain_class!r}: no window of it; the windows are of {present}"
+        )
+    a_v = torch.from_numpy(w.channel(VERTICAL_CHANNEL).astype(np.float64))
+    mine = w.labels == w.class_names.index(terrain_class)
+    fits, ranges = {}, {}
+    for kind in VIBRATION_COST_KINDS:
+        values = vibration_cost(a_v, w.rate_hz, kind).numpy()
+        fits[kind] = fit_class_speed_normalisation(
+            w,
+            values,
+            terrain_class,
+            min_speed_m_s=min_speed_m_s,
+            reference_speed_m_s=reference_speed_m_s,
+        )
+        used = mine & (w.speed_m_s >= min_speed_m_s) & (values > 0)
+        ranges[kind] = (float(w.speed_m_s[used].min()), float(w.speed_m_s[used].max()))
+    return SpeedNormalisation(
+        robot=robot,
+        terrain_class=terrain_class,
+        cost=cost,
+        fits=fits,
+        speed_range_m_s=ranges,
+        band_hz=tuple(float(b) for b in CMU_BAND_HZ),
+        window_s=float(w.window_s),
+        command=command,
+        path=Path() if path is None else Path(path),
+    )
