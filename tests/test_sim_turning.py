@@ -4,7 +4,7 @@ A real skid-steer robot feels about the same vertical vibration turning as drivi
 (BorealTC's Husky on asphalt: 0.71 m/s^2 turning against 0.84 straight, 1 s windows). The
 cause of the simulator's former shaking (a contact that is rigid from first touch makes MuJoCo
 lift a sliding wheel off the ground) and the measured figures are in docs/simulation.md
-("Turning and vibration"); ``benchmarks/turning_vibration.py`` prints them.
+("Turning and vibration").
 
 The thresholds are the issue's: turning in place within 1.5x of driving straight on road at
 the same wheel speed; gravel at least 3x road over recordings with turns.

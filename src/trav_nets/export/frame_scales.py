@@ -27,8 +27,8 @@ z = 0 plane) and the robot level:
 
 Only the scale across the image is matched: the ground is also foreshortened along the
 image's columns, which an isotropic enlargement cannot undo (a top-down warp of the ground
-would; measured with ``benchmarks/frame_scale.py --top-down``, it is no better overall at
-about 30-55 times the latency, docs/vision.md section 7). The plan is for the calibrated frame
+would; measured once, it is no better overall at about
+30-55 times the latency, docs/vision.md section 7). The plan is for the calibrated frame
 size; :class:`trav_nets.export.TerrainImagePredictor` with ``frame_scales`` accepts only
 frames of that size.
 """
