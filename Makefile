@@ -25,8 +25,8 @@ test-all: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/lint-imports
-	$(VENV)/bin/ruff check src tests benchmarks *.py
-	$(VENV)/bin/ruff format --check src tests benchmarks *.py
+	$(VENV)/bin/ruff check src tests benchmarks docs/results/scripts *.py
+	$(VENV)/bin/ruff format --check src tests benchmarks docs/results/scripts *.py
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim.py

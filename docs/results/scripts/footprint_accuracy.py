@@ -1,6 +1,7 @@
-"""Footprint accuracy: projected future wheel contacts against the true ones, in simulation.
+"""Footprint accuracy: projected future wheel contacts against the true ones, in simulation
+(the study docs/results/footprint_accuracy.md).
 
-    PYTHONPATH=src .venv/bin/python benchmarks/footprint_accuracy.py RECORDINGS... \\
+    python docs/results/scripts/footprint_accuracy.py RECORDINGS... \\
         [--lookahead-m 7] [--step-m 0.1] [--figure out.png] [--figure-frame 20]
 
 Simulate a few short recordings first, e.g.
