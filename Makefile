@@ -29,7 +29,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests benchmarks docs/results/scripts *.py
 
 bench: $(STAMP)
-	$(PY) benchmarks/sim.py
+	$(PY) benchmarks/run_all.py $(ARGS)
 
 clean:
 	rm -rf outputs .pytest_cache .ruff_cache

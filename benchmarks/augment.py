@@ -26,6 +26,7 @@ machine: upper bounds of the cost.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -96,6 +97,11 @@ def main() -> None:
     print(f"  default / reference time: {rates['reference'] / rates['default']:.2f}x")
     print(f"  shade / default time: {rates['default'] / rates['shade']:.2f}x")
     print(f"  exposure / default time: {rates['default'] / rates['exposure']:.2f}x")
+    for name, ref in (("default", "reference"), ("shade", "default"), ("exposure", "default")):
+        print("SUMMARY " + json.dumps({  # one line each for benchmarks/run_all.py
+            "figure": f"{name} recipe", "value": rates[name], "unit": "patches/s",
+            "reference": f"{ref} recipe", "ratio": rates[name] / rates[ref],
+        }))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -8,9 +8,10 @@ fitted with 3 starts, predicting 258 points with their standard deviation; k-mea
 Usage::
 
     .venv/bin/python benchmarks/baselines.py [--threads 0] [--repeats 3] [--only gp,kmeans]
-        [--load both|quiet|loaded]
+        [--load both|quiet|loaded] [--quick]
 
-Each time is the best of ``--repeats`` runs. ``--threads 0`` (default) leaves both
+``--quick`` (``make bench``) takes a fifth of the samples (and of AdaBoost's rounds). Each
+time is the best of ``--repeats`` runs. ``--threads 0`` (default) leaves both
 libraries at their defaults (torch: one intra-op thread per core, then whatever
 trav_nets.baselines picks for the work size; scikit-learn: its OpenMP/BLAS defaults);
 ``--threads N`` caps both (torch.set_num_threads and threadpoolctl). ``--load loaded``
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import multiprocessing as mp
 import os
 import time
@@ -120,31 +122,31 @@ class BusyProcess:
             self.proc.join()
 
 
-def bench_adaboost(repeats: int) -> list[tuple]:
+def bench_adaboost(repeats: int, n: int = 10_000, rounds: int = 100) -> list[tuple]:
     from sklearn.datasets import make_classification
     from sklearn.ensemble import AdaBoostClassifier
     from sklearn.tree import DecisionTreeClassifier
 
     x, y = make_classification(
-        12_000, 112, n_informative=24, n_redundant=16, n_classes=4, random_state=0
+        n + 2_000, 112, n_informative=24, n_redundant=16, n_classes=4, random_state=0
     )
     x = x.astype(np.float32)
-    xtr, ytr, xte, yte = x[:10_000], y[:10_000], x[10_000:], y[10_000:]
+    xtr, ytr, xte, yte = x[:n], y[:n], x[n:], y[n:]
 
     def sk():
         return AdaBoostClassifier(
-            DecisionTreeClassifier(max_depth=1), n_estimators=100, random_state=0
+            DecisionTreeClassifier(max_depth=1), n_estimators=rounds, random_state=0
         ).fit(xtr, ytr)
 
     t_sk, ref = best_time(sk, repeats)
-    t_samme, samme = best_time(lambda: AdaBoost(100, scheme="samme").fit(xtr, ytr), repeats)
-    t_ova, ova = best_time(lambda: AdaBoost(100, scheme="one_vs_all").fit(xtr, ytr), repeats)
+    t_samme, samme = best_time(lambda: AdaBoost(rounds, scheme="samme").fit(xtr, ytr), repeats)
+    t_ova, ova = best_time(lambda: AdaBoost(rounds, scheme="one_vs_all").fit(xtr, ytr), repeats)
     acc_sk = (ref.predict(xte) == yte).mean()
     acc_samme = (samme.predict(xte) == yte).mean()
     acc_ova = (ova.predict(xte) == yte).mean()
     return [
         (
-            "AdaBoost SAMME fit 10000x112 K=4 T=100",
+            f"AdaBoost SAMME fit {n}x112 K=4 T={rounds}",
             t_samme,
             t_sk,
             f"test acc {acc_samme:.4f}",
@@ -168,13 +170,13 @@ def _gp_data(n: int, d: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return x, f + 0.1 * rng.normal(size=n)
 
 
-def bench_gp(repeats: int, all_starts: bool = False) -> list[tuple]:
+def bench_gp(repeats: int, all_starts: bool = False, n: int = 2582) -> list[tuple]:
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, WhiteKernel
     from sklearn.gaussian_process.kernels import ConstantKernel as C
 
-    x, y = _gp_data(2582 + 258, 24, 0)
-    xtr, ytr, xte, yte = x[:2582], y[:2582], x[2582:], y[2582:]
+    x, y = _gp_data(n + 258, 24, 0)
+    xtr, ytr, xte, yte = x[:n], y[:n], x[n:], y[n:]
 
     def sk():
         gp = GaussianProcessRegressor(
@@ -196,7 +198,7 @@ def bench_gp(repeats: int, all_starts: bool = False) -> list[tuple]:
     rmse_us = float(np.sqrt(np.mean((m_us - yte) ** 2)))
     rows = [
         (
-            "GP fit 2582x24 (3 starts) + predict 258 w/ std",
+            f"GP fit {n}x24 (3 starts) + predict 258 w/ std",
             t_us,
             t_sk,
             f"LML {gp.log_marginal_likelihood_:.2f}, RMSE {rmse_us:.4f}",
@@ -220,7 +222,7 @@ def bench_gp(repeats: int, all_starts: bool = False) -> list[tuple]:
     # the sparse predictor against the exact GP with the same hyperparameters
     fixed = {"optimize": False, "lengthscale": float(gp.lengthscale_[0])}
     fixed |= {"signal_var": gp.signal_var_, "noise_var": gp.noise_var_}
-    for m in (256, 512):
+    for m in (256, 512) if n > 1000 else ():
         t_sp, sp = best_time(
             lambda m=m: GaussianProcess(max_exact=1000, n_inducing=m, **fixed).fit(xtr, ytr), 1
         )
@@ -249,17 +251,17 @@ def _pixels(n: int, seed: int) -> np.ndarray:
     return np.clip(base[lab] * light + 0.04 * rng.normal(size=(n, 3)), 0, 1).astype(np.float32)
 
 
-def bench_kmeans(repeats: int) -> list[tuple]:
+def bench_kmeans(repeats: int, n: int = 50_000) -> list[tuple]:
     from sklearn.cluster import KMeans as SkKMeans
 
-    x = _pixels(50_000, 0)
+    x = _pixels(n, 0)
     repeats = max(repeats, 5)  # sub-second timings: more repeats against the noise
     t_sk, ref = best_time(lambda: SkKMeans(4, n_init=10, random_state=0).fit(x), repeats)
     t_us, ours = best_time(lambda: KMeans(4, n_init=10).fit(x), repeats)
     t_mb, mb = best_time(lambda: KMeans(4, n_init=10, batch_size=4096).fit(x), repeats)
     rows = [
         (
-            "k-means 50000x3 K=4 n_init=10 (Lloyd)",
+            f"k-means {n}x3 K=4 n_init=10 (Lloyd)",
             t_us,
             t_sk,
             f"inertia {ours.inertia_:.3f}",
@@ -277,10 +279,11 @@ def bench_kmeans(repeats: int) -> list[tuple]:
 
 
 def run_benches(names: list[str], args: argparse.Namespace) -> list[tuple]:
+    q = args.quick  # a fifth of the samples (AdaBoost: and of the rounds)
     benches = {
-        "adaboost": bench_adaboost,
-        "gp": lambda r: bench_gp(r, args.gp_all_starts),
-        "kmeans": bench_kmeans,
+        "adaboost": lambda r: bench_adaboost(r, 2_000, 20) if q else bench_adaboost(r),
+        "gp": lambda r: bench_gp(r, args.gp_all_starts, 500 if q else 2582),
+        "kmeans": lambda r: bench_kmeans(r, 10_000 if q else 50_000),
     }
     rows = []
     for name in names:
@@ -348,6 +351,7 @@ def main() -> None:
     parser.add_argument(
         "--gp-all-starts", action="store_true", help="also time GP without screening"
     )
+    parser.add_argument("--quick", action="store_true", help="small sizes (make bench)")
     args = parser.parse_args()
     if args.threads > 0:
         torch.set_num_threads(args.threads)
@@ -364,6 +368,13 @@ def main() -> None:
         "(thr) = threads of this process busy >= 20% of the timed calls"
     )
     print_tables(rows, MODES)
+    for case, t_us, t_sk, _, _ in rows:  # one line each for benchmarks/run_all.py
+        us, sk = _in(t_us, MODES[0]), _in(t_sk, MODES[0])
+        if np.isfinite(sk):
+            print("SUMMARY " + json.dumps({
+                "figure": f"{case} ({MODES[0]})", "value": us, "unit": "s",
+                "reference": "scikit-learn", "ratio": us / sk,
+            }))  # fmt: skip
 
 
 if __name__ == "__main__":

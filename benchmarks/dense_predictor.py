@@ -236,6 +236,7 @@ def main() -> None:
             f"{'fps med':>8} {'fps best':>8} {'GFLOP/frame':>11} {'GFLOP/s':>8} {'/ GEMM':>7} "
             f"{'vs pred':>8}"
         )
+        summary: dict = {}
         for threads in (int(t) for t in args.threads.split(",")):
             torch.set_num_threads(threads)
             gemm = gemm_flops_per_s(min(args.seconds, 1.0))
@@ -254,6 +255,15 @@ def main() -> None:
                     f"{flops[name] / 1e9:>11.3f} {rate / 1e9:>8.1f} {rate / gemm:>7.2f} "
                     f"{med / reference_s:>7.2f}x"
                 )
+            if not summary:  # the first thread count: one line for benchmarks/run_all.py
+                ref = statistics.median(times["ref: resnet18 to layer2"])
+                ts = statistics.median(times["predictor .ts"])
+                summary = {
+                    "figure": f"predictor .ts, {args.width}x{args.height}, {threads} thread(s)",
+                    "value": 1e3 * ts, "unit": "ms", "reference": "resnet18 to layer2",
+                    "ratio": ts / ref,
+                }  # fmt: skip
+        print("SUMMARY " + json.dumps(summary))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
     PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py DIR [--recordings 4]
         [--patch-kind cell] [--threads 1] [--margin-px 0] [--pixel-classes]
+    PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py --simulate-s 8   # make bench
 
 Builds the patches of the first ``--recordings`` recordings of ``DIR`` (recordings with
 camera frames, e.g. ``data/patches_park`` made by ``python train.py data=patches`` or
@@ -14,12 +15,18 @@ per-frame stage times. With ``--margin-px M`` > 0 the patches are cut with a mar
 pixels (``data.margin_px``) and the same recordings are also built without one, in the
 same run, for the ratio of the two build times; with ``--pixel-classes`` the patches also
 carry the class under each pixel (``data.class_labels=cells``), with the same reference
-build without them.
+build without them. The last line compares the build's time per frame with the reference
+measured in the same run that every build pays: decoding a frame (PNG RGB and depth). Without
+DIR, ``--simulate-s S`` first simulates one recording of S seconds of the default park
+(``conf/simulate.yaml``'s world, robot and driver) into a temporary folder.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -74,7 +81,10 @@ def _timed(fn) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("dir", type=Path)
+    ap.add_argument("dir", type=Path, nargs="?", default=None, help="a folder of recordings")
+    ap.add_argument(
+        "--simulate-s", type=float, default=0.0, help="without DIR: simulate one recording first"
+    )
     ap.add_argument("--recordings", type=int, default=4)
     ap.add_argument("--patch-kind", default="cell")
     ap.add_argument("--threads", type=int, default=1)
@@ -83,6 +93,39 @@ def main() -> None:
     ap.add_argument("--pixel-classes", action="store_true", help="data.class_labels=cells")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.dir is None:
+            if args.simulate_s <= 0:
+                ap.error("give DIR (a folder of recordings with frames) or --simulate-s S")
+            args.dir = simulate_one(Path(tmp), args.simulate_s)
+        run(args)
+
+
+def simulate_one(out: Path, duration_s: float) -> Path:
+    """One recording of the default park (conf/simulate.yaml's choices) in ``out``."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from trav_nets.configs import conf_dir, load_yaml
+    from trav_nets.sim import load_world_config, simulate_recordings
+    from trav_nets.sim.drivers import driver_defaults
+
+    cfg = load_yaml(conf_dir() / "simulate.yaml")
+    groups = {k: v for d in cfg["defaults"] if isinstance(d, dict) for k, v in d.items()}
+    simulate_recordings(
+        out,
+        recordings=1,
+        seed=0,
+        world=load_world_config(groups["world"]),
+        robot=groups["robot"],
+        driver=driver_defaults(groups["driver"]),
+        duration_s=duration_s,
+        physics=cfg["physics"],
+        progress=False,
+        summary=False,
+    )
+    return out
+
+
+def run(args: argparse.Namespace) -> None:
     paths = list_recordings(args.dir)[: args.recordings]
     if not paths:
         raise SystemExit(f"{args.dir}: no recordings")
@@ -123,6 +166,13 @@ def main() -> None:
     for k, v in stages.items():
         print(f"  {k:10s} {1e3 * v:7.2f} ms  {100 * v / total:5.1f} %")
     print(f"  {'sum':10s} {1e3 * total:7.2f} ms  (the rest of the build: IMU windows, costs)")
+    per_frame = dt / frames
+    print(f"build time per frame / decoding one frame: {per_frame / stages['decode']:.2f}x")
+    print("SUMMARY " + json.dumps({  # one line for benchmarks/run_all.py
+        "figure": f"patch build, {args.threads} thread(s)", "value": frames / dt,
+        "unit": "frames/s", "reference": "decoding a frame alone",
+        "ratio": stages["decode"] / per_frame,
+    }))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -95,6 +95,10 @@ def main() -> None:
     print(f"| convolutions alone on the same rotated grids | {tc:.3f} s |")
     print(f"| ratio maps / convolutions | {tm / tc:.2f} |")
     print(f"| target | < 2 s: {'met' if tm < 2.0 else 'NOT met'} |")
+    print("SUMMARY " + json.dumps({  # one line for benchmarks/run_all.py
+        "figure": f"{args.headings} oriented maps, {args.size_m:g} m square", "value": tm,
+        "unit": "s", "reference": "convolutions alone", "ratio": tm / tc,
+    }))  # fmt: skip
 
 
 if __name__ == "__main__":

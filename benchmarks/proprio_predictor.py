@@ -6,8 +6,10 @@
 **Latency.** For each predictor (default: a freshly initialised spectrogram CNN and a fitted
 AdaBoost, BorealTC's layout: 10 channels x 170 samples at 100 Hz; timings do not depend on
 the weights), the wall time of one call on one (1, C, T) window, eager, TorchScript (.ts) and
-torch.export (.pt2) copies: median and 95th percentile of --calls calls after a warm-up. The
-goal is under 2 ms (online use at 100 Hz). The input checks are part of the timed call.
+torch.export (.pt2) copies: median and 95th percentile of --calls calls after a warm-up, and
+the median against the reference measured in the same run (the eager predictor a fresh one was
+exported from, else the ``.ts``). The goal is under 2 ms (online use at 100 Hz). The input
+checks are part of the timed call.
 
 **Training.** When the BorealTC folder exists (and not --skip-train): imports it into a
 temporary folder and runs ``train(experiment=proprio_cnn, data.split=windows)`` for
@@ -34,8 +36,9 @@ LAYOUT = {"classes": ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"], "chan
           "units": UNITS, "rate_hz": 100.0, "window_samples": 170}  # fmt: skip
 
 
-def fresh_predictors(out: Path) -> dict[str, Path]:
-    """A CNN and an AdaBoost predictor of BorealTC's layout, exported into ``out``."""
+def fresh_predictors(out: Path) -> tuple[dict[str, Path], dict[str, torch.nn.Module]]:
+    """A CNN and an AdaBoost predictor of BorealTC's layout, exported into ``out``; the
+    exported files and the eager predictors they were exported from."""
     from trav_nets.export import example_windows, export_predictor, predictor_meta
     from trav_nets.tasks import ProprioBaselineTask, ProprioClassificationTask
 
@@ -44,12 +47,13 @@ def fresh_predictors(out: Path) -> dict[str, Path]:
     boost = ProprioBaselineTask(**LAYOUT)
     x = example_windows(CHANNELS, UNITS, 170, 250, seed=1)
     boost.fit_baseline([(x, torch.arange(250) % 5)])
-    paths = {}
+    paths, eager = {}, {}
     for name, task in (("proprio_cnn", cnn), ("proprio_adaboost", boost)):
         meta = json.dumps(predictor_meta(task.build_predictor()))
-        report = export_predictor(task.build_predictor(meta), out / name)
+        eager[name] = task.build_predictor(meta).eval()
+        report = export_predictor(eager[name], out / name)
         paths[name] = Path(report["paths"]["ts"])
-    return paths
+    return paths, eager
 
 
 def latency_ms(module, x: torch.Tensor, calls: int) -> tuple[float, float]:
@@ -66,22 +70,39 @@ def latency_ms(module, x: torch.Tensor, calls: int) -> tuple[float, float]:
     return statistics.median(times), times[int(0.95 * (len(times) - 1))]
 
 
-def latency_table(paths: dict[str, Path], calls: int) -> None:
+def latency_table(
+    paths: dict[str, Path], calls: int, eager: dict[str, torch.nn.Module] | None = None
+) -> list[dict]:
+    """Print each predictor's latency per format against its reference measured here: the
+    eager predictor it was exported from (fresh predictors), else its ``.ts``. Returns one
+    summary row per predictor (its ``.ts``)."""
     from trav_nets.export import example_windows, load_predictor
 
-    print("| predictor | format | median ms | p95 ms |")
-    print("|---|---|---|---|")
+    print("| predictor | format | median ms | p95 ms | median / reference |")
+    print("|---|---|---|---|---|")
+    summary = []
     for name, ts in paths.items():
-        for fmt in ("ts", "pt2"):
-            path = ts.with_suffix(f".{fmt}")
-            if not path.is_file():
-                continue
-            module, meta = load_predictor(path)
-            names = [c["name"] for c in meta["channels"]]
-            units = [c["unit"] for c in meta["channels"]]
-            x = example_windows(names, units, int(meta["window_samples"]), 1, seed=3)
+        _, meta = load_predictor(ts)
+        names = [c["name"] for c in meta["channels"]]
+        units = [c["unit"] for c in meta["channels"]]
+        x = example_windows(names, units, int(meta["window_samples"]), 1, seed=3)
+        forms = {"eager": eager[name]} if eager and name in eager else {}
+        forms |= {
+            fmt: load_predictor(ts.with_suffix(f".{fmt}"))[0]
+            for fmt in ("ts", "pt2")
+            if ts.with_suffix(f".{fmt}").is_file()
+        }
+        ref_name = next(iter(forms))
+        medians = {}
+        for fmt, module in forms.items():
             med, p95 = latency_ms(module, x, calls)
-            print(f"| {name} | {fmt} | {med:.3f} | {p95:.3f} |")
+            medians[fmt] = med
+            print(f"| {name} | {fmt} | {med:.3f} | {p95:.3f} | {med / medians[ref_name]:.2f} |")
+        summary.append({
+            "figure": f"{name} .ts, one window", "value": medians["ts"], "unit": "ms",
+            "reference": f"{ref_name} predictor", "ratio": medians["ts"] / medians[ref_name],
+        })  # fmt: skip
+    return summary
 
 
 def train_on_borealtc(src: Path, epochs: int) -> None:
@@ -143,14 +164,16 @@ def main() -> None:
     ap.add_argument("--skip-train", action="store_true")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
+    eager = None
     if args.predictor:
         from trav_nets.export import read_meta
 
         paths = {f"{read_meta(p).get('model', p.stem)} ({p})": p for p in args.predictor}
     else:
-        paths = fresh_predictors(Path(tempfile.mkdtemp()))
+        paths, eager = fresh_predictors(Path(tempfile.mkdtemp()))
     print(f"latency of one window, {args.threads} thread(s), {args.calls} calls:")
-    latency_table(paths, args.calls)
+    for row in latency_table(paths, args.calls, eager):  # one line each for run_all.py
+        print("SUMMARY " + json.dumps(row))
     if args.skip_train:
         return
     if not args.borealtc.is_dir():

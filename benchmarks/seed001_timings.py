@@ -9,12 +9,15 @@ bicubic), 256 patches of 64 x 64 cut from it, a random 340-sample window, and tw
 (uniform / non-uniform) fitted on ``--train`` random SFTA vectors each. Each step: the
 best of ``--repeats`` wall times, ms, at every ``--threads`` entry (0 = torch's default),
 and the ratio paper / ours (above 1: ours is faster). The GP prediction depends on the
-training size (the paper's GPs had 1956 and 368 samples), so ``--train`` matters there.
+training size (the paper's GPs had 1956 and 368 samples), so ``--train`` matters there. The
+last line gives all steps at the first ``--threads`` entry against one thread, the
+reference measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 
 import numpy as np
 import skimage.data
@@ -62,6 +65,20 @@ def main() -> None:
         ours = [rows[t][key] for t in threads]
         print(f"{what:62s} {paper:9.3f} " + " ".join(f"{v:15.3f}" for v in ours)
               + " " + " ".join(f"{paper / v:13.1f}x" for v in ours))  # fmt: skip
+    # the reference measured here: the same steps on one thread (the paper's is another machine)
+    ref = 1 if 1 in rows else threads[-1]
+    first = threads[0]
+    total = {t: sum(rows[t][k] for k in PAPER_TABLE4_MS if k != "sfta_batched") for t in rows}
+    print(
+        f"all steps (one SFTA patch): {total[first]:.1f} ms at {first or default_threads} "
+        f"thread(s), {total[ref]:.1f} ms at {ref or default_threads}: "
+        f"{total[first] / total[ref]:.2f}x the time"
+    )
+    print("SUMMARY " + json.dumps({  # one line for benchmarks/run_all.py
+        "figure": f"Table 4 steps, {first or default_threads} thread(s)",
+        "value": total[first], "unit": "ms", "reference": f"{ref or default_threads} thread(s)",
+        "ratio": total[first] / total[ref],
+    }))  # fmt: skip
 
 
 if __name__ == "__main__":

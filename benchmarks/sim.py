@@ -1,17 +1,19 @@
 """Simulation speed: physics real-time factor, render frame rates, recordings per minute.
 
-    python benchmarks/sim.py [--world park] [--seconds 20] [--skip-dataset]
+    python benchmarks/sim.py [--world park] [--seconds 20] [--skip-dataset] [--quick]
 
 Prints a table. Physics is timed with the sensors sampling (as in a recording) and without;
 rendering with and without shadows, RGB only and RGB + depth, on the world's visual surface
 and, for reference in the same run, on the full-resolution surface (what rendering the
 collision height field directly would cost). The last row times the default data set
-(``conf/simulate.yaml``) end to end with its configured workers.
+(``conf/simulate.yaml``) end to end with its configured workers. ``--quick`` (``make bench``):
+3 simulated seconds, a quarter of the frames, no data set.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -120,7 +122,11 @@ def main() -> None:
         "--seconds", type=float, default=20.0, help="simulated seconds for the physics rows"
     )
     ap.add_argument("--skip-dataset", action="store_true", help="do not time the default data set")
+    ap.add_argument("--quick", action="store_true", help="short runs, no data set (make bench)")
     args = ap.parse_args()
+    frames = 40
+    if args.quick:
+        args.seconds, args.skip_dataset, frames = min(args.seconds, 3.0), True, 10
 
     robot = load_robot_config(args.robot)
     t0 = time.perf_counter()
@@ -134,26 +140,20 @@ def main() -> None:
             f"{args.world}: {world.heights.shape[1]}x{world.heights.shape[0]} cells, {len(world.obstacles)} obstacles",
         )
     ]
-    rows.append(
-        (
-            "physics, no sensors",
-            f"{physics_rtf(world, robot, args.seconds, False):.0f}x real time",
-            "target >= 30x",
-        )
-    )
-    rows.append(
-        (
-            "physics + sensors",
-            f"{physics_rtf(world, robot, args.seconds, True):.0f}x real time",
-            "as in a recording",
-        )
-    )
+    bare = physics_rtf(world, robot, args.seconds, False)
+    rows.append(("physics, no sensors", f"{bare:.0f}x real time", "target >= 30x"))
+    sensed = physics_rtf(world, robot, args.seconds, True)
+    rows.append(("physics + sensors", f"{sensed:.0f}x real time", "as in a recording"))
+    summary = [
+        {"figure": "physics + sensors", "value": sensed, "unit": "x real time",
+         "reference": "physics, no sensors", "ratio": sensed / bare},
+    ]  # fmt: skip
     fine = world.resolution_m
     for mode, shadows in (("uniform", "no shadows"), ("nonuniform", "shadows")):
         for depth in (False, True):
             label = f"render {'RGB+depth' if depth else 'RGB'}, {shadows}"
-            fps = render_fps(world, robot, mode, depth, ModelOptions().visual_resolution_m)
-            ref = render_fps(world, robot, mode, depth, fine, frames=10)
+            fps = render_fps(world, robot, mode, depth, ModelOptions().visual_resolution_m, frames)
+            ref = render_fps(world, robot, mode, depth, fine, frames=frames // 4)
             rows.append(
                 (
                     label,
@@ -161,6 +161,10 @@ def main() -> None:
                     f"{cam['width']}x{cam['height']}; {ref:.1f} fps on the {fine * 100:.0f} cm surface ({fps / ref:.1f}x)",
                 )
             )
+            summary.append(
+                {"figure": label, "value": fps, "unit": "fps",
+                 "reference": f"the {fine * 100:.0f} cm surface", "ratio": fps / ref}
+            )  # fmt: skip
     if not args.skip_dataset:
         wall, runs = dataset_time()
         rows.append(
@@ -174,6 +178,8 @@ def main() -> None:
     print(f"{'measure':<{width}}  {'value':>18}  notes")
     for name, value, note in rows:
         print(f"{name:<{width}}  {value:>18}  {note}")
+    for row in summary:  # one line each for benchmarks/run_all.py
+        print("SUMMARY " + json.dumps(row))
 
 
 if __name__ == "__main__":

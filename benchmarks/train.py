@@ -4,12 +4,15 @@
 
 Runs Lightning's fit on kinematic-rover data (built once in a temporary folder) and
 times every training step: *data wait* is the time from the end of one batch to the start
-of the next (the DataLoader fetch and Lightning's loop), *compute* the rest.
+of the next (the DataLoader fetch and Lightning's loop), *compute* the rest. The reference,
+measured in the same run: the same model's bare steps (forward, loss, backward, Adam) on one
+batch held in memory, without Lightning or the DataLoader.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import tempfile
 import time
@@ -17,10 +20,27 @@ from pathlib import Path
 
 import lightning as L
 import torch
+import torch.nn.functional as F
 
 from trav_nets.configs import load_group
 from trav_nets.data_modules import HeightmapTraversalDataModule
 from trav_nets.tasks import HeightmapTraversabilityTask
+
+
+def bare_step_s(dm: HeightmapTraversalDataModule, steps: int) -> float:
+    """Median time of a bare optimisation step of a fresh task on one in-memory batch."""
+    x, y = next(iter(dm.train_dataloader()))
+    task = HeightmapTraversabilityTask().train()
+    opt = torch.optim.Adam(task.parameters(), lr=1e-3)
+    times = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        loss = F.binary_cross_entropy_with_logits(task(x), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times[min(5, steps // 2) :])
 
 
 class StepTimer(L.Callback):
@@ -67,6 +87,7 @@ def main() -> None:
     dm = HeightmapTraversalDataModule(
         recordings_dir=str(tmp / "rec"),
         source="kinematic",
+        generate=True,  # into the temporary folder
         simulate=simulate,
         cache_dir=str(tmp / "cache"),
         val_worlds=1,
@@ -105,6 +126,14 @@ def main() -> None:
     print(f"| compute per step | {1000 * step:.1f} ms |")
     print(f"| data wait per step | {1000 * wait:.2f} ms |")
     print(f"| data wait fraction | {wait / (step + wait):.1%} (target < 10%) |")
+    bare = bare_step_s(dm, args.steps)
+    print(f"| bare step, one batch in memory (reference) | {1000 * bare:.1f} ms |")
+    print(f"| Lightning step (compute + wait) / bare step | {(step + wait) / bare:.2f} |")
+    print("SUMMARY " + json.dumps({  # one line for benchmarks/run_all.py
+        "figure": f"heightmap CNN training, batch {args.batch_size}",
+        "value": args.batch_size / (step + wait), "unit": "samples/s",
+        "reference": "bare steps on one batch", "ratio": bare / (step + wait),
+    }))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ two results (they compute the same thing).
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from collections.abc import Callable
 
@@ -174,6 +175,7 @@ def main() -> None:
     names = [f"torch {t or default_threads} thr" for t in threads]
     header = f"{'feature':28s} {'numpy/scipy':>12s} " + " ".join(f"{h:>14s}" for h in names)
     print(header + " " + " ".join(f"{'ratio ' + h[6:]:>12s}" for h in names) + "  max rel diff")
+    summary = []
     for name, (fn_torch, fn_ref) in groups(args.rate_hz).items():
         t_ref, ref_out = best_time(lambda f=fn_ref: [f(xi) for xi in x], args.repeats)
         rates, ratios, diff = [], [], 0.0
@@ -191,7 +193,13 @@ def main() -> None:
             + " ".join(f"{q:11.1f}x" for q in ratios)
             + f"  {diff:.1e}"
         )
+        summary.append({
+            "figure": f"{name}, {names[0]}", "value": rates[0], "unit": "windows/s",
+            "reference": "numpy/scipy per window", "ratio": ratios[0],
+        })  # fmt: skip
     print("(windows per second; ratio = torch windows/s over numpy/scipy windows/s)")
+    for row in summary:  # one line each for benchmarks/run_all.py
+        print("SUMMARY " + json.dumps(row))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ it: on a shared machine they are upper bounds.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import time
 from collections.abc import Callable
@@ -220,7 +221,7 @@ def max_rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / scale))
 
 
-def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> None:
+def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> dict:
     x = torch.from_numpy(np.ascontiguousarray(patches.transpose(0, 3, 1, 2)))
     kernels = [k.numpy() for s in doog_bank() for k in s]
     t_ref, ref = best_time(lambda: [ref_seed000(p, kernels) for p in patches[:n_ref]], 1)
@@ -235,6 +236,7 @@ def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: 
         f"{'per-patch numpy/OpenCV/sklearn':34s} {n_ref / t_ref:10.1f} {1e3 * t_ref / n_ref:9.2f} {1:7.1f}x"
     )
     no_km = np.r_[0:24, 51:75, 84:114]
+    summary: dict = {}
     for t in threads:
         torch.set_num_threads(t)
         with torch.no_grad():
@@ -245,9 +247,15 @@ def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: 
             f"{f'torch batched, {t} thread(s)':34s} {rate:10.1f} {1e3 / rate:9.2f} "
             f"{rate / (n_ref / t_ref):7.1f}x  {diff:.1e}"
         )
+        summary = summary or {
+            "figure": f"seed 000 features (114), {t} thread(s)", "value": rate,
+            "unit": "patches/s", "reference": "per-patch numpy/OpenCV/sklearn",
+            "ratio": rate / (n_ref / t_ref),
+        }  # fmt: skip
+    return summary
 
 
-def bench_contrast(threads: list[int], repeats: int, w: int) -> None:
+def bench_contrast(threads: list[int], repeats: int, w: int) -> dict:
     im = skimage.data.coffee()
     frame = cv2.resize(im, (1920, 1080), interpolation=cv2.INTER_CUBIC)
     x = torch.from_numpy(np.ascontiguousarray(frame.transpose(2, 0, 1)))[None]
@@ -300,15 +308,22 @@ def bench_contrast(threads: list[int], repeats: int, w: int) -> None:
         ratios = " ".join(f"{paper / (1e3 * t):12.1f}x {times[0] / t:10.1f}x" for t in times[1:])
         print(f"{name:10s} {paper:9.1f} {1e3 * times[0]:8.1f} {cells}  {ratios}")
     print(f"(max |torch - reference| of the fused map: {max(diffs):.1e}; 8-bit resizes round)")
+    ours, ref = total[3], total[2]
+    return {
+        "figure": f"seed 001 contrast maps, 1080x1920, {threads[0]} thread(s)",
+        "value": 1e3 * ours, "unit": "ms", "reference": "PIL/skimage/OpenCV",
+        "ratio": ours / ref,
+    }  # fmt: skip
 
 
-def bench_sfta(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> None:
+def bench_sfta(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> dict:
     x = torch.from_numpy(np.ascontiguousarray(patches.transpose(0, 3, 1, 2)))
     t_ref, ref = best_time(lambda: np.stack([ref_sfta(p) for p in patches[:n_ref]]), 1)
     print(f"\n3. SFTA (n_t = 8, 48 features) per {patches.shape[1]}x{patches.shape[2]} patch")
     print(f"{'implementation':34s} {'ms/patch':>9s} {'vs paper':>9s} {'vs ref':>8s}  max rel diff")
     ms_ref = 1e3 * t_ref / n_ref
     print(f"{'per-patch numpy/scipy':34s} {ms_ref:9.2f} {PAPER_SFTA_MS / ms_ref:8.1f}x {1:7.1f}x")
+    summary: dict = {}
     for t in threads:
         torch.set_num_threads(t)
         with torch.no_grad():
@@ -323,6 +338,11 @@ def bench_sfta(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int
                 f"{f'torch {label}, {t} thread(s)':34s} {ms:9.2f} {PAPER_SFTA_MS / ms:8.1f}x "
                 f"{ms_ref / ms:7.1f}x  {diff:.1e}"
             )
+        summary = summary or {
+            "figure": f"SFTA batched ({len(x)}), {t} thread(s)", "value": ms,
+            "unit": "ms/patch", "reference": "per-patch numpy/scipy", "ratio": ms / ms_ref,
+        }  # fmt: skip
+    return summary
 
 
 def main() -> None:
@@ -341,10 +361,14 @@ def main() -> None:
     patches = photo_patches(args.patches, args.size)
     n_ref = min(args.ref_patches, args.patches)
     print(f"torch {torch.__version__}, default threads {default_threads}; best of {args.repeats}")
-    bench_seed000(patches, n_ref, threads, args.repeats)
-    bench_contrast(threads, args.repeats, args.block)
-    bench_sfta(patches, n_ref, threads, args.repeats)
+    summary = [
+        bench_seed000(patches, n_ref, threads, args.repeats),
+        bench_contrast(threads, args.repeats, args.block),
+        bench_sfta(patches, n_ref, threads, args.repeats),
+    ]
     torch.set_num_threads(default_threads)
+    for row in summary:  # one line each for benchmarks/run_all.py
+        print("SUMMARY " + json.dumps(row))
 
 
 if __name__ == "__main__":
