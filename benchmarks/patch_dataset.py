@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from trav_nets.data_modules.patches import (
+from trav_nets.data_modules.patch_build import (
     PatchSettings,
     _patches_of_frame,
     _pose_track,

@@ -21,7 +21,7 @@ tyre:
   # still left the ground 7-12 % of the time turning in place at 1.2 rad/s (2.7x the straight
   # vibration); with 5 mm 1.5-2.3 % (1.1x). 6 mm lifts none but softens the contact so much
   # that gravel shakes only 2.8x road over the park (5 mm: 3.2x; docs/simulation.md,
-  # benchmarks/turning_vibration.py --robot husky).
+  # a one-off script since removed: docs/simulation.md, "Turning and vibration").
   solimp: [0.01, 0.95, 0.005]
   friction_torsional: 0.01
   friction_rolling: 0.001
@@ -65,7 +65,7 @@ sensors:
   odometry:
     rate_hz: 50.0
     radius_scale_std: 0.01
-    track_scale: 2.0                # in place on road the Husky yaws at 0.49 of the command (benchmarks/turning_vibration.py --robot husky)
+    track_scale: 2.0                # in place on road the Husky yaws at 0.49 of the command (measured by a one-off script since removed: docs/simulation.md, "Turning and vibration")
     track_scale_std: 0.03
   pose:
     rate_hz: 50.0

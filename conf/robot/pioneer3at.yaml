@@ -46,7 +46,7 @@ sensors:
   odometry:
     rate_hz: 50.0
     radius_scale_std: 0.01          # systematic error of the effective wheel radius (drift)
-    track_scale: 1.5                # skid-steer: effective track = track_m * track_scale (wheel slip when turning; in place on road the rover yaws at 0.66 of the command, benchmarks/turning_vibration.py)
+    track_scale: 1.5                # skid-steer: effective track = track_m * track_scale (wheel slip when turning; in place on road the rover yaws at 0.66 of the command; docs/simulation.md, "Turning and vibration")
     track_scale_std: 0.03
   pose:
     rate_hz: 50.0

@@ -8,6 +8,8 @@ terrain_class: gravel
 cost: amplitude_distance
 window_s: 1.7
 band_hz: [1.0, 30.0]
+# measured with a one-off script since removed (docs/results/README.md); a fit from your own
+# recordings today: trav-nets calibrate speed RECORDINGS --robot NAME (docs/simulation.md)
 command: python benchmarks/vibration_speed_fit.py --out-dir /tmp/spectra/speedfit2 --write conf/vibration/pioneer3at.yaml
 fits:
   amplitude_distance:

@@ -17,6 +17,11 @@ from pathlib import Path
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``table`` group and the ``combine`` command."""
+    _register_tables(sub)
+    _register_combine(sub)
+
+
+def _register_tables(sub: argparse._SubParsersAction) -> None:
     table = sub.add_parser(
         "table",
         help="tables over the runs of a sweep or the seeds of evaluate.py folders",
@@ -39,7 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--metric", nargs="*", default=None, help="default: test/auc test/acc test/bacc"
     )
     runs.set_defaults(func=_runs)
+    _register_seed_tables(table_sub)
 
+
+def _register_seed_tables(table_sub: argparse._SubParsersAction) -> None:
     hm = table_sub.add_parser(
         "heightmap",
         help="the heightmap family's Table 5 over several evaluations: mean and spread",
@@ -80,6 +88,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     pp.add_argument("--rng", type=int, default=0, help="the bootstrap's random seed")
     pp.set_defaults(func=_paired)
 
+
+def _register_combine(sub: argparse._SubParsersAction) -> None:
     cb = sub.add_parser(
         "combine",
         help="two methods' class probabilities combined patch by patch, as a third method",

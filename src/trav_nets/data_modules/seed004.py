@@ -58,55 +58,14 @@ def build_seed004_dataset(
     """
     out: dict[str, list] = {
         k: []
-        for k in ("patches", "label", "recording_index", "advancement_m", "pose", "map_range_m")
-    }
-    map_resolution_m: list[float] = []
+        for k in (
+            "patches", "label", "recording_index", "advancement_m", "pose", "map_range_m",
+            "map_resolution_m",
+        )
+    }  # fmt: skip
     skipped = 0
     for m, path in enumerate(paths):
-        rec = open_recording(path)
-        truth = rec.truth
-        if truth is None:
-            raise ValueError(
-                f"recording '{path.name}': no truth/ heightmap to cut path squares from"
-            )
-        for seg in rec.segments:
-            if seg.get("driver") != DRIVER:
-                continue
-            run = run_from_segment(seg)
-            if run is None:
-                skipped += 1
-                continue
-            length = float(np.hypot(*(np.subtract(run.goal_xy, run.start_xy))))
-            if run_length_m is not None and abs(length - run_length_m) > 1e-4 * run_length_m:
-                raise ValueError(
-                    f"recording '{path.name}': a run of {length:g} m (start to goal), but "
-                    f"data.patch_size * data.patch_resolution_m = {run_length_m:g} m; set "
-                    "data.simulate.driver.goal_distance_m and the patch geometry to the "
-                    "recordings' run length"
-                )
-            patch, inside = path_square_patch(
-                truth.heights,
-                truth.resolution_m,
-                truth.origin_xy,
-                run.start_xy,
-                run.goal_xy,
-                patch_size,
-            )
-            if not inside:
-                skipped += 1
-                continue
-            heading = float(
-                np.arctan2(run.goal_xy[1] - run.start_xy[1], run.goal_xy[0] - run.start_xy[0])
-            )
-            out["patches"].append(torch.from_numpy(patch)[None, None])
-            out["label"].append(float(run.traversed))
-            out["recording_index"].append(m)
-            out["advancement_m"].append(
-                float(np.hypot(run.goal_xy[0] - run.end_xy[0], run.goal_xy[1] - run.end_xy[1]))
-            )
-            out["pose"].append([run.start_xy[0], run.start_xy[1], heading])
-            out["map_range_m"].append([float(truth.heights.min()), float(truth.heights.max())])
-            map_resolution_m.append(float(truth.resolution_m))
+        skipped += _recording_samples(path, m, patch_size, run_length_m, out)
     if skipped:
         log.info(
             "seed 004 data: %d runs not judged (unknown outcome or square off the map)", skipped
@@ -123,10 +82,58 @@ def build_seed004_dataset(
         "advancement_m": torch.tensor(out["advancement_m"], dtype=torch.float32),
         "pose": torch.tensor(out["pose"], dtype=torch.float32).reshape(-1, 3),
         "map_range_m": torch.tensor(out["map_range_m"], dtype=torch.float32).reshape(-1, 2),
-        "map_resolution_m": torch.tensor(map_resolution_m, dtype=torch.float32),
+        "map_resolution_m": torch.tensor(out["map_resolution_m"], dtype=torch.float32),
         "recordings": [p.name for p in paths],
         "worlds": [world_of(p) for p in paths],
     }
+
+
+def _recording_samples(
+    path: Path, m: int, patch_size: int, run_length_m: float | None, out: dict[str, list]
+) -> int:
+    """Append the samples of recording ``path`` (index ``m``) to ``out``; the runs skipped
+    (outcome unknown, or the path square off the map)."""
+    rec = open_recording(path)
+    truth = rec.truth
+    if truth is None:
+        raise ValueError(f"recording '{path.name}': no truth/ heightmap to cut path squares from")
+    skipped = 0
+    for seg in rec.segments:
+        if seg.get("driver") != DRIVER:
+            continue
+        run = run_from_segment(seg)
+        if run is None:
+            skipped += 1
+            continue
+        _check_run_length(path, run, run_length_m)
+        patch, inside = path_square_patch(
+            truth.heights, truth.resolution_m, truth.origin_xy, run.start_xy, run.goal_xy,
+            patch_size,
+        )  # fmt: skip
+        if not inside:
+            skipped += 1
+            continue
+        dx, dy = np.subtract(run.goal_xy, run.start_xy)
+        out["patches"].append(torch.from_numpy(patch)[None, None])
+        out["label"].append(float(run.traversed))
+        out["recording_index"].append(m)
+        out["advancement_m"].append(float(np.hypot(*np.subtract(run.goal_xy, run.end_xy))))
+        out["pose"].append([run.start_xy[0], run.start_xy[1], float(np.arctan2(dy, dx))])
+        out["map_range_m"].append([float(truth.heights.min()), float(truth.heights.max())])
+        out["map_resolution_m"].append(float(truth.resolution_m))
+    return skipped
+
+
+def _check_run_length(path: Path, run: Any, run_length_m: float | None) -> None:
+    """A run whose start-to-goal distance is not the patch's side is an error naming both."""
+    length = float(np.hypot(*(np.subtract(run.goal_xy, run.start_xy))))
+    if run_length_m is not None and abs(length - run_length_m) > 1e-4 * run_length_m:
+        raise ValueError(
+            f"recording '{path.name}': a run of {length:g} m (start to goal), but "
+            f"data.patch_size * data.patch_resolution_m = {run_length_m:g} m; set "
+            "data.simulate.driver.goal_distance_m and the patch geometry to the "
+            "recordings' run length"
+        )
 
 
 class Seed004RunsDataModule(HeightmapTraversalDataModule):

@@ -92,7 +92,7 @@ noise and lowered it under uniform light (docs/vision.md, section 7).
 Input without brightness (``local_norm_px`` = sigma > 0). Under non-uniform light the
 nets name shaded ground by its brightness: gravel in a building's shade is as dark as
 sunlit road and is called road, until it is brightened 2.5 times (docs/vision.md, section
-7, ``benchmarks/exposure_sweep.py``). With ``local_norm_px`` the net's input is the log
+7). With ``local_norm_px`` the net's input is the log
 RGB of ``log_input`` less the local mean of its log intensity, ``L = mean_c log(rgb_c +
 e)`` blurred by a Gaussian of ``sigma`` pixels (a normalised convolution: at the input's
 edge the mean is over the pixels inside). Any light that varies more slowly than
