@@ -1,6 +1,6 @@
 """Evaluate a checkpoint or an exported predictor: ``python evaluate.py ckpt_path=... | predictor_path=...``.
 
-Writes metrics.json, table.md/json (seed 004's Table 5), ROC/confusion/patch figures and
+Writes metrics.json, table.md/json (the Manta thesis's Table 5), ROC/confusion/patch figures and
 oriented traversability maps into its run directory. ``heightmap=<png>`` is shorthand for
 ``heightmap.path=<png>``.
 """

@@ -8,7 +8,7 @@ cost is paid once per patch per epoch on the loader's thread. This times
 ``photometric_augmentation`` one patch per call (as the data module calls it) on uint8
 patches cut from scikit-image's photos, for:
 
-* **default**: the present recipe (``conf/data/patches.yaml``: zoom, colour jitter,
+* **default**: the present recipe (``conf/data/terrain_image.yaml``: zoom, colour jitter,
   illuminant colour, tinted half-plane or stripe shadows up to 90 % dark), and
 * **reference**: the recipe before 2026-12-20 (no illuminant, grey half-plane shadows of
   30-70 %), with everything else equal, and

@@ -1,9 +1,9 @@
 """Speed and quality of trav_nets.baselines against scikit-learn, measured in one run.
 
-Sizes follow the papers: AdaBoost on 10,000 x 112 features (seed 000's visual feature
-count), 4 classes, 100 rounds; GP regression on 2,582 x 24 (seed 001's sample count),
+Sizes follow the papers: AdaBoost on 10,000 x 112 features (Sarvadevabhatla's visual feature
+count), 4 classes, 100 rounds; GP regression on 2,582 x 24 (TNUD's sample count),
 fitted with 3 starts, predicting 258 points with their standard deviation; k-means on
-50,000 x 3 pixels (about one frame in seed 003), K = 4, n_init = 10.
+50,000 x 3 pixels (about one frame in Howard et al. (JPL)), K = 4, n_init = 10.
 
 Usage::
 
@@ -153,7 +153,7 @@ def bench_adaboost(repeats: int, n: int = 10_000, rounds: int = 100) -> list[tup
             f"{acc_sk:.4f}",
         ),
         (
-            "AdaBoost one-vs-all fit (seed 000)",
+            "AdaBoost one-vs-all fit (Sarvadevabhatla)",
             t_ova,
             t_sk,
             f"test acc {acc_ova:.4f}",

@@ -25,7 +25,7 @@ One (1, 3, H, W) uint8 frame (default 320 x 240), batch 1, for each ``--threads`
   ``--height`` and ``--width`` say;
 * with ``--experts S``: **experts** ``eager``, ``.ts`` and ``.pt2``, the predictor of a
   product of two experts (:class:`trav_nets.nets.PatchCNNExperts`, ``experiment=
-  patch_class_experts``): the same PatchCNN and one without brightness at sigma S px.
+  terrain_image_class_experts``): the same PatchCNN and one without brightness at sigma S px.
 
 The cases are called in turn, one call each per round, for about ``--seconds`` per case
 (after a warm-up call each; the sliding window stops after 3 calls), so that load from other

@@ -5,8 +5,8 @@
     PYTHONPATH=src .venv/bin/python benchmarks/patch_dataset.py --simulate-s 8   # make bench
 
 Builds the patches of the first ``--recordings`` recordings of ``DIR`` (recordings with
-camera frames, e.g. ``data/patches_park`` made by ``python train.py data=patches`` or
-``python simulate.py``) with the default ``data=patches`` settings and no cache, and times,
+camera frames, e.g. ``data/patches_park`` made by ``python train.py data=terrain_image`` or
+``python simulate.py``) with the default ``data=terrain_image`` settings and no cache, and times,
 in the same run, the stages of one frame on a sample of frames: decoding the frame (PNG RGB
 and depth), cutting the ground patches along the future path
 (``trav_nets.labels.footprint``), projecting their corners and centres (against the depth image), and

@@ -43,7 +43,7 @@ QUICK = {
         "--threads",
         "0",
     ],
-    "seed001_timings": ["--train", "50", "--repeats", "1", "--threads", "0,1"],
+    "tnud_timings": ["--train", "50", "--repeats", "1", "--threads", "0,1"],
     "baselines": ["--quick", "--load", "quiet"],
 }
 

@@ -7,7 +7,7 @@ Windows are random float32 ``(N, C, T)`` (default: 2048 windows of BorealTC's 1.
 100 Hz, the IMU's six channels plus the vertical acceleration). For each feature group,
 ``trav_nets.features`` computes all windows in one batched call; the reference loops over
 the windows and computes the same definitions on each ``(C, T)`` window with numpy / scipy
-(vectorised over its channels): ``np.fft.rfft`` for seed 000's Fourier features (the three
+(vectorised over its channels): ``np.fft.rfft`` for Sarvadevabhatla's Fourier features (the three
 accelerometer channels), ``np.std`` / ``scipy.stats.kurtosis`` / ``scipy.stats.skew`` and
 friends for the six statistics, ``scipy.signal.periodogram`` for the 1-30 Hz band power
 and ``scipy.signal.stft`` (Hamming, 32 / 8) for the spectrogram. Each time is the best of
@@ -119,7 +119,7 @@ def groups(rate_hz: float) -> dict[str, tuple[Callable, Callable]]:
         ]
 
     return {
-        "fourier (seed 000, 3 axes)": (lambda w: fourier_features(w[:, :3]), ref_fourier),
+        "fourier (Sarvadevabhatla, 3 axes)": (lambda w: fourier_features(w[:, :3]), ref_fourier),
         "six statistics": (vibration_stats, ref_stats),
         "band power 1-30 Hz": (
             lambda w: band_power(w, rate_hz),

@@ -6,13 +6,13 @@
 Patches are ``--size`` squares cut from the photos bundled with scikit-image (astronaut,
 coffee, chelsea, rocket, and the grass / gravel / brick textures as grey RGB).
 
-1. **Seed 000's 114 features** (``seed000_visual_features``) on all patches in one call,
+1. **Sarvadevabhatla's 114 features** (``sarvadevabhatla_visual_features``) on all patches in one call,
    against a per-patch reference: ``np.histogram`` v1-v4, numpy HSI, ``cv2.cvtColor`` HSV,
    scikit-learn ``KMeans(n_init=1)`` for the three k-means spaces, ``cv2.filter2D`` for
    the 30 DOOG filters. Patches per second; the reference runs on ``--ref-patches``.
-2. **Seed 001's contrast distance maps on a 1080 x 1920 frame** (a photo resized up): the
+2. **TNUD's contrast distance maps on a 1080 x 1920 frame** (a photo resized up): the
    time of each scale (resize, L*, block contrast, back to full size) and of the max fusion,
-   against seed 001's Table 4 (880, 200, 47, 2.2 ms on an i7-3770) and against a PIL /
+   against TNUD's Table 4 (880, 200, 47, 2.2 ms on an i7-3770) and against a PIL /
    scikit-image / OpenCV reference (PIL's antialiased bicubic on the 8-bit frame,
    ``skimage.color.rgb2lab``, ``cv2.blur`` block means, ``cv2.resize`` bilinear back,
    ``np.maximum``).
@@ -47,7 +47,7 @@ from trav_nets.features import (
     contrast_distance_map,
     doog_bank,
     fused_contrast_distance,
-    seed000_visual_features,
+    sarvadevabhatla_visual_features,
     sfta_features,
 )
 
@@ -82,7 +82,7 @@ def photo_patches(n: int, size: int) -> np.ndarray:
     return np.stack(out)
 
 
-# ------------------------------------------------------------------- seed 000 reference
+# ------------------------------------------------------------------- Sarvadevabhatla reference
 
 
 def ref_v1_v4(x: np.ndarray) -> np.ndarray:
@@ -119,7 +119,7 @@ def ref_kmeans(points: np.ndarray, k: int) -> np.ndarray:
     return km.cluster_centers_[order].reshape(-1)
 
 
-def ref_seed000(patch: np.ndarray, kernels: list[np.ndarray]) -> np.ndarray:
+def ref_sarvadevabhatla(patch: np.ndarray, kernels: list[np.ndarray]) -> np.ndarray:
     f = patch.astype(np.float32) / 255.0
     hsi = ref_hsi(f)
     hsv = cv2.cvtColor(f, cv2.COLOR_RGB2HSV)
@@ -221,13 +221,15 @@ def max_rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / scale))
 
 
-def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: int) -> dict:
+def bench_sarvadevabhatla(
+    patches: np.ndarray, n_ref: int, threads: list[int], repeats: int
+) -> dict:
     x = torch.from_numpy(np.ascontiguousarray(patches.transpose(0, 3, 1, 2)))
     kernels = [k.numpy() for s in doog_bank() for k in s]
-    t_ref, ref = best_time(lambda: [ref_seed000(p, kernels) for p in patches[:n_ref]], 1)
+    t_ref, ref = best_time(lambda: [ref_sarvadevabhatla(p, kernels) for p in patches[:n_ref]], 1)
     ref = np.stack(ref)
     print(
-        f"\n1. seed 000 visual features (114), {len(patches)} patches {patches.shape[1]}x{patches.shape[2]}"
+        f"\n1. Sarvadevabhatla visual features (114), {len(patches)} patches {patches.shape[1]}x{patches.shape[2]}"
     )
     print(
         f"{'implementation':34s} {'patches/s':>10s} {'ms/patch':>9s} {'vs ref':>8s}  max rel diff (no k-means)"
@@ -240,7 +242,7 @@ def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: 
     for t in threads:
         torch.set_num_threads(t)
         with torch.no_grad():
-            t_ours, ours = best_time(lambda: seed000_visual_features(x), repeats)
+            t_ours, ours = best_time(lambda: sarvadevabhatla_visual_features(x), repeats)
         diff = max_rel_diff(ours.numpy()[:n_ref, no_km], ref[:, no_km])
         rate = len(patches) / t_ours
         print(
@@ -248,7 +250,7 @@ def bench_seed000(patches: np.ndarray, n_ref: int, threads: list[int], repeats: 
             f"{rate / (n_ref / t_ref):7.1f}x  {diff:.1e}"
         )
         summary = summary or {
-            "figure": f"seed 000 features (114), {t} thread(s)", "value": rate,
+            "figure": f"Sarvadevabhatla features (114), {t} thread(s)", "value": rate,
             "unit": "patches/s", "reference": "per-patch numpy/OpenCV/sklearn",
             "ratio": rate / (n_ref / t_ref),
         }  # fmt: skip
@@ -290,7 +292,7 @@ def bench_contrast(threads: list[int], repeats: int, w: int) -> dict:
             t, fused = best_time(lambda st=stack: fused_contrast_distance(st), repeats)
             rows["fusion"].append(t)
         diffs.append(float(np.abs(fused[0].numpy() - ref_fused).max()))
-    print(f"\n2. seed 001 contrast distance maps, one 1080x1920 frame, block {w} px")
+    print(f"\n2. TNUD contrast distance maps, one 1080x1920 frame, block {w} px")
     head = f"{'step':10s} {'paper ms':>9s} {'ref ms':>8s} " + " ".join(
         f"{f'torch {t}thr ms':>13s}" for t in threads
     )
@@ -310,7 +312,7 @@ def bench_contrast(threads: list[int], repeats: int, w: int) -> dict:
     print(f"(max |torch - reference| of the fused map: {max(diffs):.1e}; 8-bit resizes round)")
     ours, ref = total[3], total[2]
     return {
-        "figure": f"seed 001 contrast maps, 1080x1920, {threads[0]} thread(s)",
+        "figure": f"TNUD contrast maps, 1080x1920, {threads[0]} thread(s)",
         "value": 1e3 * ours, "unit": "ms", "reference": "PIL/skimage/OpenCV",
         "ratio": ours / ref,
     }  # fmt: skip
@@ -362,7 +364,7 @@ def main() -> None:
     n_ref = min(args.ref_patches, args.patches)
     print(f"torch {torch.__version__}, default threads {default_threads}; best of {args.repeats}")
     summary = [
-        bench_seed000(patches, n_ref, threads, args.repeats),
+        bench_sarvadevabhatla(patches, n_ref, threads, args.repeats),
         bench_contrast(threads, args.repeats, args.block),
         bench_sfta(patches, n_ref, threads, args.repeats),
     ]

@@ -1,9 +1,9 @@
 # python train.py [model=...] [data=...] [trainer=cpu|gpu|ddp] [experiment=...] [debug=fdr|overfit|limit]
-# The default job: the heightmap-patch traversability CNN (seed 004's successor) on
+# The default job: the heightmap-patch traversability CNN (the Manta thesis's successor) on
 # simulated straight runs over procedural heightmaps.
 defaults:
   - _self_
-  - data: heightmap_sim
+  - data: heightmap
   # before model: a model config may pick its family's callbacks and its training schedule
   # (conf/model/proprio_cnn.yaml: conf/callbacks/proprio.yaml, conf/schedule/proprio_cnn.yaml)
   - callbacks: default

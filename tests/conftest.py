@@ -63,17 +63,17 @@ def tiny_data_overrides(tiny_recordings: Path, tmp_path: Path) -> list[str]:
 
 
 @pytest.fixture(scope="session")
-def tiny_seed004_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Seed 004's runs (Manta, Poisson/blur worlds): 4 worlds x 6 runs, MuJoCo, no camera.
+def tiny_manta_thesis_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The Manta thesis's runs (Manta, Poisson/blur worlds): 4 worlds x 6 runs, MuJoCo, no camera.
 
     The relief is 2 m high instead of 1.8 m: about a fifth of the runs reach their goal,
     and every recording holds both labels, so a tiny split is never one class.
     """
-    out = tmp_path_factory.mktemp("tiny_seed004")
-    world = load_group("world", "seed004_poisson")
+    out = tmp_path_factory.mktemp("tiny_manta_thesis")
+    world = load_group("world", "manta_thesis_poisson")
     world["relief"][0]["height_range_m"] = 2.0
-    driver = load_group("driver", "seed004_runs")
-    driver["runs_per_recording"] = 6
+    driver = load_group("driver", "manta_thesis_trials")
+    driver["trials_per_recording"] = 6
     simulate_recordings(
         out,
         recordings=4,
@@ -120,7 +120,7 @@ def tiny_patch_recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture
 def tiny_overrides_for(
     tiny_data_overrides: list[str],
-    tiny_seed004_recordings: Path,
+    tiny_manta_thesis_recordings: Path,
     tiny_proprio_recordings: Path,
     tiny_patch_recordings: Path,
     tmp_path: Path,
@@ -140,9 +140,9 @@ def tiny_overrides_for(
                 f"data.cache_dir={tmp_path / 'cache'}",
                 *TINY_PROPRIO_OVERRIDES,
             ]
-        if target.endswith("Seed004RunsDataModule"):
+        if target.endswith("MantaThesisDataModule"):
             return [
-                f"data.recordings_dir={tiny_seed004_recordings}",
+                f"data.recordings_dir={tiny_manta_thesis_recordings}",
                 f"data.cache_dir={tmp_path / 'cache'}",
                 "data.patch_size=24",
                 "data.patch_resolution_m=0.125",  # 3 m / 24 cells

@@ -1,4 +1,4 @@
-"""AdaBoost against scikit-learn's AdaBoostClassifier (SAMME, stumps) and seed 000's
+"""AdaBoost against scikit-learn's AdaBoostClassifier (SAMME, stumps) and Sarvadevabhatla's
 one-vs-all properties (eq. 6-8, eq. 15)."""
 
 import numpy as np
@@ -110,7 +110,7 @@ def test_integer_weights_equal_duplicated_samples(scheme):
 
 
 def test_retraining_weights_of_eq15_favour_relabelled_samples():
-    # seed 000 eq. 15: re-labelled samples get alpha, old ones alpha / 100
+    # Sarvadevabhatla eq. 15: re-labelled samples get alpha, old ones alpha / 100
     x, y = make_classification(400, 5, n_informative=3, random_state=1)
     relabel = np.zeros(len(y), dtype=bool)
     relabel[:80] = True

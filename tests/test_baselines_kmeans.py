@@ -92,7 +92,7 @@ def test_too_few_samples_for_k():
 
 
 def test_kmeans_regressor_is_the_papers_formula():
-    # seed 003 section 4.1 with K = 4 and lambda = 0.1 on normalised-colour-like inputs
+    # Howard et al. (JPL) section 4.1 with K = 4 and lambda = 0.1 on normalised-colour-like inputs
     rng = np.random.default_rng(0)
     centres = np.array([[0.2, 0.3], [0.5, 0.2], [0.3, 0.6], [0.7, 0.7]])
     lab = rng.integers(0, 4, 2000)

@@ -1,5 +1,5 @@
 """GaussianMixture against sklearn.mixture.GaussianMixture; MixtureDiscriminant against
-a reference built from scikit-learn mixtures (seed 003 section 4.2)."""
+a reference built from scikit-learn mixtures (Howard et al. (JPL) section 4.2)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""OnlineClusters (seed 002 section 4): hand-computed streams and eq. 1 by hand."""
+"""OnlineClusters (Kim et al. (LAGR) section 4): hand-computed streams and eq. 1 by hand."""
 
 import numpy as np
 import pytest

@@ -109,7 +109,7 @@ def test_paper_size_fits_run_on_one_thread(caller_threads, monkeypatch):
     KMeans(4, n_init=10, max_iter=3).fit(x)
     assert seen and set(seen) == {1}
     assert torch.get_num_threads() == caller_threads
-    # AdaBoost at seed 000's size: K * D * N = 4 * 112 * 10,000 elements per round
+    # AdaBoost at Sarvadevabhatla's size: K * D * N = 4 * 112 * 10,000 elements per round
     assert threads_for(4 * 112 * 10_000, caller_threads) == 1
 
 

@@ -16,8 +16,8 @@ def _family(group: str, name: str, tmp_path: Path) -> str:
 
 
 def test_groups_exist():
-    assert {"heightmap_sim", "heightmap_kinematic"} <= set(DATA_CONFIGS)
-    assert {"heightmap_cnn", "logreg_stats"} <= set(MODEL_CONFIGS)
+    assert {"heightmap", "heightmap_kinematic"} <= set(DATA_CONFIGS)
+    assert {"heightmap_cnn", "heightmap_logreg"} <= set(MODEL_CONFIGS)
 
 
 @pytest.mark.parametrize("data", DATA_CONFIGS)
@@ -55,7 +55,7 @@ def test_mismatched_families_fail_at_composition_naming_both(compose_cfg):
 
 
 def test_heightmap_data_composes_world_robot_and_driver_groups(compose_cfg):
-    cfg = compose_cfg("train", ["data=heightmap_sim", "world@data.simulate.world=heightmap_steps"])
+    cfg = compose_cfg("train", ["data=heightmap", "world@data.simulate.world=heightmap_steps"])
     sim = cfg.data.simulate
     assert sim.world.name == "heightmap_steps"
     assert sim.robot.name == "pioneer3at" and sim.robot.wheel_radius_m > 0

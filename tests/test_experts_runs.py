@@ -36,7 +36,9 @@ def _run(root: Path, name: str, net_kwargs: dict, seed: int = 0, **layout) -> Pa
     """A run directory as train.py leaves it (config.yaml, checkpoints/best.ckpt) of a patch
     CNN with batch-norm statistics that are not the identity."""
     run = root / name
-    cfg = compose_config("train", ["model=patch_cnn", "data=patches", "data.target=class"], run)
+    cfg = compose_config(
+        "train", ["model=terrain_image_cnn", "data=terrain_image", "data.target=class"], run
+    )
     with open_dict(cfg):
         cfg.model.net_kwargs = net_kwargs
     torch.manual_seed(seed)
@@ -176,10 +178,10 @@ def test_the_command_prints_the_run_and_exits_2_naming_bad_input(two_runs, tmp_p
 def test_two_trained_runs_combine_into_a_run_that_evaluate_reads(tiny_overrides_for, tmp_path):
     from trav_nets.run import evaluate, train
 
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
     runs = []
     for name, extra in (("plain", []), ("nobr", ["+model.net_kwargs.local_norm_px=4"])):
-        overrides = ["experiment=patch_class", "model.net_kwargs.width=8", "trainer.max_epochs=1",
+        overrides = ["experiment=terrain_image_class", "model.net_kwargs.width=8", "trainer.max_epochs=1",
                      *extra, *tiny_overrides_for(target)]  # fmt: skip
         cfg = compose_config("train", overrides, tmp_path / name)
         train(cfg)

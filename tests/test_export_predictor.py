@@ -42,7 +42,7 @@ def logreg_predictor():
     return task, task.build_predictor(json.dumps(predictor_meta(task.build_predictor())))
 
 
-BUILDERS = {"heightmap_cnn": cnn_predictor, "logreg_stats": logreg_predictor}
+BUILDERS = {"heightmap_cnn": cnn_predictor, "heightmap_logreg": logreg_predictor}
 
 
 @pytest.fixture(scope="module", params=sorted(BUILDERS))

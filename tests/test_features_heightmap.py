@@ -1,4 +1,4 @@
-"""Seed 004's six statistics against numpy and closed forms."""
+"""The Manta thesis's six statistics against numpy and closed forms."""
 
 import numpy as np
 import pytest

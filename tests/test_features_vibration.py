@@ -11,7 +11,7 @@ import scipy.stats
 import torch
 
 from trav_nets.features import (
-    SEED000_COEFFICIENTS_PER_AXIS,
+    SARVADEVABHATLA_COEFFICIENTS_PER_AXIS,
     VIBRATION_STAT_NAMES,
     amplitude_distance,
     band_power,
@@ -49,11 +49,11 @@ def random_windows(n=5, c=3, t=170, seed=0, offset=9.81):
     return x
 
 
-# ---------------------------------------------------------------- seed 000 Fourier
+# ---------------------------------------------------------------- Sarvadevabhatla Fourier
 
 
-def test_seed000_feature_count_is_267_over_three_axes():
-    assert 3 * SEED000_COEFFICIENTS_PER_AXIS == 267
+def test_sarvadevabhatla_feature_count_is_267_over_three_axes():
+    assert 3 * SARVADEVABHATLA_COEFFICIENTS_PER_AXIS == 267
     out = fourier_features(torch.zeros(2, 3, 170))
     assert out.shape == (2, 267)
 
@@ -99,7 +99,7 @@ def test_fourier_other_coefficient_counts_and_float32():
         fourier_features(torch.tensor(x), n_coefficients=0)
 
 
-# ---------------------------------------------------------------- seed 001 eq. 10
+# ---------------------------------------------------------------- TNUD eq. 10
 
 
 def test_amplitude_distance_closed_form_and_numpy():

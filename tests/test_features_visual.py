@@ -1,4 +1,4 @@
-"""Image-patch features of seeds 000 and 001 against independent references: per-pixel numpy
+"""Image-patch features of Sarvadevabhatla and TNUD against independent references: per-pixel numpy
 colour conversions, OpenCV / scikit-image (HSV, CIELAB L*, multi-level Otsu), scikit-learn's
 KMeans, scipy.ndimage (convolution, erosion), PIL's bicubic resize, hand-written numpy loops
 (blocks, box counting) and closed forms (fractal dimension of a square and a line). Real
@@ -20,7 +20,7 @@ from sklearn.cluster import KMeans
 from sklearn.metrics import adjusted_rand_score
 
 from trav_nets.features import (
-    SEED000_VISUAL_FEATURE_NAMES,
+    SARVADEVABHATLA_VISUAL_FEATURE_NAMES,
     batched_kmeans,
     border_image,
     box_counting_dimension,
@@ -41,7 +41,7 @@ from trav_nets.features import (
     resize_bicubic,
     rgb_to_hsi,
     rgb_to_hsv,
-    seed000_visual_features,
+    sarvadevabhatla_visual_features,
     sfta_binary_images,
     sfta_feature_names,
     sfta_features,
@@ -296,13 +296,13 @@ def test_doog_even_filters_respond_most_to_bars_along_their_orientation():
     assert (f[1].argmax(-1) == 3).all()  # vertical bars: theta = 90 degrees
 
 
-# ----------------------------------------------------------------------------- seed 000 vector
+# ----------------------------------------------------------------------------- Sarvadevabhatla vector
 
 
-def test_seed000_vector_has_table2_counts_and_matches_its_parts():
+def test_sarvadevabhatla_vector_has_table2_counts_and_matches_its_parts():
     patches = to_torch(photo_patches("rocket", 32, 3))
-    feats = seed000_visual_features(patches, batch_size=2)
-    names = SEED000_VISUAL_FEATURE_NAMES
+    feats = sarvadevabhatla_visual_features(patches, batch_size=2)
+    names = SARVADEVABHATLA_VISUAL_FEATURE_NAMES
     assert feats.shape == (3, 114) and len(names) == 114 == len(set(names))
     groups = [
         ("r_", 24),
@@ -322,10 +322,10 @@ def test_seed000_vector_has_table2_counts_and_matches_its_parts():
     np.testing.assert_allclose(feats[:, :24].numpy(), ref_rgb.reshape(3, 24), atol=1e-5)
     assert torch.isfinite(feats).all()
     with pytest.raises(ValueError, match="3 channels"):
-        seed000_visual_features(torch.zeros(1, 4, 8, 8))
+        sarvadevabhatla_visual_features(torch.zeros(1, 4, 8, 8))
 
 
-# ----------------------------------------------------------------------------- seed 001 contrast
+# ----------------------------------------------------------------------------- TNUD contrast
 
 
 def test_lightness_matches_skimage_rgb2lab():
@@ -414,7 +414,7 @@ def test_tnud_marks_a_dark_stone_on_even_ground_non_uniform():
     assert tnud_decision(fused, max_fraction=0.25).tolist() == [True]
 
 
-# ----------------------------------------------------------------------------- seed 001 SFTA
+# ----------------------------------------------------------------------------- TNUD SFTA
 
 
 def grey_patches(n: int = 3, size: int = 48) -> torch.Tensor:

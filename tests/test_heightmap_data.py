@@ -320,7 +320,9 @@ def test_thesis_statistics_need_a_data_set_with_absolute_levels(tiny_recordings,
     dm.setup()
     x = dm.datasets["train"].patches.float()
     assert split_statistics(dm, "train", x, "relative").shape == (len(x), 6)
-    with pytest.raises(ValueError, match=r"compare_features=thesis: .*'level_m'.*data=seed004"):
+    with pytest.raises(
+        ValueError, match=r"compare_features=thesis: .*'level_m'.*data=heightmap_manta_thesis"
+    ):
         split_statistics(dm, "train", x, "thesis")
     with pytest.raises(ValueError, match=r"compare_features='grey'"):
         split_statistics(dm, "train", x, "grey")

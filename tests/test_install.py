@@ -100,8 +100,11 @@ def test_help_and_cfg_job_from_anywhere(installed, tmp_path):
     assert job["data"]["_target_"] == "trav_nets.data_modules.ProprioDataModule"
 
 
-def test_train_and_export_outside_the_checkout_with_a_users_world(installed, tmp_path):
-    """A user's own world (their config folder, through --config-dir) trains and exports."""
+def test_train_export_evaluate_simulate_outside_the_checkout_with_a_users_world(
+    installed, tmp_path
+):
+    """A user's own world (their config folder, through --config-dir) trains, exports and
+    evaluates, and the simulator drives it."""
     bin_dir, env = installed
     user_conf = tmp_path / "my_conf"
     (user_conf / "world").mkdir(parents=True)
@@ -153,3 +156,17 @@ def test_train_and_export_outside_the_checkout_with_a_users_world(installed, tmp
     )
     assert "ts:" in exported and "pt2:" in exported
     assert {p.name for p in (tmp_path / "exported").iterdir()} >= {"predictor.ts", "predictor.pt2"}
+    evaluated = _run(
+        [str(bin_dir / "trav-nets"), "evaluate", f"ckpt_path={run}", "maps=0"], work, env
+    )
+    out_dir = Path(evaluated.strip().splitlines()[-1].removeprefix("run directory:").strip())
+    assert out_dir.is_relative_to(work / "runs") and (out_dir / "metrics.json").is_file()
+    sim_out = tmp_path / "simulated"
+    _run(
+        [str(bin_dir / "trav-nets"), "simulate", "--config-dir", str(user_conf),
+         "world=my_world", "recordings=1", "duration_s=1", "camera=false", "workers=1",
+         f"out={sim_out}"],
+        work, env,
+    )  # fmt: skip
+    (recording,) = sim_out.glob("*/recording.json")
+    assert json.loads(recording.read_text())["meta"]["world"]["name"] == "my_world"

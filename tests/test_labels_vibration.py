@@ -139,7 +139,7 @@ def test_windows_hold_the_recorded_samples_and_the_vertical_acceleration(drive):
         np.testing.assert_array_equal(w.windows[k, :6], imu[s : s + 100].T.astype(np.float32))
     # level robot, yaw only: the world vertical is the IMU z; gravity removed
     np.testing.assert_allclose(w.channel("a_vertical"), w.channel("imu.az") - G, atol=1e-5)
-    # seed 001's amplitude distance of a 10 Hz sine sampled at its peaks: 2 A per class;
+    # TNUD's amplitude distance of a 10 Hz sine sampled at its peaks: 2 A per class;
     # w8 is sand but its last 0.1 s (a whole period) are off the map, where A = 3
     cost = vibration_cost(torch.from_numpy(w.channel("a_vertical")), w.rate_hz).numpy()
     expected = [2 * AMPLITUDE[n] for n in w.label_names[:-1]] + [2 * AMPLITUDE["outside"]]

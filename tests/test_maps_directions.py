@@ -1,4 +1,4 @@
-"""Seed 004's direction experiments: the grid of runs across 1 m cells in 8 directions."""
+"""The Manta thesis's direction experiments: the grid of runs across 1 m cells in 8 directions."""
 
 import json
 
@@ -95,18 +95,21 @@ def test_direction_grid_rejects_bad_maps_and_cells():
         direction_grid(RangeJudge(), h, RES, origin, cell_m=0.0)
 
 
-def test_directions_auto_runs_the_thesis_maps_only_for_seed004_models():
-    seed004 = {"labels": {"definition": "seed004_reached"}}
-    assert directions_worlds({"worlds": "auto"}, seed004) == ["seed004_xwall", "seed004_poisson"]
+def test_directions_auto_runs_the_thesis_maps_only_for_manta_thesis_models():
+    manta_thesis = {"labels": {"definition": "manta_thesis_reached"}}
+    assert directions_worlds({"worlds": "auto"}, manta_thesis) == [
+        "manta_thesis_xwall",
+        "manta_thesis_poisson",
+    ]
     assert directions_worlds({"worlds": "auto"}, {"labels": {"definition": "advancement"}}) == []
-    assert directions_worlds({"worlds": "seed004_xwall"}, None) == ["seed004_xwall"]
-    assert directions_worlds({"worlds": []}, seed004) == []
+    assert directions_worlds({"worlds": "manta_thesis_xwall"}, None) == ["manta_thesis_xwall"]
+    assert directions_worlds({"worlds": []}, manta_thesis) == []
 
 
 def test_evaluate_directions_writes_figure_grid_and_tensorboard(tmp_path):
-    found = evaluate_directions(RangeJudge(), {"worlds": ["seed004_xwall"]}, tmp_path)
-    info = found["seed004_xwall"]
-    png, npz = (tmp_path / "directions" / f"seed004_xwall.{e}" for e in ("png", "npz"))
+    found = evaluate_directions(RangeJudge(), {"worlds": ["manta_thesis_xwall"]}, tmp_path)
+    info = found["manta_thesis_xwall"]
+    png, npz = (tmp_path / "directions" / f"manta_thesis_xwall.{e}" for e in ("png", "npz"))
     assert png.stat().st_size > 10_000 and info["files"] == [str(png), str(npz)]
     with np.load(npz) as z:
         p = z["probability"]
@@ -121,5 +124,5 @@ def test_evaluate_directions_writes_figure_grid_and_tensorboard(tmp_path):
 
     acc = EventAccumulator(str(tmp_path / "tensorboard"))
     acc.Reload()
-    assert "directions/seed004_xwall" in acc.Tags()["images"]
+    assert "directions/manta_thesis_xwall" in acc.Tags()["images"]
     json.dumps(found)  # the summary goes into metrics.json

@@ -1,4 +1,4 @@
-"""data=patches: ground patches paired with the vibration felt there, checked against the
+"""data=terrain_image: ground patches paired with the vibration felt there, checked against the
 hand-built two-class recordings of ``_patch_factory`` (straight drive at a known speed over
 a known class boundary, frames ray-cast exactly): the patch's class and colour are those of
 its ground, its crossing time follows from the speed, its cost is the amplitude distance of
@@ -196,7 +196,7 @@ def test_border_paste_changes_training_batches_only(recordings):
 def test_wheel_track_patches_lie_on_the_tracks_at_the_wheel_width(recordings):
     dm = _dm(recordings, patch_kind="wheel_track", patch_m=0.3, patch_px=64)
     p = dm.data["patches"]
-    # seed 001's ROI: the tyre's width (0.08 m) over 0.3 m, at the patch scale of 64 px / 0.3 m
+    # TNUD's ROI: the tyre's width (0.08 m) over 0.3 m, at the patch scale of 64 px / 0.3 m
     assert p.shape[1:] == (3, 64, round(64 * ROBOT["wheel_width_m"] / 0.3))
     # with a margin: 4 px more on every side, of both the length and the width
     wide = _dm(recordings, patch_kind="wheel_track", patch_m=0.3, patch_px=64, margin_px=4)

@@ -1,5 +1,5 @@
-"""The terrain_image tasks: the papers' learners on patch features (seed 000's AdaBoost,
-seed 001's GP per TNUD class), and evaluate.py on a trained patch model (tables, frames)."""
+"""The terrain_image tasks: the papers' learners on patch features (Sarvadevabhatla's AdaBoost,
+TNUD's GP per TNUD class), and evaluate.py on a trained patch model (tables, frames)."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def test_class_weights_auto_are_n_over_k_n_k_of_the_training_split_and_null_is_u
 
 
 def test_the_patch_cnn_config_learns_its_classes_unweighted():
-    cfg = compose_config("train", ["model=patch_cnn", "data=patches"])
+    cfg = compose_config("train", ["model=terrain_image_cnn", "data=terrain_image"])
     assert cfg.model.class_weights is None
 
 
@@ -101,11 +101,11 @@ def test_a_tnud_class_with_too_few_patches_falls_back_to_the_gp_of_all(monkeypat
 def test_adaboost_task_needs_class_labels():
     x, cost, y = _data()
     task = TerrainImageBaselineTask(baseline="AdaBoost", baseline_kwargs={"n_rounds": 10},
-                                    features="seed000")  # fmt: skip
+                                    features="sarvadevabhatla")  # fmt: skip
     with pytest.raises(ValueError, match="learns terrain classes: train it with data.target=class"):
         task.fit_baseline([(x, cost, torch.full_like(y, -1))], _dm("vibration"))
     task = TerrainImageBaselineTask(baseline="AdaBoost", baseline_kwargs={"n_rounds": 10},
-                                    features="seed000")  # fmt: skip
+                                    features="sarvadevabhatla")  # fmt: skip
     metrics = task.fit_baseline([(x, cost, y)], _dm("class"))
     assert metrics["train/acc"] == 1.0  # colour alone separates the two kinds
     probs, pred = task.patch_outputs(x)
@@ -128,14 +128,14 @@ def test_bad_baseline_arguments_name_the_field():
         TerrainImageBaselineTask(features="hog")
 
 
-@pytest.mark.parametrize("model", ["patch_cnn", "patch_gp"])
+@pytest.mark.parametrize("model", ["terrain_image_cnn", "terrain_image_gp"])
 def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     tiny_overrides_for, tmp_path, model
 ):
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = [f"model={model}", "data=patches", "trainer.max_epochs=1",
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
+    overrides = [f"model={model}", "data=terrain_image", "trainer.max_epochs=1",
                  *tiny_overrides_for(target)]  # fmt: skip
-    if model == "patch_gp":
+    if model == "terrain_image_gp":
         overrides += ["model.baseline_kwargs.restarts=1", "model.max_train=200"]
     else:
         overrides += ["data.target=class"]
@@ -143,11 +143,11 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
     train(cfg)
     run = Path(cfg.paths.output_dir)
     papers = []
-    if model == "patch_cnn":  # the papers' experiments beside the model, on small subsets
+    if model == "terrain_image_cnn":  # the papers' experiments beside the model, on small subsets
         papers = [
-            "papers=[seed000,seed001]",
-            "seed000={max_patches: 300, n_rounds: 10, cv_folds: 2, kmeans_frames: 2}",
-            "seed001={max_train: 100, timings: false}",
+            "papers=[sarvadevabhatla,tnud]",
+            "sarvadevabhatla={max_patches: 300, n_rounds: 10, cv_folds: 2, kmeans_frames: 2}",
+            "tnud={max_train: 100, timings: false}",
         ]
     ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=2", *papers], tmp_path / "eval")
     results = evaluate(ecfg)
@@ -159,12 +159,12 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
         assert np.isfinite(results[f"test/rmse/{group}"]), group
     frames = sorted((out / "frames").glob("*.png")) if (out / "frames").exists() else []
     # the net is drawn over whole frames; a patch baseline is not a dense predictor
-    assert len(frames) == (2 if model == "patch_cnn" else 0)
+    assert len(frames) == (2 if model == "terrain_image_cnn" else 0)
     saved = json.loads((out / "table.json").read_text())
     assert saved["cost_unit"] == "m/s^2"
     # a GP learns the cost only: no class figures are claimed for it
-    assert bool(saved["classes"]) == (model == "patch_cnn")
-    if model == "patch_cnn":  # per-pixel accuracy over whole frames, recomputed here
+    assert bool(saved["classes"]) == (model == "terrain_image_cnn")
+    if model == "terrain_image_cnn":  # per-pixel accuracy over whole frames, recomputed here
         _check_pixel_accuracy(run, ecfg, results)
         # every test patch of known class is either pure or mixed
         assert "by class purity" in table
@@ -172,11 +172,11 @@ def test_evaluate_a_trained_patch_model_writes_tables_and_frames(
         assert n["pure"] > 0 and n["pure"] + n["mixed"] == sum(results[k] for k in results
                                                                if k.startswith("test/class/support/"))  # fmt: skip
     _check_predictions_csv(out / "predictions.csv", model, results)  # every test patch
-    if model == "patch_cnn":
-        for table in ("seed000/table3.md", "seed000/table4.md", "seed001/table2.md"):
+    if model == "terrain_image_cnn":
+        for table in ("sarvadevabhatla/table3.md", "sarvadevabhatla/table4.md", "tnud/table2.md"):
             assert (out / table).is_file(), table
-        assert any(k.startswith("seed000/table4/") for k in results)
-        assert any(k.startswith("seed001/table2/") for k in results)
+        assert any(k.startswith("sarvadevabhatla/table4/") for k in results)
+        assert any(k.startswith("tnud/table2/") for k in results)
 
 
 def _check_predictions_csv(path: Path, model: str, results) -> None:
@@ -192,7 +192,7 @@ def _check_predictions_csv(path: Path, model: str, results) -> None:
     pred = np.array([float(r[f"{name}/cost"]) for r in rows])
     assert np.sqrt(np.mean((pred - cost) ** 2)) == pytest.approx(results["test/rmse"], rel=1e-5)
     assert {r["lighting"] for r in rows} == {"uniform", "nonuniform"}
-    if model == "patch_cnn":
+    if model == "terrain_image_cnn":
         probs = [k for k in rows[0] if k.startswith(f"{name}/p_")]
         total = np.array([[float(r[k]) for k in probs] for r in rows]).sum(1)
         np.testing.assert_allclose(total, 1.0, atol=1e-5)
@@ -261,7 +261,7 @@ def test_baselines_describe_the_patch_without_its_margin(baseline):
     x, cost, y = _data(n=12)
     kwargs = {"baseline_kwargs": {"n_rounds": 5}} if baseline == "AdaBoost" else {
         "baseline_kwargs": {"restarts": 1}, "tnud": True, "min_per_class": 5}  # fmt: skip
-    features = "seed000" if baseline == "AdaBoost" else "sfta"
+    features = "sarvadevabhatla" if baseline == "AdaBoost" else "sfta"
     plain = TerrainImageBaselineTask(baseline=baseline, features=features, **kwargs)
     plain.fit_baseline([(x, cost, y)], _dm("class"))
     margin = TerrainImageBaselineTask(baseline=baseline, features=features, **kwargs)
@@ -296,8 +296,8 @@ def test_a_net_trained_with_a_margin_is_evaluated_on_its_patches_own_pixels(
     from trav_nets.data_modules import PatchDataModule
     from trav_nets.export import load_predictor
 
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
+    overrides = ["model=terrain_image_cnn", "model.net_kwargs.width=8", "data=terrain_image",
                  "data.target=class", "data.margin_px=8", "trainer.max_epochs=1",
                  *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
@@ -348,8 +348,8 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
     from trav_nets.export import example_frames, load_predictor
     from trav_nets.run import export_checkpoint
 
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = ["model=patch_cnn", "model.net_kwargs.width=8", "data=patches",
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
+    overrides = ["model=terrain_image_cnn", "model.net_kwargs.width=8", "data=terrain_image",
                  "data.target=class", "trainer.max_epochs=1", "export.frame_factors=[1,2,3]",
                  *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
@@ -398,16 +398,20 @@ def test_evaluate_reads_patches_as_they_are_and_frames_distance_matched(
 @pytest.mark.parametrize(
     "model,factors,match",
     [
-        ("patch_gp", "[1,2]", r"export.frame_factors=\[1.0, 2.0\]: only a terrain_image net's"),
-        ("patch_cnn", "2", r"export.frame_factors=2: expected a list of factors >= 1"),
-        ("patch_cnn", "[0]", r"export.frame_factors=\[0\]: expected finite factors >= 1"),
+        (
+            "terrain_image_gp",
+            "[1,2]",
+            r"export.frame_factors=\[1.0, 2.0\]: only a terrain_image net's",
+        ),
+        ("terrain_image_cnn", "2", r"export.frame_factors=2: expected a list of factors >= 1"),
+        ("terrain_image_cnn", "[0]", r"export.frame_factors=\[0\]: expected finite factors >= 1"),
     ],
 )
 def test_export_frame_factors_are_checked_before_training(
     tiny_overrides_for, tmp_path, model, factors, match
 ):
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    overrides = [f"model={model}", "data=patches", "trainer.max_epochs=1",
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
+    overrides = [f"model={model}", "data=terrain_image", "trainer.max_epochs=1",
                  f"export.frame_factors={factors}", *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
     with pytest.raises(ValueError, match=match):
@@ -502,15 +506,15 @@ def test_a_patch_baseline_refuses_cell_labels():
 
 
 @pytest.mark.slow  # a minute: the default suite's 10-minute budget
-@pytest.mark.parametrize("experiment", ["patch_class", "patch_class_experts"])
+@pytest.mark.parametrize("experiment", ["terrain_image_class", "terrain_image_class_experts"])
 def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_and_evaluates(
     tiny_overrides_for, tmp_path, experiment
 ):
-    """``experiment=patch_class`` (cell labels, a 16 px margin, the centre read) end to end,
-    and its product of two experts (``patch_class_experts``)."""
+    """``experiment=terrain_image_class`` (cell labels, a 16 px margin, the centre read) end to end,
+    and its product of two experts (``terrain_image_class_experts``)."""
     from trav_nets.export import load_predictor
 
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
     overrides = [f"experiment={experiment}", "model.net_kwargs.width=8", "trainer.max_epochs=1",
                  *tiny_overrides_for(target)]  # fmt: skip
     cfg = compose_config("train", overrides, tmp_path / "train")
@@ -521,7 +525,7 @@ def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_
     ckpt = torch.load(next((run / "checkpoints").glob("best*.ckpt")), weights_only=False)
     assert ckpt["hyper_parameters"]["margin_px"] == 16
     assert ckpt["hyper_parameters"]["net_kwargs"]["class_pool"] == "centre"
-    if experiment == "patch_class_experts":  # both experts in the one exported predictor
+    if experiment == "terrain_image_class_experts":  # both experts in the one exported predictor
         assert meta["experts"] == [{}, {"local_norm_px": 16.0}]
         assert meta["receptive_field_px"] == 71 + 96
     assert 0.0 <= results["test/acc"] <= 1.0

@@ -449,7 +449,7 @@ def test_the_data_config_augmentation_is_the_function_default():
 
     from omegaconf import OmegaConf
 
-    conf = Path(__file__).resolve().parents[1] / "conf" / "data" / "patches.yaml"
+    conf = Path(__file__).resolve().parents[1] / "conf" / "data" / "terrain_image.yaml"
     augment = OmegaConf.to_container(OmegaConf.load(conf).augment)
     augment.pop("_target_")
     defaults = {

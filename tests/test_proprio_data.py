@@ -15,7 +15,7 @@ from _proprio_factory import write_terrain_recording, write_terrain_recordings
 from trav_nets.data_modules import ProprioDataModule
 from trav_nets.data_modules.proprio import (
     admissible_windows,
-    split_runs,
+    split_by_recording,
     stratified_folds,
     windows_split,
 )
@@ -25,7 +25,7 @@ PER_CLASS = {"asphalt": 5, "gravel": 4, "grass": 3, "sand": 2}
 
 @pytest.fixture(scope="module")
 def recordings(tmp_path_factory) -> Path:
-    """4 terrains (sand: 2 recordings, too few for split=runs), 6 s each."""
+    """4 terrains (sand: 2 recordings, too few for split=recordings), 6 s each."""
     out = tmp_path_factory.mktemp("proprio_split")
     write_terrain_recordings(out, PER_CLASS, duration_s=6.0, seed=1)
     return out
@@ -45,8 +45,8 @@ def _names_per_split(dm: ProprioDataModule) -> dict[str, set[str]]:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_split_runs_never_puts_one_recording_in_two_splits(recordings, seed):
-    dm = _dm(recordings, split="runs", split_seed=seed)
+def test_split_by_recording_never_puts_one_recording_in_two_splits(recordings, seed):
+    dm = _dm(recordings, split="recordings", split_seed=seed)
     per = _names_per_split(dm)
     assert per["train"] & per["val"] == set()
     assert per["train"] & per["test"] == set()
@@ -62,7 +62,7 @@ def test_split_runs_never_puts_one_recording_in_two_splits(recordings, seed):
 
 def test_class_with_too_few_recordings_is_left_out_and_reported(recordings, caplog):
     with caplog.at_level(logging.WARNING):
-        dm = _dm(recordings, split="runs")
+        dm = _dm(recordings, split="recordings")
     summary = dm.summary()
     assert list(summary["left_out_classes"]) == ["sand"]
     reason = summary["left_out_classes"]["sand"]
@@ -122,11 +122,11 @@ def test_stratified_folds_against_a_hand_count():
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_split_runs_covers_every_class_with_three_recordings(seed):
+def test_split_by_recording_covers_every_class_with_three_recordings(seed):
     rng = np.random.default_rng(seed)
     r, k = int(rng.integers(6, 30)), int(rng.integers(2, 6))
     counts = rng.integers(0, 4, size=(r, k)) * (rng.random((r, k)) < 0.4)
-    split = split_runs(counts, 0.15, 0.2, seed)
+    split = split_by_recording(counts, 0.15, 0.2, seed)
     assert split.shape == (r,) and set(split.tolist()) <= {0, 1, 2}
     for c in range(k):
         holders = np.flatnonzero(counts[:, c] > 0)
@@ -153,7 +153,7 @@ def test_windows_match_the_recording_samples(recordings):
     """Window k of a recording is samples [k T, (k + 1) T) of its imu stream, as recorded."""
     from trav_nets.recordings import open_recording
 
-    dm = _dm(recordings, split="runs", test_all_recordings=True)
+    dm = _dm(recordings, split="recordings", test_all_recordings=True)
     test = dm.datasets["test"]
     rec = dm.split_field("test", "recording")
     t0 = dm.split_field("test", "t_start_s")
@@ -206,7 +206,7 @@ def test_admissible_windows_against_a_hand_count():
     ).all()
 
 
-@pytest.mark.parametrize("split", ["runs", "windows"])
+@pytest.mark.parametrize("split", ["recordings", "windows"])
 def test_train_hop_overlaps_training_windows_only_and_never_a_held_out_one(recordings, split):
     base = _dm(recordings, split=split, split_seed=2)
     dm = _dm(recordings, split=split, split_seed=2, train_hop_s=0.25)
@@ -219,7 +219,9 @@ def test_train_hop_overlaps_training_windows_only_and_never_a_held_out_one(recor
             gap = np.abs(t0[rec == r] - float(t))
             assert (gap >= 1.0 - 1e-9).all(), (s, r, float(t))  # 1 s windows: no shared instant
     n_base, n_dense = len(base.datasets["train"]), len(dm.datasets["train"])
-    if split == "runs":  # whole training recordings, cut every 0.25 s: (6 - 1) / 0.25 + 1 each
+    if (
+        split == "recordings"
+    ):  # whole training recordings, cut every 0.25 s: (6 - 1) / 0.25 + 1 each
         assert n_dense == len(base.split_recordings("train")) * 21
         assert base.split_recordings("train") == dm.split_recordings("train")
     else:

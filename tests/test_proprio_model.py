@@ -105,7 +105,7 @@ def test_class_metrics_match_scikit_learn():
         assert got[f"test/support/{n}"] == sup[i]
 
 
-def test_confusion_in_seed000_form_by_hand():
+def test_confusion_in_sarvadevabhatla_form_by_hand():
     cm = torch.tensor([[8, 2, 0], [0, 0, 0], [1, 3, 6]])
     pct = confusion_percent(cm)
     assert pct[0].tolist() == [80.0, 20.0, 0.0] and pct[2].tolist() == [10.0, 30.0, 60.0]

@@ -105,14 +105,14 @@ def test_cnn_trains_evaluates_and_draws_its_figures(imported, tmp_path):
     results = train(cfg)
     run = Path(cfg.paths.output_dir)
     assert {"test/acc", "test/f1", "test/recall/GRAVEL", "test/precision/ASPHALT"} <= set(results)
-    assert results["data"]["protocol"] == "runs" and results["data"]["left_out_classes"] == {}
+    assert results["data"]["protocol"] == "recordings" and results["data"]["left_out_classes"] == {}
     assert {
         "val/confusion",
         "test/confusion",
         "train/spectrograms",
         "test/spectrograms",
     } <= _images(run)
-    # evaluate.py on the checkpoint: the same test accuracy as training, seed 000's tables
+    # evaluate.py on the checkpoint: the same test accuracy as training, Sarvadevabhatla's tables
     ev = compose_config("evaluate", [f"ckpt_path={run}"], tmp_path / "ev_ckpt")
     metrics = evaluate(ev)
     assert metrics["test/acc"] == pytest.approx(results["test/acc"], abs=1e-6)
@@ -125,7 +125,7 @@ def test_cnn_trains_evaluates_and_draws_its_figures(imported, tmp_path):
     assert metrics["test/acc"] == pytest.approx(np.trace(cm) / cm.sum())
     assert (out / "confusion.png").is_file()
     rows = [line for line in (out / "confusion.md").read_text().splitlines()[2:] if line]
-    for line in rows:  # every row of seed 000's form sums to 100 %
+    for line in rows:  # every row of Sarvadevabhatla's form sums to 100 %
         assert sum(float(v) for v in line.split("|")[3:-1]) == pytest.approx(100.0, abs=0.05)
     # the exported predictor gives the same figures
     ev = compose_config(
@@ -172,7 +172,7 @@ def test_borealtc_windows_under_both_protocols(borealtc_recordings, tmp_path):
 
     cache = str(tmp_path / "cache")  # the second protocol loads the windows from the cache
     runs = ProprioDataModule(
-        str(borealtc_recordings), generate=False, split="runs", cache_dir=cache
+        str(borealtc_recordings), generate=False, split="recordings", cache_dir=cache
     )
     runs.setup()
     assert runs.class_names == ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"]

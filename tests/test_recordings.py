@@ -566,7 +566,10 @@ def test_concurrent_writer_loses_cleanly(tmp_path: Path):
 def test_legacy_driver_names_are_normalised_when_reading(tmp_path):
     from trav_nets.recordings.format import LEGACY_DRIVER_NAMES
 
-    assert LEGACY_DRIVER_NAMES == {"straight_runs": "straight_segments"}
+    assert LEGACY_DRIVER_NAMES == {
+        "straight_runs": "straight_segments",
+        "seed004_runs": "manta_thesis_trials",
+    }
     path = make_recording(tmp_path)
     meta = json.loads((path / "recording.json").read_text())
     meta["segments"][0]["driver"] = "straight_runs"  # as written before the rename

@@ -111,11 +111,81 @@ def test_file_that_is_not_a_predictor_is_named(tmp_path):
 
 
 def test_upgrade_leaves_todays_drivers_alone():
-    """``runs_per_recording`` is a legacy name of straight_runs only: seed004_runs keeps it."""
+    """``trials_per_recording`` is a legacy name of straight_runs only: manta_thesis_trials keeps it."""
     from omegaconf import OmegaConf
 
     cfg = OmegaConf.create(
-        {"data": {"simulate": {"driver": {"type": "seed004_runs", "runs_per_recording": 20}}}}
+        {
+            "data": {
+                "simulate": {"driver": {"type": "manta_thesis_trials", "trials_per_recording": 20}}
+            }
+        }
     )
     up = upgrade_run_config(cfg)
-    assert up.data.simulate.driver == {"type": "seed004_runs", "runs_per_recording": 20}
+    assert up.data.simulate.driver == {"type": "manta_thesis_trials", "trials_per_recording": 20}
+
+
+# ``tests/data/runs_v0.2.0/seed004_cnn``: a tiny ``experiment=seed004`` run written by trav_nets
+# 0.2.0 before the papers had names (``Seed004RunsDataModule``, driver ``seed004_runs`` with
+# ``runs_per_recording``, labels ``seed004_reached``); today ``experiment=manta_thesis``.
+V020_THESIS = DATA / "runs_v0.2.0" / "seed004_cnn"
+
+
+def test_v020_thesis_run_loads_in_todays_names_and_reproduces_its_predictor(tmp_path):
+    run = load_run(V020_THESIS)
+    assert isinstance(run.task, HeightmapTraversabilityTask)
+    data = run.config.data
+    assert data._target_ == "trav_nets.data_modules.MantaThesisDataModule"
+    assert data.simulate.driver.type == "manta_thesis_trials"
+    assert data.simulate.driver.trials_per_recording == 20
+    assert "runs_per_recording" not in data.simulate.driver
+    old, meta = load_predictor(V020_THESIS / "predictor.ts")
+    assert meta["labels"]["definition"] == "seed004_reached"
+    x = example_patches(meta["patch_size"], 8, seed=2)
+    with torch.no_grad():
+        assert torch.allclose(run.task.predict_proba(x), old(x), atol=1e-6)
+    # exported again by today's code, with the same outputs
+    report = export_checkpoint(
+        compose_config(
+            "export", [f"ckpt_path={run.checkpoint}", f"out_dir={tmp_path}", "formats=[ts]"]
+        )
+    )
+    new, _ = load_predictor(report["paths"]["ts"])
+    with torch.no_grad():
+        assert torch.allclose(new(x), old(x), atol=1e-6)
+
+
+def test_v020_predictor_of_the_thesis_still_gets_its_direction_worlds():
+    from trav_nets.eval.directions import MANTA_THESIS_WORLDS, directions_worlds
+
+    _, meta = load_predictor(V020_THESIS / "predictor.ts")
+    assert directions_worlds({"worlds": "auto"}, meta) == list(MANTA_THESIS_WORLDS)
+
+
+def test_v020_names_in_configs_and_task_arguments_are_upgraded():
+    from omegaconf import OmegaConf
+
+    from trav_nets.run.loading import upgrade_hyper_parameters
+
+    old = OmegaConf.create(
+        {
+            "model": {"_target_": "trav_nets.tasks.TerrainImageBaselineTask", "features": "seed000"},
+            "data": {"_target_": "trav_nets.data_modules.ProprioDataModule", "split": "runs",
+                     "labels": {"drivers": ["seed004_runs", "straight_segments"]}},
+        }
+    )  # fmt: skip
+    cfg = upgrade_run_config(old)
+    assert cfg.model.features == "sarvadevabhatla"
+    assert cfg.data.split == "recordings"
+    assert list(cfg.data.labels.drivers) == ["manta_thesis_trials", "straight_segments"]
+    assert upgrade_hyper_parameters({"features": "seed000", "k": 3}) == {
+        "features": "sarvadevabhatla",
+        "k": 3,
+    }
+
+
+def test_v020_recording_segments_of_the_thesis_driver_read_in_todays_name():
+    from trav_nets.recordings.format import normalise_segments
+
+    (seg,) = normalise_segments([{"driver": "seed004_runs", "t_start": 0.0}])
+    assert seg["driver"] == "manta_thesis_trials"

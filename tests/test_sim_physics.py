@@ -198,7 +198,7 @@ def test_turning_in_place_yaws_the_requested_way(flat_world, robot):
     assert np.linalg.norm(rover.pose()[0][:2] - [-7.5, 0.0]) < 0.15
 
 
-# ----------------------------------------------------------------------------- seed 004's Manta
+# ----------------------------------------------------------------------------- the Manta thesis's Manta
 
 
 @pytest.fixture(scope="module")

@@ -82,7 +82,7 @@ def test_baseline_fitted_on_the_whole_train_split_matches_sklearn(tiny_data_over
     cfg, results = _fit(
         tmp_path,
         [
-            "model=logreg_stats",
+            "model=heightmap_logreg",
             "logger=[]",
             "callbacks.lr_monitor=null",
             "callbacks.figures=null",
@@ -153,7 +153,7 @@ EMA_DECAY = 0.5
 
 @pytest.mark.parametrize(
     ("model", "data"),
-    [("heightmap_cnn", None), ("patch_cnn", "patches"), ("proprio_cnn", "proprio")],
+    [("heightmap_cnn", None), ("terrain_image_cnn", "terrain_image"), ("proprio_cnn", "proprio")],
 )
 def test_ema_weight_averaging_checkpoints_hold_the_moving_average_of_the_steps(
     tiny_overrides_for, tmp_path, model, data
@@ -195,8 +195,8 @@ def test_a_resumed_fit_with_weight_averaging_ends_as_an_uninterrupted_one(
     """EMAWeightAveraging on the patch CNN (a net built from the data's layout), stopped
     after its first epoch and resumed from last.ckpt: the final average and the final
     current weights equal those of an uninterrupted run."""
-    target = compose_config("train", ["data=patches"], tmp_path).data._target_
-    common = ["model=patch_cnn", "data=patches", "trainer.max_epochs=3", "logger=[]",
+    target = compose_config("train", ["data=terrain_image"], tmp_path).data._target_
+    common = ["model=terrain_image_cnn", "data=terrain_image", "trainer.max_epochs=3", "logger=[]",
               "callbacks.lr_monitor=null", "callbacks.figures=null", "test=false",
               "export.enabled=false",
               *_ema_overrides(0.9),  # the average before the stop still counts at the end

@@ -1,8 +1,8 @@
-# Proprioceptive terrain classes (seed 000's accelerometric classifier, BorealTC): windows of
+# Proprioceptive terrain classes (Sarvadevabhatla's accelerometric classifier, BorealTC): windows of
 # the IMU (and motors when every recording has them) labelled by terrain class.
 # Default data set: a simulated park (Husky, random goals, camera off), simulated into
 # default_recordings_dir when absent. Real data: python -m trav_nets import borealtc SRC OUT,
-# then data.recordings_dir=OUT. Protocols: data.split=runs (whole recordings per split, the
+# then data.recordings_dir=OUT. Protocols: data.split=recordings (whole recordings per split, the
 # honest one) or data.split=windows (BorealTC's 5-fold over windows, data.fold=0..4).
 defaults:
   - /world@simulate.world: park
@@ -29,11 +29,11 @@ rate_hz: null              # null: the recordings' common IMU rate (an error whe
 channels: auto             # auto: imu, plus motors when every recording has them; or a list
 min_class_share: 0.75      # simulated windows whose majority class covers less are dropped
 max_yaw_rate: null         # rad/s: windows turning faster are dropped (null: kept)
-split: runs                # runs | windows
+split: recordings          # recordings | windows
 fold: 0                    # split=windows: the test fold
 n_folds: 5
-val_fraction: 0.15         # runs: of each class's recordings; windows: of the training folds
-test_fraction: 0.2         # runs: of each class's recordings
+val_fraction: 0.15         # recordings: of each class's recordings; windows: of the training folds
+test_fraction: 0.2         # recordings: of each class's recordings
 split_seed: 0
 test_all_recordings: false
 batch_size: 64

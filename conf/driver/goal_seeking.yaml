@@ -1,4 +1,4 @@
-# Seed 004's controller: one goal at distance d straight ahead, heading correction, time limit.
+# The Manta thesis's controller: one goal at distance d straight ahead, heading correction, time limit.
 type: goal_seeking
 goals: 1
 goal_distance_m: 3.0

@@ -1,5 +1,5 @@
 # Constant-velocity straight segments from random poses and headings: the heightmap-patch
-# labels of seed 004's successor (Pioneer 3-AT at 0.15 m/s). One segment per straight drive.
+# labels of the Manta thesis's successor (Pioneer 3-AT at 0.15 m/s). One segment per straight drive.
 type: straight_segments
 segments_per_recording: 50
 segment_duration_s: 10.0

@@ -1,4 +1,4 @@
-# Seed 000's accelerometric classifier: one-vs-all AdaBoost with softmax confidences (eq. 6-8)
+# Sarvadevabhatla's accelerometric classifier: one-vs-all AdaBoost with softmax confidences (eq. 6-8)
 # on Fourier features of the three accelerometer axes (89 bins each, 267 features).
 # The family's callbacks (conf/callbacks/proprio.yaml: best by val/acc, class figures).
 defaults:

@@ -1,4 +1,4 @@
-# Seed 004's robot, the V-REP "Manta with differential" (thesis Figure 9, courtesy of Qi Wang):
+# The Manta thesis's robot, the V-REP "Manta with differential" (thesis Figure 9, courtesy of Qi Wang):
 # 1 m x 0.5 m x 0.4 m (thesis Figure 6), a car-like vehicle steered by its front wheels,
 # maximum steer angle 30 deg and motor velocity 1.0 (thesis Table 3).
 # Built as a car (steering: ackermann): front wheels on steering knuckles turned to Ackermann

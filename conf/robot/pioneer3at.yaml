@@ -1,4 +1,4 @@
-# Adept MobileRobots Pioneer 3-AT: the skid-steer rover of Chavez-Garcia et al. 2018 (seed 004's successor).
+# Adept MobileRobots Pioneer 3-AT: the skid-steer rover of Chavez-Garcia et al. 2018 (the Manta thesis's successor).
 # Dimensions from the P3-AT datasheet (508 x 497 x 277 mm body, 21.5 cm wheels, 12 kg).
 name: pioneer3at
 mass_kg: 12.0

@@ -17,7 +17,7 @@ wheel_radius)``) at the true terrain height there (``rec.truth.height_at``), pro
 through the exact camera. Rows:
 
 - ``pose / pose``: the ``pose`` stream, ground model ``pose`` (the default);
-- ``pose / flat``: the ``pose`` stream, seed 000's flat ground at the frame time;
+- ``pose / flat``: the ``pose`` stream, Sarvadevabhatla's flat ground at the frame time;
 - ``odometry / pose``: wheel odometry (drifts; its own frame, camera pose from it too).
 
 The table gives the pixel error (median, 90th percentile) per bin of distance from the

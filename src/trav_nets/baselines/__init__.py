@@ -8,12 +8,12 @@ Every learner has the same interface: ``fit(X, y=None, sample_weight=None) -> se
 torch tensors (float32/float64, CPU or CUDA); outputs come back in the input's kind.
 See docs/baselines.md for the equations and the comparison with scikit-learn.
 
-- ``AdaBoost``: boosted stumps, seed 000's one-vs-all scheme (eq. 6-8) or SAMME.
-- ``GaussianProcess``: SE/ARD GP regression (seed 001 eq. 15-23), sparse beyond 5,000.
-- ``KMeans``, ``KMeansRegressor``: k-means++/Lloyd/mini-batch; seed 003 section 4.1.
-- ``OnlineClusters``: seed 002's fixed-radius assign-or-create clustering (eq. 1).
-- ``GaussianMixture``, ``MixtureDiscriminant``: EM mixtures; seed 003 section 4.2.
-- ``LogisticRegression``: L2 logistic regression (seed 004's patch-statistics baseline).
+- ``AdaBoost``: boosted stumps, Sarvadevabhatla's one-vs-all scheme (eq. 6-8) or SAMME.
+- ``GaussianProcess``: SE/ARD GP regression (TNUD eq. 15-23), sparse beyond 5,000.
+- ``KMeans``, ``KMeansRegressor``: k-means++/Lloyd/mini-batch; Howard et al. (JPL) section 4.1.
+- ``OnlineClusters``: Kim et al. (LAGR)'s fixed-radius assign-or-create clustering (eq. 1).
+- ``GaussianMixture``, ``MixtureDiscriminant``: EM mixtures; Howard et al. (JPL) section 4.2.
+- ``LogisticRegression``: L2 logistic regression (the Manta thesis's patch-statistics baseline).
 """
 
 from trav_nets.baselines.adaboost import AdaBoost

@@ -1,11 +1,11 @@
-"""Boosted decision stumps: seed 000's one-vs-all scheme (eq. 6-8) and SAMME.
+"""Boosted decision stumps: Sarvadevabhatla's one-vs-all scheme (eq. 6-8) and SAMME.
 
 The stump search is exact and vectorised: every feature is sorted once at fit, and in
 each round the weights are gathered into that order (classes x features x samples) and
 cumulatively summed, so that every (feature, threshold) split is scored at once. Only
 thresholds between distinct feature values are considered.
 
-``scheme="one_vs_all"`` (seed 000 section 4.1): K discrete AdaBoost classifiers, class i
+``scheme="one_vs_all"`` (Sarvadevabhatla section 4.1): K discrete AdaBoost classifiers, class i
 against the rest (eq. 6), each a weighted vote ``l_i(x) = sum_t a_t h_t(x) / sum_t a_t`` in
 [-1, 1]; the label is ``argmax_i l_i`` (eq. 7) and ``P(i | x)`` is the softmax of eq. 8.
 The stump of each round minimises the weighted error ``(1 - |L| - |S - L|) / 2`` where
@@ -78,7 +78,7 @@ class AdaBoost(BaselineModel):
 
     Args:
         n_rounds: boosting rounds (stumps per one-vs-all classifier, or in total for SAMME).
-        scheme: ``"one_vs_all"`` (seed 000, eq. 6-8) or ``"samme"``.
+        scheme: ``"one_vs_all"`` (Sarvadevabhatla, eq. 6-8) or ``"samme"``.
         softmax_k: shape parameter k of eq. 8 for ``predict_proba`` in the one-vs-all
             scheme. The paper writes ``exp(-k l)``; we use ``exp(k l)`` with k > 0 so that
             the most probable class is the argmax of eq. 7 (the paper's k is negative).
@@ -138,7 +138,7 @@ class AdaBoost(BaselineModel):
     def fit(self, X: ArrayLike, y: ArrayLike, sample_weight: ArrayLike | None = None) -> AdaBoost:
         """Fit on (N, D) features and (N,) labels (two classes or more).
 
-        ``sample_weight`` (N,) is the initial boosting distribution; seed 000's re-training
+        ``sample_weight`` (N,) is the initial boosting distribution; Sarvadevabhatla's re-training
         (eq. 15) passes alpha for re-labelled samples and alpha / 100 for old ones.
         """
         x, _ = as_matrix(X, "X", min_samples=2)

@@ -1,4 +1,4 @@
-"""Gaussian-process regression with a squared-exponential kernel (seed 001, eq. 15-23).
+"""Gaussian-process regression with a squared-exponential kernel (TNUD, eq. 15-23).
 
 Model (eq. 15-17)::
 

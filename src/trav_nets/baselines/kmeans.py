@@ -1,4 +1,4 @@
-"""k-means (k-means++ and Lloyd, optionally mini-batch) and seed 003's k-means regression.
+"""k-means (k-means++ and Lloyd, optionally mini-batch) and Howard et al. (JPL)'s k-means regression.
 
 All ``n_init`` restarts run together as one batch of tensors (runs x samples x clusters),
 so the cost of a restart is a wider matrix product rather than another Python loop.
@@ -406,7 +406,7 @@ class _KernelRegression(nn.Module):
 
 
 class KMeansRegressor(BaselineModel):
-    """Seed 003 section 4.1: k-means on the inputs, Gaussian-weighted per-cluster targets.
+    """Howard et al. (JPL) section 4.1: k-means on the inputs, Gaussian-weighted per-cluster targets.
 
     ``T(v) = sum_k T_k exp(-|v - mu_k|^2 / 2 lambda^2) / sum_k exp(-|v - mu_k|^2 / 2 lambda^2)``
     with ``T_k`` the (weighted) mean target of cluster k.

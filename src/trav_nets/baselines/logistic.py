@@ -1,6 +1,6 @@
 """L2-penalised logistic regression fitted with L-BFGS (binary and multinomial).
 
-Used by the heightmap six-statistics baseline (seed 004, Table 5) and as a generic
+Used by the heightmap six-statistics baseline (the Manta thesis, Table 5) and as a generic
 linear probe. Objective (weights ``s_i``, ``S = sum_i s_i``)::
 
     J(w, b) = (1/S) sum_i s_i * logloss(y_i, x_i w + b) + (l2/2) ||w||^2

@@ -1,4 +1,4 @@
-"""Gaussian mixtures by EM and seed 003's two-mixture discriminant (section 4.2).
+"""Gaussian mixtures by EM and Howard et al. (JPL)'s two-mixture discriminant (section 4.2).
 
 ``GaussianMixture`` is a full-covariance mixture fitted by EM (Dempster et al. 1977),
 initialised like scikit-learn's default (responsibilities from one k-means run), with
@@ -238,7 +238,7 @@ class _LikelihoodRatio(nn.Module):
 
 
 class MixtureDiscriminant(BaselineModel):
-    """Seed 003 section 4.2: two Gaussian mixtures and a likelihood-ratio threshold.
+    """Howard et al. (JPL) section 4.2: two Gaussian mixtures and a likelihood-ratio threshold.
 
     ``fit(X, proxy)`` forms ``T0 = {proxy <= tau0}`` (very likely traversable) and
     ``T1 = {proxy > tau1}`` (very likely not), ignores samples in between, fits a

@@ -1,4 +1,4 @@
-"""Online hypersphere clustering of appearance vectors (seed 002, section 4).
+"""Online hypersphere clustering of appearance vectors (Kim et al. (LAGR), section 4).
 
 Every cluster is a hypersphere of fixed radius r around its running mean. A new sample
 joins the nearest cluster if it lies within r of its mean (and moves that mean), and

@@ -1,6 +1,6 @@
 """Photometric (scale and mirror) augmentation of RGB ground patches, for lighting robustness.
 
-Seed 000 notes that "a patch of grass in shade can very well look like a patch of dark
+Sarvadevabhatla notes that "a patch of grass in shade can very well look like a patch of dark
 soil": a terrain classifier trained on a few sunny afternoons must be told that
 brightness, contrast, colour cast and cast shadows are not terrain. The transforms here
 are ``torchvision.transforms.v2`` transforms on RGB images ``(3, H, W)`` or
@@ -549,7 +549,7 @@ def photometric_augmentation(
     exposure_stops: tuple[float, float] = (0.0, 0.0),
 ) -> v2.Transform:
     """The training augmentation of RGB ground patches (module docstring); the defaults
-    are ``conf/data/patches.yaml``'s.
+    are ``conf/data/terrain_image.yaml``'s.
 
     In order: optional :class:`RandomMirror` (``mirror_p``), optional
     :class:`RandomZoom` (``scale``), ``v2.ColorJitter`` (brightness,

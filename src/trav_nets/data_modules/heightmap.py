@@ -1,4 +1,4 @@
-"""Heightmap-patch traversal data (seed 004 and Chavez-Garcia et al. 2018).
+"""Heightmap-patch traversal data (the Manta thesis and Chavez-Garcia et al. 2018).
 
 Pipeline, from configured folder to batches:
 
@@ -12,9 +12,9 @@ Pipeline, from configured folder to batches:
    advancement (:func:`trav_nets.labels.advancement_labels`); the threshold is derived
    from the segment's ``speed_m_s`` (falling back to the configured driver's speed).
    Windows leading into a capsize or getting stuck (the segment's ``outcome``) are
-   negatives, as seed 004 counts those runs as failures.
+   negatives, as the Manta thesis counts those runs as failures.
 3. **Patches.** For every labelled step, the oriented patch around the robot is cut from
-   the recording's heightmap and centred on the height under the robot. Seed 004 assumes
+   the recording's heightmap and centred on the height under the robot. The Manta thesis assumes
    the terrain map is known beforehand (an aerial or prior elevation map); in simulation
    that map is ``truth/heights``, read here and nowhere in the labels.
 4. **Cache.** The built tensors are saved in ``cache_dir`` under a fingerprint of
@@ -59,7 +59,7 @@ def _data_config(name: str) -> dict[str, Any]:
     return load_group("data", name)
 
 
-def default_data_config(name: str = "heightmap_sim") -> dict[str, Any]:
+def default_data_config(name: str = "heightmap") -> dict[str, Any]:
     """``conf/data/<name>.yaml`` (a copy): the defaults of a data module."""
     return copy.deepcopy(_data_config(name))
 
@@ -231,7 +231,7 @@ class HeightmapTraversalDataModule(RecordingDataModule):
             all recordings of a world go to one split (:func:`split_worlds`).
 
     Patch, label and split settings left at None take their values from
-    ``conf/data/heightmap_sim.yaml``, their one home.
+    ``conf/data/heightmap.yaml``, their one home.
         split_seed: seed of the world shuffle.
         test_all_recordings: put every recording in the test split (evaluating on a new
             folder).
@@ -239,7 +239,7 @@ class HeightmapTraversalDataModule(RecordingDataModule):
     """
 
     family: ClassVar[str] = "heightmap"
-    config_name: ClassVar[str] = "heightmap_sim"
+    config_name: ClassVar[str] = "heightmap"
     build_version: ClassVar[int] = BUILD_VERSION
 
     def __init__(
@@ -263,7 +263,7 @@ class HeightmapTraversalDataModule(RecordingDataModule):
         pin_memory: bool = False,
     ) -> None:
         super().__init__(recordings_dir, simulate)
-        # one home for the defaults of the data set: conf/data/heightmap_sim.yaml
+        # one home for the defaults of the data set: conf/data/heightmap.yaml
         given = {
             "patch_size": patch_size,
             "patch_resolution_m": patch_resolution_m,

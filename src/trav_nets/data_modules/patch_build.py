@@ -288,7 +288,7 @@ def _select(gp: GroundPatches, idx: np.ndarray) -> GroundPatches:
     return GroundPatches(**fields_)
 
 
-#: the IMU channels kept per patch (seed 000's accelerometric classifier reads them)
+#: the IMU channels kept per patch (Sarvadevabhatla's accelerometric classifier reads them)
 ACCEL_CHANNELS = ("imu.ax", "imu.ay", "imu.az")
 
 

@@ -1,21 +1,21 @@
 """Image patches paired with what the wheels felt there: the data of the ``terrain_image`` family.
 
-Pipeline, from configured folder to batches (seeds 000 and 001's self-supervision):
+Pipeline, from configured folder to batches (Sarvadevabhatla's and TNUD's self-supervision):
 
 1. **Recordings** with camera frames and a pose (or odometry) stream: simulated (the default
    data set, a park driven under both lightings, simulated into ``default_recordings_dir``
    when absent, as the heightmap data is) or imported from a bag.
 2. **Association** (:mod:`trav_nets.labels.footprint`): for every ``frame_stride``-th frame,
-   ground patches along the wheels' future paths over ``lookahead_m`` (seed 000's grid
-   cells, ``patch_kind=cell``, or seed 001's wheel-track ROIs, ``wheel_track``), on the
-   ground model ``ground`` (the recorded pose heights, or seed 000's flat ground), from the
+   ground patches along the wheels' future paths over ``lookahead_m`` (Sarvadevabhatla's grid
+   cells, ``patch_kind=cell``, or TNUD's wheel-track ROIs, ``wheel_track``), on the
+   ground model ``ground`` (the recorded pose heights, or Sarvadevabhatla's flat ground), from the
    robot's own ``pose_stream``, never from ``truth/``. A patch is kept when its whole
    rectangle is in view, its centre is not occluded in the depth image (where the recording
    has depth), its camera distance is within ``[min_distance_m, max_distance_m]`` and its
    crossing ended inside the recording; the others are counted by reason. Of the kept ones,
    at most ``patches_per_frame`` per frame, spread evenly over distance.
 3. **Rectified top-down patches** of ``patch_px`` x ``patch_px`` pixels over the patch's
-   ``patch_m`` (seed 000's cell: ``patch_m`` x ``patch_m``), so the scale does not change
+   ``patch_m`` (Sarvadevabhatla's cell: ``patch_m`` x ``patch_m``), so the scale does not change
    with distance. With ``margin_px`` > 0 each image holds, at the same scale, a margin of
    that many pixels of the ground around the patch on every side (where that ground is out
    of view: the mean colour, :data:`MARGIN_FILL`): the patch CNN then trains with real
@@ -35,7 +35,7 @@ Pipeline, from configured folder to batches (seeds 000 and 001's self-supervisio
    ``truth/`` class map at the patch centre in simulation, for evaluation and for
    ``target=class``; ``meta.terrain`` for imported recordings), the camera distance, the
    lighting (``meta.lighting.mode``), the speed, the recording and frame, and the three
-   accelerometer axes in the same window (``accel``: seed 000's accelerometric features).
+   accelerometer axes in the same window (``accel``: Sarvadevabhatla's accelerometric features).
    With ``class_labels=cells`` also the class under every pixel of the patch's image
    (``pixel_class``, the same class map looked up at each pixel's ground point), from
    which a training patch's cells take their labels (:class:`PatchDataset`).
@@ -260,7 +260,7 @@ class PatchDataModule(RecordingDataModule):
     """
 
     family: ClassVar[str] = "terrain_image"
-    config_name: ClassVar[str] = "patches"
+    config_name: ClassVar[str] = "terrain_image"
     build_version: ClassVar[int] = BUILD_VERSION
 
     def __init__(

@@ -18,8 +18,8 @@ Pipeline, from configured folder to batches:
    (:mod:`trav_nets.data_modules.cache`).
 4. **Split** (``split``):
 
-   - ``runs`` (default, the honest protocol): whole recordings go to train, val or test
-     (:func:`split_runs`: every class gets a recording in each split where it has three or
+   - ``recordings`` (default, the honest protocol): whole recordings go to train, val or test
+     (:func:`split_by_recording`: every class gets a recording in each split where it has three or
      more, then the rest are shared out per dominant class by ``val_fraction`` and
      ``test_fraction``); no recording is in two splits.
    - ``windows`` (BorealTC's protocol, so results compare with the paper's): 5-fold
@@ -33,7 +33,7 @@ Pipeline, from configured folder to batches:
    overlap no validation or test window (:func:`admissible_windows`), so no sample of a
    held-out window is ever trained on; validation and test keep the ``hop_s`` windows.
 
-   A class without windows in every split (too few recordings for ``runs``, too few windows
+   A class without windows in every split (too few recordings for ``recordings``, too few windows
    for ``windows``) is left out: logged, reported in :meth:`ProprioDataModule.summary` under
    ``left_out_classes`` with the reason, and its windows are in no split.
 
@@ -61,7 +61,7 @@ log = logging.getLogger(__name__)
 
 BUILD_VERSION = 1
 SPLITS = ("train", "val", "test")
-PROTOCOLS = ("runs", "windows")
+PROTOCOLS = ("recordings", "windows")
 
 
 def _streams_of(path: Path) -> dict[str, Any]:
@@ -155,7 +155,7 @@ def _share(n: int, fraction: float) -> int:
     return max(1, int(round(fraction * n)))
 
 
-def split_runs(
+def split_by_recording(
     counts: np.ndarray, val_fraction: float, test_fraction: float, seed: int
 ) -> np.ndarray:
     """Recordings to splits, stratified by class, no recording in two splits.
@@ -306,10 +306,10 @@ class ProprioDataModule(RecordingDataModule):
             ``"a_vertical"``, ``"stream.column"``: ``trav_nets.data_modules.vibration``).
         min_class_share: windows whose majority class covers less are dropped (counted).
         max_yaw_rate: windows turning faster (mean |yaw rate|, rad/s) are dropped; None keeps.
-        split: ``"runs"`` or ``"windows"`` (module docstring).
+        split: ``"recordings"`` or ``"windows"`` (module docstring).
         fold: the test fold under ``split=windows``, 0 .. n_folds - 1.
         n_folds: folds under ``split=windows`` (BorealTC: 5).
-        val_fraction, test_fraction: shares of the recordings (``runs``) or of the training
+        val_fraction, test_fraction: shares of the recordings (``recordings``) or of the training
             folds' windows (``windows``: val only) held out.
         split_seed: seed of the split.
         test_all_recordings: every window in the test split (evaluating on a new folder).
@@ -334,7 +334,7 @@ class ProprioDataModule(RecordingDataModule):
         channels: str | Sequence[str] = "auto",
         min_class_share: float = 0.75,
         max_yaw_rate: float | None = None,
-        split: str = "runs",
+        split: str = "recordings",
         fold: int = 0,
         n_folds: int = 5,
         val_fraction: float = 0.15,
@@ -417,7 +417,7 @@ class ProprioDataModule(RecordingDataModule):
         rec = data["recording"].numpy()
         counts = np.zeros((len(data["recordings"]), k), dtype=np.int64)
         np.add.at(counts, (rec, labels), 1)
-        per_recording = split_runs(
+        per_recording = split_by_recording(
             counts,
             float(self.hparams.val_fraction),
             float(self.hparams.test_fraction),
@@ -432,12 +432,12 @@ class ProprioDataModule(RecordingDataModule):
         missing = [SPLITS[s] for s in needed if not bool((mine & (split == s)).any())]
         if not missing:
             return None
-        if self.hparams.split == "runs":
+        if self.hparams.split == "recordings":
             recs = sorted({data["recordings"][i] for i in data["recording"][mine].tolist()})
             shown = ", ".join(recs[:5]) + (", ..." if len(recs) > 5 else "")
             return (
                 f"windows in {len(recs)} recording(s) ({shown}), none in the "
-                f"{'/'.join(missing)} split; split=runs needs a recording of the class in each "
+                f"{'/'.join(missing)} split; split=recordings needs a recording of the class in each "
                 "of train, val and test (3 at least)"
             )
         return (

@@ -2,7 +2,7 @@
 
 :data:`EVALUATIONS` maps a family to the function ``evaluate.py`` runs for its models
 (``heightmap``: Table 5, ROC / confusion / patch figures and oriented maps; ``proprio``:
-accuracy, per-class figures, seed 000's confusion matrices and an SVC reference row;
+accuracy, per-class figures, Sarvadevabhatla's confusion matrices and an SVC reference row;
 ``terrain_image``: the vibration cost and classes of ground patches, frames with the
 predictions over them).
 """

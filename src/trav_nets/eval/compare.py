@@ -1,7 +1,7 @@
-"""Seed 004's Table 5: classifiers on the six patch statistics, next to the trained model.
+"""The Manta thesis's Table 5: classifiers on the six patch statistics, next to the trained model.
 
 scikit-learn is optional (a dev dependency): without it only the torch rows are filled.
-Training statistics are subsampled to ``max_train`` patches (seed 004 trained on 5000)
+Training statistics are subsampled to ``max_train`` patches (the Manta thesis trained on 5000)
 because kernel SVCs scale quadratically. The methods keep the thesis's settings (section 4:
 3 neighbours, C = 0.01 / 1 / 100, the library defaults otherwise); ``scaling="standard"``
 standardises the statistics for every method, ``scaling="none"`` feeds them raw, as the
@@ -28,7 +28,7 @@ SCALINGS = ("standard", "none")
 
 
 def sklearn_methods(seed: int = 0, scaling: str = "standard") -> dict[str, Any]:
-    """Seed 004's classifiers (Table 5) as scikit-learn pipelines; {} without scikit-learn.
+    """The Manta thesis's classifiers (Table 5) as scikit-learn pipelines; {} without scikit-learn.
 
     Args:
         seed: random_state of the methods that have one.
@@ -171,7 +171,7 @@ def cross_validate_statistics(
 
 
 def table_markdown(rows: dict[str, dict[str, float]], title: str) -> str:
-    """Markdown table METHOD | AUC | ACCURACY (seed 004's Table 5 layout) | balanced accuracy."""
+    """Markdown table METHOD | AUC | ACCURACY (the Manta thesis's Table 5 layout) | balanced accuracy."""
     lines = [
         f"### {title}",
         "",

@@ -1,7 +1,7 @@
-"""Seed 004's direction experiments, as ``evaluate.py`` runs them (thesis Figures 12-15).
+"""The Manta thesis's direction experiments, as ``evaluate.py`` runs them (thesis Figures 12-15).
 
-For each named world config (default for seed 004 models: ``seed004_xwall``, the X-shaped
-wall of Figure 12, and ``seed004_poisson``, the realistic map of Figure 14, at a seed no
+For each named world config (default for the Manta thesis models: ``manta_thesis_xwall``, the X-shaped
+wall of Figure 12, and ``manta_thesis_poisson``, the realistic map of Figure 14, at a seed no
 training set uses), the world's heightmap is built, the predictor judges the run across
 each 1 m cell in each of 8 directions (:func:`trav_nets.maps.directions.direction_grid`),
 and the result is written as ``directions/<world>.png`` (the compass figure),
@@ -28,16 +28,19 @@ from trav_nets.sim.world_config import load_world_config
 log = logging.getLogger(__name__)
 
 #: the thesis's two test maps (Figures 12 and 14)
-SEED004_WORLDS = ("seed004_xwall", "seed004_poisson")
+MANTA_THESIS_WORLDS = ("manta_thesis_xwall", "manta_thesis_poisson")
+#: meta.json ``labels.definition`` of models trained on its trials (and the name trav_nets 0.2.0
+#: wrote, before the papers had names)
+MANTA_THESIS_DEFINITIONS = ("manta_thesis_reached", "seed004_reached")
 
 
 def directions_worlds(options: Mapping[str, Any], meta: Mapping[str, Any] | None) -> list[str]:
     """World configs to run: ``directions.worlds``, or for "auto" the thesis's two maps when
-    the model was trained on seed 004's runs (its labels say so), else none."""
+    the model was trained on the Manta thesis's runs (its labels say so), else none."""
     worlds = options.get("worlds", "auto")
     if worlds == "auto":
         definition = ((meta or {}).get("labels") or {}).get("definition")
-        return list(SEED004_WORLDS) if definition == "seed004_reached" else []
+        return list(MANTA_THESIS_WORLDS) if definition in MANTA_THESIS_DEFINITIONS else []
     if isinstance(worlds, str):
         return [worlds]
     return [str(w) for w in worlds or []]

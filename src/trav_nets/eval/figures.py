@@ -93,7 +93,7 @@ def patch_grid_figure(
 def class_confusion_figure(
     cm: torch.Tensor, class_names: list[str] | tuple[str, ...], title: str = "confusion"
 ) -> plt.Figure:
-    """A K-class confusion matrix in seed 000's form: rows = true class, percent of the row
+    """A K-class confusion matrix in Sarvadevabhatla's form: rows = true class, percent of the row
     (colour and first line), counts on the second line."""
     cm = torch.as_tensor(cm).double()
     rows = cm.sum(1, keepdim=True)

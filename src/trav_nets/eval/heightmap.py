@@ -83,7 +83,7 @@ def split_statistics(
     ``features="relative"``: :func:`heightmap_stats` of the centred patches, the models' own
     input. ``"thesis"``: Table 4's units (:func:`heightmap_stats_grey`: grey levels of the
     run's map, absolute mean, gradients per map pixel); needs a data set that keeps each
-    patch's level and map range (``data=seed004``).
+    patch's level and map range (``data=heightmap_manta_thesis``).
     """
     res = float(datamodule.hparams.patch_resolution_m)
     if features == "relative":
@@ -97,7 +97,7 @@ def split_statistics(
     except KeyError as e:
         raise ValueError(
             f"compare_features=thesis: {e.args[0]}; the thesis's grey-level statistics need "
-            "absolute heights and map ranges (data=seed004 keeps them)"
+            "absolute heights and map ranges (data=heightmap_manta_thesis keeps them)"
         ) from None
     if not torch.allclose(map_res, map_res[:1]):
         raise ValueError("compare_features=thesis: the maps of this split differ in resolution")
@@ -116,7 +116,7 @@ def _table(
     y_test: torch.Tensor,
     options: Mapping[str, Any],
 ) -> dict[str, dict[str, float]]:
-    """Seed 004's Table 5: the model's row, then the methods on the six statistics."""
+    """The Manta thesis's Table 5: the model's row, then the methods on the six statistics."""
     rows = {name: {k: results[f"test/{k}"] for k in ("auc", "acc", "bacc")}}
     train = datamodule.datasets.get("train")
     if options.get("compare", True) and train is not None and len(train) > 0:

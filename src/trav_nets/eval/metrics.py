@@ -152,7 +152,7 @@ def confusion_metrics(
 
 
 def confusion_percent(cm: torch.Tensor) -> torch.Tensor:
-    """(K, K) float64 confusion matrix in seed 000's form: row i is true class i, in percent
+    """(K, K) float64 confusion matrix in Sarvadevabhatla's form: row i is true class i, in percent
     of its samples (a row without samples is NaN)."""
     cm = torch.as_tensor(cm).double()
     rows = cm.sum(1, keepdim=True)

@@ -1,4 +1,4 @@
-"""The proprio family's evaluation: accuracy, per-class figures and seed 000's confusion matrix.
+"""The proprio family's evaluation: accuracy, per-class figures and Sarvadevabhatla's confusion matrix.
 
 :func:`evaluate_proprio` is what ``evaluate.py`` runs for a proprio model (registered in
 :data:`trav_nets.eval.EVALUATIONS`). On the test split of the set-up data module it
@@ -7,11 +7,11 @@ probabilities):
 
 - accuracy, balanced accuracy, macro F1, macro one-vs-rest AUC, and per class precision,
   recall, F1 and support (:func:`trav_nets.eval.metrics.multiclass_metrics`);
-- the confusion matrix in seed 000's form (Tables 3-4): rows = true class, in percent of the
+- the confusion matrix in Sarvadevabhatla's form (Tables 3-4): rows = true class, in percent of the
   row;
 
 and, as a reference row, scikit-learn's ``SVC`` (RBF kernel, features standardised) fitted on
-the training split's seed 000 Fourier features of the accelerometer axes (BorealTC's SVM
+the training split's Sarvadevabhatla Fourier features of the accelerometer axes (BorealTC's SVM
 baseline is an SVM on hand-made features too). Without scikit-learn, without those channels
 or without a training split the row is left out and the reason is written instead.
 
@@ -38,7 +38,7 @@ from trav_nets.features import fourier_features
 
 log = logging.getLogger(__name__)
 
-#: the accelerometer channels whose Fourier features the SVC reference uses (seed 000)
+#: the accelerometer channels whose Fourier features the SVC reference uses (Sarvadevabhatla)
 ACCELEROMETER = ("imu.ax", "imu.ay", "imu.az")
 
 
@@ -49,7 +49,7 @@ def svc_reference(
     max_train: int = 5000,
     seed: int = 0,
 ) -> tuple[np.ndarray | None, str]:
-    """Test predictions of scikit-learn's SVC (RBF, standardised) on seed 000's Fourier
+    """Test predictions of scikit-learn's SVC (RBF, standardised) on Sarvadevabhatla's Fourier
     features of the accelerometer axes, and what was done (or why not).
 
     Args:
@@ -85,7 +85,7 @@ def svc_reference(
     model.fit(f_train, np.asarray(y)[keep])
     n = f_train.shape[0]
     return model.predict(f_test).astype(np.int64), (
-        f"SVC (RBF, standardised) on seed 000's Fourier features of {list(ACCELEROMETER)} "
+        f"SVC (RBF, standardised) on Sarvadevabhatla's Fourier features of {list(ACCELEROMETER)} "
         f"({f_train.shape[1]} features), fitted on {n} training windows"
     )
 
@@ -110,7 +110,7 @@ def figures_table(rows: Mapping[str, Mapping[str, float]], classes: Sequence[str
 
 
 def confusion_markdown(matrices: Mapping[str, torch.Tensor], classes: Sequence[str]) -> str:
-    """Seed 000's form (Tables 3-4): a block per model, row = true class, percent of the row."""
+    """Sarvadevabhatla's form (Tables 3-4): a block per model, row = true class, percent of the row."""
     head = "| model | true \\ predicted | " + " | ".join(classes) + " |"
     lines = [head, "|---|---|" + "---|" * len(classes)]
     for name, cm in matrices.items():

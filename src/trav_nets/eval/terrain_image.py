@@ -11,7 +11,7 @@ the test split of the set-up patch data module:
 - the cost's RMSE, MAE and Pearson r, overall and per terrain class, per lighting and per
   camera-distance bin (:data:`DISTANCE_BINS_M`);
 - with classes learned (meta.json ``classes_learned``): accuracy, balanced accuracy, macro
-  F1 and the confusion matrix in seed 000's form (rows = true class, percent), and where
+  F1 and the confusion matrix in Sarvadevabhatla's form (rows = true class, percent), and where
   the recordings have a class map the accuracy on pure and on mixed patches, per lighting
   too (:func:`purity_groups`);
 - reference rows (``compare``): the training split's mean cost (what a model that sees
@@ -20,7 +20,7 @@ the test split of the set-up patch data module:
   them beside the true classes (``frames``: how many); with classes learned, the per-pixel
   accuracy of the dense predictor over the ground pixels of ``pixel_frames`` test frames
   (:func:`frame_pixel_figures`);
-- ``papers=[seed000, seed001]``: the papers' experiments on the same data with the model's
+- ``papers=[sarvadevabhatla, tnud]``: the papers' experiments on the same data with the model's
   row beside theirs (:func:`paper_experiments`).
 
 Everything goes to ``out``: ``table.md`` / ``table.json``, ``confusion.png``, the frames,
@@ -46,8 +46,8 @@ import torch
 from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.figures import class_confusion_figure, terrain_frame_figure
 from trav_nets.eval.metrics import confusion_counts, confusion_percent, multiclass_metrics
-from trav_nets.eval.seed000 import seed000_experiments
-from trav_nets.eval.seed001 import seed001_experiments
+from trav_nets.eval.sarvadevabhatla import sarvadevabhatla_experiments
+from trav_nets.eval.tnud import tnud_experiments
 from trav_nets.nets.patch_cnn import crop_margin
 
 log = logging.getLogger(__name__)
@@ -662,7 +662,7 @@ def evaluate_terrain_image(
 
 
 #: ``papers=[...]``: the paper experiments evaluate.py runs on a terrain_image model's data
-PAPERS = ("seed000", "seed001")
+PAPERS = ("sarvadevabhatla", "tnud")
 
 
 def paper_experiments(
@@ -675,7 +675,7 @@ def paper_experiments(
     model_cost: torch.Tensor | None,
     class_pool: str = "mean",
 ) -> dict[str, Any]:
-    """Seeds 000 and 001's experiments (:mod:`trav_nets.eval.seed000`, ``seed001``) on the
+    """Sarvadevabhatla's and TNUD's experiments (:mod:`trav_nets.eval.sarvadevabhatla`, ``tnud``) on the
     data module's patches with the model's row beside the papers' learners (its classes
     read from the dense maps as ``class_pool`` says, :func:`patch_predictions`); tables in
     ``out/<paper>/``, figures there and in ``out/tensorboard``."""
@@ -687,7 +687,7 @@ def paper_experiments(
     results: dict[str, Any] = {}
     writer = SummaryWriter(str(out / "tensorboard"))
     try:
-        if "seed000" in papers:
+        if "sarvadevabhatla" in papers:
             probs = None
             if learned:  # the model's class probabilities for every split's patches
                 probs = {
@@ -697,9 +697,9 @@ def paper_experiments(
                     for split, ds in datamodule.datasets.items()
                     if len(ds)
                 }
-            results.update(seed000_experiments(datamodule, options, out, writer, probs))
-        if "seed001" in papers:
-            results.update(seed001_experiments(datamodule, options, out, writer, model_cost))
+            results.update(sarvadevabhatla_experiments(datamodule, options, out, writer, probs))
+        if "tnud" in papers:
+            results.update(tnud_experiments(datamodule, options, out, writer, model_cost))
     finally:
         writer.close()
     return results

@@ -61,7 +61,7 @@ class LinearProbability(nn.Module):
 
 
 class StatsScorer(nn.Module):
-    """Probabilities of a classical learner on seed 004's six statistics."""
+    """Probabilities of a classical learner on the Manta thesis's six statistics."""
 
     def __init__(
         self, learner: nn.Module, patch_size: int, resolution_m: float, stride: int

@@ -13,7 +13,7 @@ with a message naming the argument and what was expected: wrong rank, channel co
 length, dtype, or NaN/inf values.
 
 Two scorers sit inside it: :class:`NetScorer` (a net of the family, e.g. the spectrogram CNN,
-which computes its spectrogram itself) and :class:`BoostScorer` (seed 000's one-vs-all
+which computes its spectrogram itself) and :class:`BoostScorer` (Sarvadevabhatla's one-vs-all
 AdaBoost on :class:`FourierFeatures`, eq. 8's softmax).
 """
 
@@ -26,13 +26,13 @@ from typing import Any
 import torch
 from torch import nn
 
-from trav_nets.features.vibration import SEED000_COEFFICIENTS_PER_AXIS
+from trav_nets.features.vibration import SARVADEVABHATLA_COEFFICIENTS_PER_AXIS
 
 KIND = "proprio"
 
 
 class FourierFeatures(nn.Module):
-    """Seed 000's Fourier features of some channels, as a matrix product (exports everywhere).
+    """Sarvadevabhatla's Fourier features of some channels, as a matrix product (exports everywhere).
 
     The same numbers as :func:`trav_nets.features.fourier_features` on
     ``windows[:, channel_index]`` (amplitude spectrum, the lowest ``n_coefficients`` bins,
@@ -40,7 +40,7 @@ class FourierFeatures(nn.Module):
     ``|x C - i x S| w / T`` with fixed cosine and sine matrices.
 
     Args:
-        channel_index: the channels used, in order (seed 000: the three accelerometer axes).
+        channel_index: the channels used, in order (Sarvadevabhatla: the three accelerometer axes).
         window_samples: T.
         n_coefficients: bins per channel.
     """
@@ -49,7 +49,7 @@ class FourierFeatures(nn.Module):
         self,
         channel_index: Sequence[int],
         window_samples: int,
-        n_coefficients: int = SEED000_COEFFICIENTS_PER_AXIS,
+        n_coefficients: int = SARVADEVABHATLA_COEFFICIENTS_PER_AXIS,
     ) -> None:
         super().__init__()
         t = int(window_samples)
@@ -76,7 +76,7 @@ class FourierFeatures(nn.Module):
 
 class BoostScorer(nn.Module):
     """Probabilities ``softmax(logit_scale * l(features(x)))`` of a boosted learner's decision
-    values ``l`` (seed 000's eq. 8 with ``logit_scale = k``)."""
+    values ``l`` (Sarvadevabhatla's eq. 8 with ``logit_scale = k``)."""
 
     def __init__(self, features: nn.Module, decision: nn.Module, logit_scale: float) -> None:
         super().__init__()

@@ -3,12 +3,12 @@
 :data:`FEATURES` names the feature functions a baseline task can be configured with
 (``model.features=<name>``): each maps (N, ...) inputs and their resolution to (N, D).
 
-``heightmap``: seed 004's patch statistics; ``vibration``: features of proprioceptive
-windows (N, C, T) (seed 000's Fourier features, seed 001's amplitude distance, statistics,
+``heightmap``: the Manta thesis's patch statistics; ``vibration``: features of proprioceptive
+windows (N, C, T) (Sarvadevabhatla's Fourier features, TNUD's amplitude distance, statistics,
 band power, spectrograms) and the scalar vibration cost; ``visual`` (with
 ``visual_colour``, ``visual_texture``, ``visual_contrast``, ``visual_sfta``): image patches
-(N, 3, H, W) uint8 or float RGB in [0, 1] -> seed 000's colour (v1-v4, k-means) and DOOG
-features (``seed000_visual_features``), seed 001's multiscale CIELAB contrast distance maps
+(N, 3, H, W) uint8 or float RGB in [0, 1] -> Sarvadevabhatla's colour (v1-v4, k-means) and DOOG
+features (``sarvadevabhatla_visual_features``), TNUD's multiscale CIELAB contrast distance maps
 and TNUD uniform / non-uniform decision, and SFTA fractal texture vectors. The visual
 functions take no resolution, so they are not in :data:`FEATURES`.
 """
@@ -21,7 +21,7 @@ from trav_nets.features.heightmap import (
 )
 from trav_nets.features.vibration import (
     CMU_BAND_HZ,
-    SEED000_COEFFICIENTS_PER_AXIS,
+    SARVADEVABHATLA_COEFFICIENTS_PER_AXIS,
     VIBRATION_COST_KINDS,
     VIBRATION_STAT_NAMES,
     amplitude_distance,
@@ -40,9 +40,12 @@ from trav_nets.features.vibration import (
     vibration_stats,
     welch_psd,
 )
-from trav_nets.features.visual import SEED000_VISUAL_FEATURE_NAMES, seed000_visual_features
+from trav_nets.features.visual import (
+    SARVADEVABHATLA_VISUAL_FEATURE_NAMES,
+    sarvadevabhatla_visual_features,
+)
 from trav_nets.features.visual_colour import (
-    SEED000_KMEANS_K,
+    SARVADEVABHATLA_KMEANS_K,
     V1_V4_NAMES,
     batched_kmeans,
     histogram_features,
@@ -97,7 +100,7 @@ __all__ = [
     "heightmap_stats",
     "heightmap_stats_dense",
     "CMU_BAND_HZ",
-    "SEED000_COEFFICIENTS_PER_AXIS",
+    "SARVADEVABHATLA_COEFFICIENTS_PER_AXIS",
     "VIBRATION_COST_KINDS",
     "VIBRATION_STAT_NAMES",
     "amplitude_distance",
@@ -115,9 +118,9 @@ __all__ = [
     "vibration_cost",
     "vibration_stats",
     "welch_psd",
-    "SEED000_VISUAL_FEATURE_NAMES",
-    "seed000_visual_features",
-    "SEED000_KMEANS_K",
+    "SARVADEVABHATLA_VISUAL_FEATURE_NAMES",
+    "sarvadevabhatla_visual_features",
+    "SARVADEVABHATLA_KMEANS_K",
     "V1_V4_NAMES",
     "batched_kmeans",
     "histogram_features",

@@ -1,4 +1,4 @@
-"""Seed 004's six statistics of an oriented heightmap patch, in torch.
+"""The Manta thesis's six statistics of an oriented heightmap patch, in torch.
 
 Mean and variance of the centred heights, and mean and variance of the x- and
 y-gradients. The patch follows the predictor contract (docs/predictors.md): heading along
@@ -101,7 +101,7 @@ def heightmap_stats_dense(
 
 
 def heightmap_stats_absolute(heights: torch.Tensor, resolution_m: float) -> torch.Tensor:
-    """Seed 004's Table 4 statistics: :func:`heightmap_stats` with the mean of the heights
+    """The Manta thesis's Table 4 statistics: :func:`heightmap_stats` with the mean of the heights
     themselves (not centred), as the thesis computes them on its grey-level patches.
 
     Args:
@@ -126,7 +126,7 @@ def heightmap_stats_grey(
 ) -> torch.Tensor:
     """Table 4's statistics in the thesis's units: the patch as grey levels of its map.
 
-    Seed 004 computes the six statistics on the grey-scale heightmap image (0 = the map's
+    The Manta thesis computes the six statistics on the grey-scale heightmap image (0 = the map's
     lowest point, 255 = its highest), with the mean of the grey levels themselves (not
     centred) and gradients per map pixel. Heights become grey levels
     ``255 (h - min) / (max - min)`` and slopes are scaled to grey levels per map pixel.

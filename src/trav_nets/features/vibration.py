@@ -9,7 +9,7 @@ refuses NaN input, so none should reach here).
 
 How the papers' features are read here:
 
-- **Seed 000, Fourier features of the three accelerometer axes** (:func:`fourier_features`).
+- **Sarvadevabhatla, Fourier features of the three accelerometer axes** (:func:`fourier_features`).
   The paper says only that the accelerometric features "are based on Fourier-frequency
   analysis of the sensor data", on "the accelerometric readings along the canonical X, Y, Z
   axes", and (section 5) that their dimension is 267 = 3 x 89: 89 coefficients per axis. It
@@ -21,7 +21,7 @@ How the papers' features are read here:
   Nyquist); longer windows keep their own resolution (``rate_hz / T``) and the lowest 89
   bins. Magnitudes are scaled as an amplitude spectrum (a sine of amplitude A on a bin
   reads A, a constant c reads |c| at bin 0).
-- **Seed 001, eq. 10, amplitude distance** (:func:`amplitude_distance`): ``max_k a_k -
+- **TNUD, eq. 10, amplitude distance** (:func:`amplitude_distance`): ``max_k a_k -
   min_k a_k`` over the K samples of the window, exactly as written (the paper applies no
   filtering; neither do we). The paper applies it to the vertical acceleration.
 - **RMS, standard deviation, kurtosis, skewness, crest factor** (the motion features seed
@@ -53,8 +53,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-#: seed 000's accelerometric feature dimension (267, section 5) over its three axes
-SEED000_COEFFICIENTS_PER_AXIS = 89
+#: Sarvadevabhatla's accelerometric feature dimension (267, section 5) over its three axes
+SARVADEVABHATLA_COEFFICIENTS_PER_AXIS = 89
 
 #: CMU learned_cost_map's IMU cost band, Hz
 CMU_BAND_HZ = (1.0, 30.0)
@@ -105,9 +105,9 @@ def _one_sided_weights(n_bins: int, n_fft: int, dtype: torch.dtype, device) -> t
 
 
 def fourier_features(
-    windows: torch.Tensor, n_coefficients: int = SEED000_COEFFICIENTS_PER_AXIS
+    windows: torch.Tensor, n_coefficients: int = SARVADEVABHATLA_COEFFICIENTS_PER_AXIS
 ) -> torch.Tensor:
-    """Seed 000's Fourier features: the lowest bins of each channel's amplitude spectrum.
+    """Sarvadevabhatla's Fourier features: the lowest bins of each channel's amplitude spectrum.
 
     Coefficient k of a channel x (T samples) is ``w_k |sum_t x_t exp(-2 pi i k t / n_fft)| / T``
     with ``n_fft = max(T, 2 (n_coefficients - 1))`` (zero-padding short windows),
@@ -116,8 +116,8 @@ def fourier_features(
     paper says and what we chose.
 
     Args:
-        windows: (N, C, T) float; seed 000 uses the three accelerometer axes (C = 3).
-        n_coefficients: bins kept per channel (89: seed 000's 267 features over 3 axes).
+        windows: (N, C, T) float; Sarvadevabhatla uses the three accelerometer axes (C = 3).
+        n_coefficients: bins kept per channel (89: Sarvadevabhatla's 267 features over 3 axes).
 
     Returns:
         (N, C * n_coefficients), channel-major (all bins of channel 0, then channel 1, ...).
@@ -135,7 +135,7 @@ def fourier_features(
 
 
 def fourier_frequencies_hz(
-    window_samples: int, rate_hz: float, n_coefficients: int = SEED000_COEFFICIENTS_PER_AXIS
+    window_samples: int, rate_hz: float, n_coefficients: int = SARVADEVABHATLA_COEFFICIENTS_PER_AXIS
 ) -> np.ndarray:
     """(n_coefficients,) float64 frequencies (Hz) of :func:`fourier_features`'s bins for
     windows of ``window_samples`` samples at ``rate_hz``."""
@@ -145,10 +145,10 @@ def fourier_frequencies_hz(
 
 
 def amplitude_distance(windows: torch.Tensor) -> torch.Tensor:
-    """Seed 001's amplitude distance (eq. 10): ``max_k a_k - min_k a_k`` per channel.
+    """TNUD's amplitude distance (eq. 10): ``max_k a_k - min_k a_k`` per channel.
 
     Args:
-        windows: (N, C, T) float; seed 001 uses the vertical acceleration (m/s^2).
+        windows: (N, C, T) float; TNUD uses the vertical acceleration (m/s^2).
 
     Returns:
         (N, C), the channel's units.
@@ -372,7 +372,7 @@ def vibration_cost(
         vertical_acc: (N, T) float, gravity-removed vertical acceleration, m/s^2 (e.g.
             ``VibrationWindows.channel("a_vertical")``).
         rate_hz: sample rate, Hz.
-        kind: ``"amplitude_distance"`` (seed 001's eq. 10, m/s^2) or ``"band_power"``
+        kind: ``"amplitude_distance"`` (TNUD's eq. 10, m/s^2) or ``"band_power"``
             (1-30 Hz by default, (m/s^2)^2).
         band_hz: the band of ``"band_power"``.
 

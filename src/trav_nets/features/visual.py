@@ -1,13 +1,13 @@
-"""Hand-made image-patch features of seeds 000 and 001 (pure functions, batched torch).
+"""Hand-made image-patch features of Sarvadevabhatla and TNUD (pure functions, batched torch).
 
-- :mod:`~trav_nets.features.visual_colour`: seed 000's colour features (HSI / HSV, v1-v4,
+- :mod:`~trav_nets.features.visual_colour`: Sarvadevabhatla's colour features (HSI / HSV, v1-v4,
   k-means on RGB, HSV and R/B, G/B) and the batched k-means behind them.
-- :mod:`~trav_nets.features.visual_texture`: seed 000's DOOG filter bank.
-- :mod:`~trav_nets.features.visual_contrast`: seed 001's multiscale CIELAB lightness
+- :mod:`~trav_nets.features.visual_texture`: Sarvadevabhatla's DOOG filter bank.
+- :mod:`~trav_nets.features.visual_contrast`: TNUD's multiscale CIELAB lightness
   contrast distance (eq. 2-4) and the TNUD uniform / non-uniform decision.
-- :mod:`~trav_nets.features.visual_sfta`: seed 001's SFTA texture vector (eq. 7-9).
+- :mod:`~trav_nets.features.visual_sfta`: TNUD's SFTA texture vector (eq. 7-9).
 
-This module puts seed 000's Table 2 together (:func:`seed000_visual_features`). Table 2
+This module puts Sarvadevabhatla's Table 2 together (:func:`sarvadevabhatla_visual_features`). Table 2
 sums to 114 = 24 + 9 + 18 + 24 + 9 + 30, in its order; the paper's section 5 speaks of
 112 visual features, a count we cannot reproduce from its tables. Each module's docstring
 says how its part of the paper is read.
@@ -18,7 +18,7 @@ from __future__ import annotations
 import torch
 
 from trav_nets.features.visual_colour import (
-    SEED000_KMEANS_K,
+    SARVADEVABHATLA_KMEANS_K,
     V1_V4_NAMES,
     as_float_rgb,
     histogram_features,
@@ -34,23 +34,23 @@ def _kmeans_names(space: str, values: tuple[str, ...], k: int) -> list[str]:
     return [f"kmeans_{space}_c{j}_{v}" for j in range(k) for v in values]
 
 
-def _seed000_names() -> tuple[str, ...]:
+def _sarvadevabhatla_names() -> tuple[str, ...]:
     names = [f"{ch}_{v}" for ch in ("r", "g", "b") for v in V1_V4_NAMES]
-    names += _kmeans_names("rgb", ("r", "g", "b"), SEED000_KMEANS_K["rgb"])
-    names += _kmeans_names("ratio", ("rb", "gb"), SEED000_KMEANS_K["ratio"])
+    names += _kmeans_names("rgb", ("r", "g", "b"), SARVADEVABHATLA_KMEANS_K["rgb"])
+    names += _kmeans_names("ratio", ("rb", "gb"), SARVADEVABHATLA_KMEANS_K["ratio"])
     names += [f"{ch}_{v}" for ch in ("hue", "sat", "int") for v in V1_V4_NAMES]
-    names += _kmeans_names("hsv", ("h", "s", "v"), SEED000_KMEANS_K["hsv"])
+    names += _kmeans_names("hsv", ("h", "s", "v"), SARVADEVABHATLA_KMEANS_K["hsv"])
     names += list(doog_feature_names())
     return tuple(names)
 
 
-#: column names of :func:`seed000_visual_features` (114), in Table 2's order
-SEED000_VISUAL_FEATURE_NAMES = _seed000_names()
+#: column names of :func:`sarvadevabhatla_visual_features` (114), in Table 2's order
+SARVADEVABHATLA_VISUAL_FEATURE_NAMES = _sarvadevabhatla_names()
 
 
-def _seed000_chunk(rgb: torch.Tensor, n_init: int, seed: int) -> torch.Tensor:
+def _sarvadevabhatla_chunk(rgb: torch.Tensor, n_init: int, seed: int) -> torch.Tensor:
     hsi = rgb_to_hsi(rgb)
-    k = SEED000_KMEANS_K
+    k = SARVADEVABHATLA_KMEANS_K
     return torch.cat(
         [
             histogram_features(rgb),
@@ -64,10 +64,10 @@ def _seed000_chunk(rgb: torch.Tensor, n_init: int, seed: int) -> torch.Tensor:
     )
 
 
-def seed000_visual_features(
+def sarvadevabhatla_visual_features(
     patches: torch.Tensor, *, kmeans_n_init: int = 1, seed: int = 0, batch_size: int = 256
 ) -> torch.Tensor:
-    """Seed 000's visual feature vector of each patch (Table 2, 114 numbers).
+    """Sarvadevabhatla's visual feature vector of each patch (Table 2, 114 numbers).
 
     Args:
         patches: (N, 3, H, W) uint8 or float RGB in [0, 1].
@@ -79,14 +79,16 @@ def seed000_visual_features(
 
     Returns:
         (N, 114) float32 (float64 for float64 input), columns named by
-        :data:`SEED000_VISUAL_FEATURE_NAMES`: v1-v4 of R, G, B (24); RGB k-means centres
+        :data:`SARVADEVABHATLA_VISUAL_FEATURE_NAMES`: v1-v4 of R, G, B (24); RGB k-means centres
         (9); R/B, G/B k-means centres (18); v1-v4 of hue, saturation, intensity (24); HSV
         k-means centres (9); DOOG (30).
     """
-    rgb = as_float_rgb(patches, "seed000_visual_features")
+    rgb = as_float_rgb(patches, "sarvadevabhatla_visual_features")
     if batch_size < 1:
-        raise ValueError(f"seed000_visual_features: batch_size must be >= 1, got {batch_size}")
+        raise ValueError(
+            f"sarvadevabhatla_visual_features: batch_size must be >= 1, got {batch_size}"
+        )
     if rgb.shape[0] == 0:
-        return rgb.new_zeros(0, len(SEED000_VISUAL_FEATURE_NAMES))
-    parts = [_seed000_chunk(c, kmeans_n_init, seed) for c in rgb.split(batch_size)]
+        return rgb.new_zeros(0, len(SARVADEVABHATLA_VISUAL_FEATURE_NAMES))
+    parts = [_sarvadevabhatla_chunk(c, kmeans_n_init, seed) for c in rgb.split(batch_size)]
     return torch.cat(parts)

@@ -1,10 +1,10 @@
-"""Colour features of image patches (seed 000, Tables 1-2), batched in torch.
+"""Colour features of image patches (Sarvadevabhatla, Tables 1-2), batched in torch.
 
 A batch of patches is ``patches: (N, 3, H, W)`` RGB, either ``uint8`` (0-255) or floating
 point in [0, 1] (any floating dtype; computed in float32 or the input's wider dtype). Every
 function is pure and works on all patches at once.
 
-How the paper is read here (seed 000, section 4 and Tables 1-2):
+How the paper is read here (Sarvadevabhatla, section 4 and Tables 1-2):
 
 - **Colour spaces.** Table 2 names Hue, Saturation, Intensity for the v1-v4 features and
   "HSV values" for k-means; the paper defines neither. :func:`rgb_to_hsi` is the textbook
@@ -43,11 +43,11 @@ import math
 
 import torch
 
-#: seed 000's v1-v4 numbers per channel: v1, v2, v3 and the five v4 bin centres
+#: Sarvadevabhatla's v1-v4 numbers per channel: v1, v2, v3 and the five v4 bin centres
 V1_V4_NAMES = ("v1_mean", "v2_std", "v3_entropy") + tuple(f"v4_centre{k}" for k in range(5))
 
-#: seed 000 k-means sizes (Table 2): (colour space, k)
-SEED000_KMEANS_K = {"rgb": 3, "hsv": 3, "ratio": 9}
+#: Sarvadevabhatla k-means sizes (Table 2): (colour space, k)
+SARVADEVABHATLA_KMEANS_K = {"rgb": 3, "hsv": 3, "ratio": 9}
 
 RATIO_EPS = 1.0 / 255.0
 
@@ -140,7 +140,7 @@ def rgb_to_hsv(patches: torch.Tensor) -> torch.Tensor:
 
 
 def normalised_colour(patches: torch.Tensor, eps: float = RATIO_EPS) -> torch.Tensor:
-    """Seed 000's colour-constancy channels ``(R + eps) / (B + eps)``, ``(G + eps) / (B + eps)``.
+    """Sarvadevabhatla's colour-constancy channels ``(R + eps) / (B + eps)``, ``(G + eps) / (B + eps)``.
 
     Args:
         patches: (N, 3, H, W) uint8 or float RGB in [0, 1].
@@ -159,7 +159,7 @@ def normalised_colour(patches: torch.Tensor, eps: float = RATIO_EPS) -> torch.Te
 def histogram_features(
     channels: torch.Tensor, n_bins: int = 10, n_centres: int = 5
 ) -> torch.Tensor:
-    """Seed 000's v1-v4 (Table 1) of every channel of every patch.
+    """Sarvadevabhatla's v1-v4 (Table 1) of every channel of every patch.
 
     Per channel: v1 and v2, the mean and standard deviation of the ``n_bins`` histogram over
     [0, 1] taken as a distribution over its bin centres; v3, its entropy in bits; v4, the
@@ -301,7 +301,7 @@ def batched_kmeans(
 def kmeans_colour_features(
     channels: torch.Tensor, k: int, *, n_init: int = 1, seed: int = 0
 ) -> torch.Tensor:
-    """Seed 000's k-means features: per patch, the k cluster centres of its pixels' colours,
+    """Sarvadevabhatla's k-means features: per patch, the k cluster centres of its pixels' colours,
     ranked by cluster size (most pixels first; ties keep k-means order).
 
     Args:

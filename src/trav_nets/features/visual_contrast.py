@@ -1,4 +1,4 @@
-"""Seed 001's multiscale lightness contrast distance and terrain non-uniformity detection.
+"""TNUD's multiscale lightness contrast distance and terrain non-uniformity detection.
 
 Inputs are RGB frames or patches ``(N, 3, H, W)``, ``uint8`` (0-255) or float in [0, 1],
 taken as sRGB. How the paper (section 3.2, eq. 2-4) is read here:
@@ -37,10 +37,10 @@ import torch.nn.functional as F
 
 from trav_nets.features.visual_colour import as_float_rgb, check_patches
 
-#: seed 001's contrast-distance threshold (section 4.1)
+#: TNUD's contrast-distance threshold (section 4.1)
 TNUD_CONTRAST_DISTANCE_THRESHOLD = 0.5
 
-#: seed 001's three scales: the frame, a half and a quarter
+#: TNUD's three scales: the frame, a half and a quarter
 TNUD_SCALES = (1.0, 0.5, 0.25)
 
 #: block side of eq. 3 in pixels (ours; the paper does not give it)
@@ -192,7 +192,7 @@ def contrast_distance_map(
 
     Args:
         frames: (N, 3, H, W) uint8 or float sRGB in [0, 1].
-        scale: resize factor in (0, 1] (seed 001: 1, 1/2, 1/4).
+        scale: resize factor in (0, 1] (TNUD: 1, 1/2, 1/4).
         block_size_px: block side w, in pixels of the resized image.
 
     Returns:
@@ -213,7 +213,7 @@ def contrast_distance_maps(
 
     Args:
         frames: (N, 3, H, W) uint8 or float sRGB in [0, 1] (whole frames or patches).
-        scales: resize factors in (0, 1] (seed 001: 1, 1/2, 1/4).
+        scales: resize factors in (0, 1] (TNUD: 1, 1/2, 1/4).
         block_size_px: block side w at every scale.
 
     Returns:
@@ -288,12 +288,12 @@ def tnud_is_uniform(
     block_size_px: int = TNUD_BLOCK_SIZE_PX,
     max_fraction: float = 0.0,
 ) -> torch.Tensor:
-    """Seed 001's terrain non-uniformity detection of each patch (module docstring).
+    """TNUD's terrain non-uniformity detection of each patch (module docstring).
 
     Args:
         patches: (N, 3, h, w) uint8 or float sRGB in [0, 1]; each patch is its own image I.
-        threshold: contrast distance threshold (seed 001: 0.5).
-        scales: resize factors (seed 001: 1, 1/2, 1/4).
+        threshold: contrast distance threshold (TNUD: 0.5).
+        scales: resize factors (TNUD: 1, 1/2, 1/4).
         block_size_px: block side w.
         max_fraction: see :func:`tnud_decision`.
 

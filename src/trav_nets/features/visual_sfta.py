@@ -1,6 +1,6 @@
-"""Seed 001's texture features: segmentation-based fractal texture analysis (SFTA, eq. 7-9).
+"""TNUD's texture features: segmentation-based fractal texture analysis (SFTA, eq. 7-9).
 
-SFTA (Costa et al. 2012, seed 001's ref. [33]) on grey patches, batched in torch:
+SFTA (Costa et al. 2012, TNUD's ref. [33]) on grey patches, batched in torch:
 
 1. **Grey levels** (:func:`grey_levels`): RGB patches become 8-bit BT.601 luma
    ``0.299 R + 0.587 G + 0.114 B`` rounded (as ``rgb2gray`` / ``cv2.cvtColor``);
@@ -11,7 +11,7 @@ SFTA (Costa et al. 2012, seed 001's ref. [33]) on grey patches, batched in torch
    exhaustive and infeasible beyond a few classes), found by dynamic programming over the
    histogram in O(n_t 256^2) per patch. A threshold t puts grey levels ``<= t`` below it.
    Ties go to the lowest grey level. (Costa's released code uses a recursive two-class
-   Otsu instead; the paper and seed 001 name the multi-level algorithm.)
+   Otsu instead; the paper and TNUD name the multi-level algorithm.)
 3. **Two-threshold binary decomposition** (eq. 7): with ``T = {t_1 < ... < t_nt}`` and
    ``n_l`` the patch's highest grey level, binary image j (0-based) is
    ``t_{j+1} < I <= n_l`` for ``j < n_t`` (pairs ``{t, n_l}``) and
@@ -27,8 +27,8 @@ SFTA (Costa et al. 2012, seed 001's ref. [33]) on grey patches, batched in torch
 6. **Vector** (:func:`sfta_features`): per binary image, ``[D, mean grey level, size]``:
    6 n_t numbers (Costa's SFTA). Mean and size are of the region's pixels
    (``stats_on="region"``) or of its border pixels (``"border"``, as Costa's released
-   code). Seed 001 keeps only the dimensions: ``fractal_only=True`` gives the 2 n_t of
-   its ``x in R^{2 n_t}``. Seed 001 defers n_t to its ref. [24]; the default 8 is
+   code). TNUD keeps only the dimensions: ``fractal_only=True`` gives the 2 n_t of
+   its ``x in R^{2 n_t}``. TNUD defers n_t to its ref. [24]; the default 8 is
    Costa's (48 features).
 """
 
@@ -41,7 +41,7 @@ import torch.nn.functional as F
 
 from trav_nets.features.visual_colour import as_float_rgb
 
-#: SFTA threshold count (Costa et al.'s default; seed 001 defers to its ref. [24])
+#: SFTA threshold count (Costa et al.'s default; TNUD defers to its ref. [24])
 SFTA_N_THRESHOLDS = 8
 
 #: measurements per binary image in :func:`sfta_features`, in order
@@ -253,7 +253,7 @@ def sfta_features(
     Args:
         patches: (N, 3, H, W) RGB or (N, 1, H, W) grey, uint8 or float in [0, 1].
         n_thresholds: n_t.
-        fractal_only: keep only the 2 n_t fractal dimensions (seed 001's vector).
+        fractal_only: keep only the 2 n_t fractal dimensions (TNUD's vector).
         stats_on: ``"region"`` or ``"border"``: the pixels the mean grey level and size
             are taken over.
 

@@ -1,6 +1,6 @@
-"""Seed 000's DOOG texture features: a bank of difference-of-offset-Gaussian filters.
+"""Sarvadevabhatla's DOOG texture features: a bank of difference-of-offset-Gaussian filters.
 
-Seed 000 (Table 2) counts 30 "DOOG texture features [20]" and gives nothing else: no
+Sarvadevabhatla (Table 2) counts 30 "DOOG texture features [20]" and gives nothing else: no
 orientations, scales, filter shape or pooling. Our reading, after Malik & Perona's
 difference-of-offset-Gaussians filters:
 
@@ -15,7 +15,7 @@ difference-of-offset-Gaussians filters:
   detector (zero sum). ``kind="odd"``: ``g(delta=-sigma/2) - g(delta=+sigma/2)``, an edge
   detector.
 - The default bank is even kernels at 6 orientations (0, 30, ..., 150 degrees) x 5 scales
-  (sigma 0.75, 1, 1.5, 2, 3 px; e = 3, truncate = 3): 30 filters, seed 000's count.
+  (sigma 0.75, 1, 1.5, 2, 3 px; e = 3, truncate = 3): 30 filters, Sarvadevabhatla's count.
 - Filters run on the intensity ``(R + G + B) / 3`` as a true convolution (the kernel
   flipped, as ``scipy.ndimage.convolve``), the patch edge-replicated outwards
   (scipy's ``mode="nearest"``); the feature of a filter is the mean absolute response
@@ -32,7 +32,7 @@ import torch.nn.functional as F
 
 from trav_nets.features.visual_colour import as_float_rgb
 
-#: seed 000 DOOG bank (ours): scales in pixels and number of orientations; 5 x 6 = 30
+#: Sarvadevabhatla DOOG bank (ours): scales in pixels and number of orientations; 5 x 6 = 30
 DOOG_SIGMAS_PX = (0.75, 1.0, 1.5, 2.0, 3.0)
 DOOG_N_ORIENTATIONS = 6
 DOOG_ELONGATION = 3.0
@@ -167,7 +167,7 @@ def doog_features(
     elongation: float = DOOG_ELONGATION,
     truncate: float = DOOG_TRUNCATE,
 ) -> torch.Tensor:
-    """Seed 000's DOOG texture features: mean absolute response of each filter per patch.
+    """Sarvadevabhatla's DOOG texture features: mean absolute response of each filter per patch.
 
     Args:
         patches: (N, 3, H, W) uint8 or float RGB in [0, 1], or (N, 1, H, W) grey.

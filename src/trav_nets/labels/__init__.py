@@ -2,9 +2,9 @@
 
 ``footprint``: where the wheels will cross (future wheel contacts from the pose stream),
 their pixels in a frame (distortion, occlusion), and rectified top-down ground patches
-(seed 000's grid cells, seed 001's wheel-track ROIs) with their crossing intervals.
+(Sarvadevabhatla's grid cells, TNUD's wheel-track ROIs) with their crossing intervals.
 ``advancement``: labels along straight segments (Chavez-Garcia et al. 2018);
-``seed004``: seed 004's runs (reached the goal within the limit), their path squares and
+``manta_thesis``: the Manta thesis's runs (reached the goal within the limit), their path squares and
 Table 1's CSV.
 ``vibration``: labelled proprioceptive windows (terrain class, speed, yaw rate, drops
 counted) from recordings' samples, and the speed normalisation of a vibration cost
@@ -31,13 +31,13 @@ from trav_nets.labels.footprint import (
     rectify_patches,
     wheel_track_patches,
 )
-from trav_nets.labels.seed004 import (
-    Seed004Run,
+from trav_nets.labels.manta_thesis import (
+    MantaThesisTrial,
     path_square_patch,
-    read_runs_csv,
-    run_from_segment,
-    run_label,
-    write_runs_csv,
+    read_trials_csv,
+    trial_from_segment,
+    trial_label,
+    write_trials_csv,
 )
 from trav_nets.labels.vibration import (
     DEFAULT_CHANNELS,
@@ -72,13 +72,13 @@ __all__ = [
     "rectify_patches",
     "wheel_track_patches",
     "AdvancementLabels",
-    "Seed004Run",
+    "MantaThesisTrial",
     "advancement_labels",
     "path_square_patch",
-    "read_runs_csv",
-    "run_from_segment",
-    "run_label",
-    "write_runs_csv",
+    "read_trials_csv",
+    "trial_from_segment",
+    "trial_label",
+    "write_trials_csv",
     "DEFAULT_CHANNELS",
     "DEFAULT_WINDOW_S",
     "DROP_REASONS",

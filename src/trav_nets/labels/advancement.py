@@ -1,4 +1,4 @@
-"""Traversal labels from advancement (Chavez-Garcia et al. 2018, seed 004's successor).
+"""Traversal labels from advancement (Chavez-Garcia et al. 2018, the Manta thesis's successor).
 
 For a straight, constant-velocity run, the *advancement* at time t is the robot's
 displacement over a fixed window, projected on its heading at t:
@@ -11,7 +11,7 @@ Pioneer 3-AT at 0.15 m/s over 0.75 s, i.e. 89 % of the commanded progress
 for any configured speed and window. The first and last seconds of a run (acceleration,
 end of command) and the steps where the robot has flipped are dropped.
 
-**Failures are negatives.** Seed 004 counts a robot that capsizes or gets stuck as not
+**Failures are negatives.** The Manta thesis counts a robot that capsizes or gets stuck as not
 getting across. A segment whose outcome is ``capsized`` fails at the first pose tilted
 past ``max_tilt_deg`` (or at the segment's end, if no pose is); one whose outcome is
 ``stuck`` fails at its end (when the driver declared it stuck). Every window that ends

@@ -1,10 +1,10 @@
-"""Seed 004's direction experiments (thesis section 4, Figures 12-15).
+"""The Manta thesis's direction experiments (thesis section 4, Figures 12-15).
 
 The thesis splits a 10 m x 10 m heightmap into a 10 x 10 grid of 1 m cells and colours
 each cell by the classifier's prediction for a run across it, once for each of 8
 directions (0 to 315 degrees in steps of 45). Here a cell's run is the one whose patch is
 centred on the cell centre: for a path-square predictor (``patch_offset_m`` = half the run
-length, :mod:`trav_nets.data_modules.seed004`) that is the run of ``2 * patch_offset_m``
+length, :mod:`trav_nets.data_modules.manta_thesis`) that is the run of ``2 * patch_offset_m``
 metres whose midpoint is the cell centre, starting ``patch_offset_m`` behind it; for a
 centred predictor (offset 0) it is the robot standing on the cell centre. Cells whose patch
 leaves the map are unknown (NaN), never guessed from border-extended heights.

@@ -9,7 +9,7 @@ S x S patch is at robot-frame coordinates
     x_base = (c - (S - 1) / 2) * res,    y_base = ((S - 1) / 2 - r) * res
 
 so the heading points along increasing column index and the robot's left toward row 0,
-and the robot sits at the patch centre. This is seed 004's warpAffine crop-and-rotate,
+and the robot sits at the patch centre. This is the Manta thesis's warpAffine crop-and-rotate,
 done for a whole batch of poses at once with bilinear interpolation.
 """
 

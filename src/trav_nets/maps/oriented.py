@@ -1,4 +1,4 @@
-"""Oriented traversability maps (seed 004 Figs. 13-22; Chavez-Garcia et al. 2018).
+"""Oriented traversability maps (the Manta thesis Figs. 13-22; Chavez-Garcia et al. 2018).
 
 For each heading, the heightmap is resampled on a grid aligned with that heading
 (:func:`trav_nets.maps.grid.rotated_grid`), the predictor evaluates every patch of it (in

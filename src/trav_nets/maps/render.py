@@ -154,7 +154,7 @@ def direction_figure(
     grid: DirectionGrid,
     title: str = "",
 ) -> plt.Figure:
-    """Seed 004's Figures 13 and 15: each cell green (p >= 0.5) or red, grey where unknown.
+    """The Manta thesis's Figures 13 and 15: each cell green (p >= 0.5) or red, grey where unknown.
 
     With 8 headings the panels sit where their direction points (0 deg right, 90 deg up)
     around the heightmap itself; other counts give one row.

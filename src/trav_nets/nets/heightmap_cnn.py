@@ -1,4 +1,4 @@
-"""Heightmap-patch traversability CNN (seed 004's successor, Chavez-Garcia et al. 2018).
+"""Heightmap-patch traversability CNN (the Manta thesis's successor, Chavez-Garcia et al. 2018).
 
 The net looks at an oriented heightmap patch (heading along +columns, robot's left toward
 row 0) and returns one logit: positive when the robot is expected to get across.

@@ -1,6 +1,6 @@
 """Fully convolutional terrain patch CNN: class logits and vibration cost from RGB.
 
-It replaces the hand-made visual features of seeds 000 and 001 (colour/texture features
+It replaces the hand-made visual features of Sarvadevabhatla and TNUD (colour/texture features
 of rectified ground patches fed to a classifier of contact-derived terrain classes, or to
 a regressor of the vibration they cause) by one small network with two heads:
 
@@ -19,7 +19,7 @@ stride 2, so an ``(N, 3, H, W)`` input gives dense maps of ``ceil(H / 8) x ceil(
 cells (:data:`STRIDE` = 8): output cell ``(u, v)`` is centred on input pixel
 ``(8 u, 8 v)``. Its receptive field is 71 x 71 px (:data:`RECEPTIVE_FIELD_PX`). The net
 takes inputs of any size: the patch geometry (pixels per side and the ground they cover,
-``data.patch_px`` and ``data.patch_m``; 64 px and 0.3 m in ``conf/data/patches.yaml``) is
+``data.patch_px`` and ``data.patch_m``; 64 px and 0.3 m in ``conf/data/terrain_image.yaml``) is
 the data's, and travels with the predictor in meta.json (``patch_size_px``,
 ``patch_size_m``). Training reduces the dense maps to one output per patch
 (:meth:`PatchCNN.patch_outputs`, 8 x 8 cells for a 64 px patch); the predictor applies the
@@ -46,7 +46,7 @@ On held-out park worlds neither alternative beat the mean (docs/vision.md, secti
 Window class head (``class_window`` = k > 0 cells). With the pools above a patch's class
 is a mean of local decisions: each cell's 1x1 head sees only its own features, so the
 class is a linear function of the patch's mean features, like a bag of local words.
-Seed 000's AdaBoost instead reads statistics of the whole patch (the moments v1-v4 of
+Sarvadevabhatla's AdaBoost instead reads statistics of the whole patch (the moments v1-v4 of
 each channel, colour clusters, texture energies) through a nonlinear classifier. With
 ``class_window`` the class head becomes that: the mean of the trunk's features over a
 window of k x k cells, then a two-layer 1x1 MLP (``2w -> 2w``, ReLU, ``2w -> K``).
@@ -65,7 +65,7 @@ class pool must be ``"mean"``. The receptive field of a class cell grows to
 worlds it did not beat the 1x1 head under non-uniform light, and it blurs class edges in
 whole frames (docs/vision.md, section 7).
 
-Log-chromaticity input (``chroma=True``). Seed 000 classifies under non-uniform light
+Log-chromaticity input (``chroma=True``). Sarvadevabhatla classifies under non-uniform light
 with normalised colour (R/B, G/B) among its features, because a ratio of channels does not
 change when a shadow or a cloud scales all three. A net of ReLU convolutions on RGB can
 only approximate a ratio piecewise; with ``chroma`` the net computes two more input

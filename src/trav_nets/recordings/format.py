@@ -30,7 +30,10 @@ DEPTH_PNG_SCALE_M = 0.001  # one count of a png16_mm depth image, metres
 # Driver names that recordings written by older versions carry in their segments, and the
 # name each has now. Readers see only the new names (``normalise_segments``); the files on
 # disk are never rewritten.
-LEGACY_DRIVER_NAMES: dict[str, str] = {"straight_runs": "straight_segments"}
+LEGACY_DRIVER_NAMES: dict[str, str] = {
+    "straight_runs": "straight_segments",  # trav_nets 0.1.0
+    "seed004_runs": "manta_thesis_trials",  # trav_nets 0.2.0, before papers had names
+}
 
 
 class RecordingError(ValueError):

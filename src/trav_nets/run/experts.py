@@ -1,11 +1,11 @@
 """A product of experts from patch-CNN runs trained apart: ``python -m trav_nets experts``.
 
-``experiment=patch_class_experts`` trains the experts of a
+``experiment=terrain_image_class_experts`` trains the experts of a
 :class:`trav_nets.nets.PatchCNNExperts` in one run, each on its own loss
 (``train_each``), which is training each alone on the same batches. The same model can be
 put together from runs that trained the experts one by one (on other machines, or
 before the product was thought of): :func:`combine_runs` takes two or more run
-directories of ``model=patch_cnn`` (or ``experiment=patch_class``) runs on the same data,
+directories of ``model=terrain_image_cnn`` (or ``experiment=terrain_image_class``) runs on the same data,
 and writes a run directory of the product:
 
 * ``config.yaml``: the first run's, its model a ``patch_cnn_experts`` net whose shared
@@ -56,7 +56,7 @@ def _net_kwargs(run: LoadedRun) -> dict[str, Any]:
         what = getattr(task.hparams, "net", type(task).__name__)
         raise ValueError(
             f"trav_nets experts: {run.run_dir} is a {what} run; the experts are patch CNN "
-            "runs (model=patch_cnn, experiment=patch_class)"
+            "runs (model=terrain_image_cnn, experiment=terrain_image_class)"
         )
     return dict(task.hparams.net_kwargs or {})
 

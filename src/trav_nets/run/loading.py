@@ -4,8 +4,10 @@ A run directory (written by :func:`trav_nets.run.train`) holds ``config.yaml`` (
 composed config), ``checkpoints/*.ckpt``, ``metrics.json`` and the exported predictors.
 :func:`load_run` takes a checkpoint or the directory itself and returns the task ready to
 evaluate or export, whichever trav_nets version wrote it: run directories of trav_nets
-0.1.0 (``ClassicalTask`` / ``learner``, ``straight_runs``, ``val_maps``...) are translated by
-:func:`upgrade_run_config` and :func:`_load_legacy_baseline`; checkpoints of a newer format
+0.1.0 (``ClassicalTask`` / ``learner``, ``straight_runs``, ``val_maps``...) and of 0.2.0 (the
+papers called ``seed000`` ... ``seed004``, the thesis's ``runs``, ``split=recordings``) are translated
+by :func:`upgrade_run_config`, :func:`upgrade_hyper_parameters` and
+:func:`_load_legacy_baseline`; checkpoints of a newer format
 than this code reads fail with a message naming the version that wrote them.
 """
 
@@ -43,6 +45,23 @@ _LEGACY_DRIVER_KEYS = {
 }
 _LEGACY_VALUES = {"simulator": "sim", "straight_runs": "straight_segments"}
 
+# trav_nets 0.2.0 names (papers called "seed 000" ... "seed 004", the thesis's "runs") -> today's
+_LEGACY_DATA_TARGETS = {
+    "trav_nets.data_modules.Seed004RunsDataModule": "trav_nets.data_modules.MantaThesisDataModule"
+}
+_LEGACY_THESIS_DRIVER_KEYS = {"runs_per_recording": "trials_per_recording"}
+_LEGACY_DRIVER_TYPES = {"seed004_runs": "manta_thesis_trials"}
+_LEGACY_FEATURES = {"seed000": "sarvadevabhatla"}
+_LEGACY_SPLITS = {"runs": "recordings"}
+
+
+def upgrade_hyper_parameters(hp: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint's task arguments in today's names (a copy): 0.2.0's feature names."""
+    hp = dict(hp)
+    if hp.get("features") in _LEGACY_FEATURES:
+        hp["features"] = _LEGACY_FEATURES[hp["features"]]
+    return hp
+
 
 class RunLoadError(ValueError):
     """A checkpoint or run directory that cannot be loaded, with the reason."""
@@ -78,22 +97,36 @@ def upgrade_run_config(cfg: DictConfig) -> DictConfig:
         if model is not None:
             model["_target_"] = _LEGACY_TASKS.get(model.get("_target_"), model.get("_target_"))
             _rename(model, _LEGACY_MODEL_KEYS)
+            if model.get("features") in _LEGACY_FEATURES:
+                model["features"] = _LEGACY_FEATURES[model.features]
         data = cfg.get("data")
         if data is not None:
-            _rename(data, _LEGACY_DATA_KEYS)
-            if "source" in data:  # data configs without a source (proprio) get none
-                data["source"] = _LEGACY_VALUES.get(data.source, data.source)
-            sim = data.get("simulate")
-            if sim:
-                _rename(sim, _LEGACY_SIMULATE_KEYS)
-                driver = sim.get("driver")
-                if driver and driver.get("type") == "straight_runs":  # 0.1.0's only driver name
-                    _rename(driver, _LEGACY_DRIVER_KEYS)
-                    driver["type"] = _LEGACY_VALUES[driver["type"]]
-            labels = data.get("labels")
-            if labels and labels.get("drivers"):
-                labels["drivers"] = [_LEGACY_VALUES.get(d, d) for d in labels.drivers]
+            _upgrade_data(data)
     return cfg
+
+
+def _upgrade_data(data: DictConfig) -> None:
+    """A run config's ``data`` in today's names, in place."""
+    _rename(data, _LEGACY_DATA_KEYS)
+    data["_target_"] = _LEGACY_DATA_TARGETS.get(data.get("_target_"), data.get("_target_"))
+    if "source" in data:  # data configs without a source (proprio) get none
+        data["source"] = _LEGACY_VALUES.get(data.source, data.source)
+    if data.get("split") in _LEGACY_SPLITS:
+        data["split"] = _LEGACY_SPLITS[data.split]
+    sim = data.get("simulate")
+    if sim:
+        _rename(sim, _LEGACY_SIMULATE_KEYS)
+        driver = sim.get("driver")
+        if driver and driver.get("type") == "straight_runs":  # 0.1.0's only driver name
+            _rename(driver, _LEGACY_DRIVER_KEYS)
+            driver["type"] = _LEGACY_VALUES[driver["type"]]
+        if driver and driver.get("type") in _LEGACY_DRIVER_TYPES:
+            _rename(driver, _LEGACY_THESIS_DRIVER_KEYS)
+            driver["type"] = _LEGACY_DRIVER_TYPES[driver["type"]]
+    labels = data.get("labels")
+    if labels and labels.get("drivers"):
+        names = {**_LEGACY_VALUES, **_LEGACY_DRIVER_TYPES}
+        labels["drivers"] = [names.get(d, d) for d in labels.drivers]
 
 
 def run_config(path: Path) -> DictConfig | None:
@@ -166,7 +199,7 @@ def load_task(path: Path, cfg: DictConfig) -> L.LightningModule:
     if issubclass(cls, BaselineTask) and "learner" in ckpt.get("hyper_parameters", {}):
         task = _load_legacy_baseline(ckpt)
     else:
-        task = cls(**ckpt["hyper_parameters"])
+        task = cls(**upgrade_hyper_parameters(ckpt["hyper_parameters"]))
         task.load_state_dict(ckpt["state_dict"])
     return task.eval()
 

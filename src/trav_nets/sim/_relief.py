@@ -391,7 +391,7 @@ def poisson_blur(
     height_range_m=1.0,
     sigma_px=3.0,
 ) -> np.ndarray:
-    """Seed 004's terrain: discrete Poisson matrix divided by normal noise, grey-scaled, blurred.
+    """The Manta thesis's terrain: discrete Poisson matrix divided by normal noise, grey-scaled, blurred.
 
     The thesis's MatLab recipe (section 3.2): the Poisson field of ``poisson_field`` (``recipe``)
     min-max normalised to a [0, 1] grey-scale image (``mat2gray``), blurred by a Gaussian of

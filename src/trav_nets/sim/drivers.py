@@ -161,7 +161,7 @@ class Driver:
 
 
 class GoalSeeking(Driver):
-    """Seed 004's controller: drive to a goal at distance ``goal_distance_m`` ahead,
+    """The Manta thesis's controller: drive to a goal at distance ``goal_distance_m`` ahead,
     correcting the heading (bounded yaw rate), within ``time_limit_s``.
 
     With ``goals > 1`` (the ``random_goals`` driver) it keeps choosing new goals in free
@@ -201,7 +201,7 @@ class GoalSeeking(Driver):
         yaw = float(quat_to_yaw(q))
         for _ in range(50):
             dist = self.rng.uniform(*self.goal_range_m)
-            # The first goal (and seed 004's single goal) lies straight ahead.
+            # The first goal (and the Manta thesis's single goal) lies straight ahead.
             ang = (
                 yaw
                 if (first or self.max_goals == 1)
@@ -259,7 +259,7 @@ class GoalSeeking(Driver):
 
 class StraightSegments(Driver):
     """Constant-velocity straight segments from random poses and headings (the heightmap
-    labels of seed 004's successor). Before each segment the rover is placed and allowed to
+    labels of the Manta thesis's successor). Before each segment the rover is placed and allowed to
     settle for ``settle_s``; the segment starts when the command starts and lasts
     ``segment_duration_s`` unless the rover capsizes, leaves the map or stays stuck for
     ``stuck_window_s``.
@@ -329,33 +329,33 @@ class StraightSegments(Driver):
         return self._segment_outcome(rover)
 
 
-class Seed004Runs(Driver):
-    """Seed 004's runs (thesis section 3.1): ``runs_per_recording`` independent runs, each
+class MantaThesisTrials(Driver):
+    """The Manta thesis's trials (thesis section 3.1): ``trials_per_recording`` independent trials, each
     from a random start pose and heading, toward a goal ``goal_distance_m`` straight ahead
     along the start heading, at constant ``speed_m_s``, steering toward the goal within the
     robot's steering limit, for at most ``time_limit_s``.
 
-    One segment per run. A run is ``reached`` when the rover enters the area of interest
+    One segment per trial. A trial is ``reached`` when the rover enters the area of interest
     (within ``goal_radius_m`` of the goal) before the limit, ``timeout`` when the limit
     passes first, ``stuck`` / ``capsized`` as for every driver (ended early: the thesis
     would have counted them as not reached at the limit), ``unknown`` when the rover leaves
-    the map (the edge margin) before any of these. After each run the rover is placed for
-    the next one and settles for ``settle_s``; the run's clock starts when the command
+    the map (the edge margin) before any of these. After each trial the rover is placed for
+    the next one and settles for ``settle_s``; the trial's clock starts when the command
     starts, and the goal is set from the pose the rover settled in.
 
     The start constraints are keys (``clearance_m``, ``max_start_slope_deg``,
     ``start_draws``): a start must lie ``clearance_m`` inside the map and from rigid
     obstacles, on ground no steeper than ``max_start_slope_deg`` within that distance, and
-    its goal ``edge_margin_m`` inside the map (a run that comes within half the margin of
+    its goal ``edge_margin_m`` inside the map (a trial that comes within half the margin of
     the map's border ends ``unknown``); ``start_draws`` random poses are tried
     before the driver gives up with an error naming the world and the keys.
     """
 
-    name = "seed004_runs"
+    name = "manta_thesis_trials"
 
     def __init__(self, config: Mapping[str, Any], rng: np.random.Generator) -> None:
         super().__init__(config, rng)
-        self.runs_per_recording = int(self._float("runs_per_recording"))
+        self.trials_per_recording = int(self._float("trials_per_recording"))
         self.goal_distance_m = self._float("goal_distance_m")
         self.goal_radius_m = self._float("goal_radius_m")
         self.time_limit_s = self._float("time_limit_s")
@@ -391,20 +391,20 @@ class Seed004Runs(Driver):
                 )
             except RuntimeError as e:
                 raise RuntimeError(
-                    f"driver seed004_runs: {e} (driver keys clearance_m, max_start_slope_deg)"
+                    f"driver manta_thesis_trials: {e} (driver keys clearance_m, max_start_slope_deg)"
                 ) from None
             xy = np.array([x, y])
             if not (self._near_edge(rover, xy) or self._near_edge(rover, self._goal_from(xy, yaw))):
                 return x, y, yaw
         raise RuntimeError(
-            f"driver seed004_runs: no start pose in world '{w.name}' after {self.start_draws} "
+            f"driver manta_thesis_trials: no start pose in world '{w.name}' after {self.start_draws} "
             f"draws (start_draws) with its goal {self.goal_distance_m} m ahead (goal_distance_m) "
             f"at least {self.edge_margin_m} m inside the map (edge_margin_m), clearance_m "
             f"{self.clearance_m}, max_start_slope_deg {self.max_slope_deg}"
         )
 
     def _place(self, rover: Any) -> None:
-        if self._started >= self.runs_per_recording:
+        if self._started >= self.trials_per_recording:
             self.done = True
             return
         x, y, yaw = self._draw_start(rover)
@@ -454,7 +454,7 @@ class Seed004Runs(Driver):
         return self.speed_m_s, omega
 
     def _end_of_time_outcome(self, rover: Any) -> str:
-        # The recording's duration_s ended the run before its own limit: not judged.
+        # The recording's duration_s ended the trial before its own limit: not judged.
         if self._open is not None and rover.t - self._open["t_start"] < self.time_limit_s - 1e-9:
             return "unknown"
         return "timeout"
@@ -464,7 +464,7 @@ DRIVERS: dict[str, type[Driver]] = {
     "goal_seeking": GoalSeeking,
     "random_goals": GoalSeeking,
     "straight_segments": StraightSegments,
-    "seed004_runs": Seed004Runs,
+    "manta_thesis_trials": MantaThesisTrials,
 }
 
 

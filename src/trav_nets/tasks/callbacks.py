@@ -1,7 +1,7 @@
 """Callbacks that put pictures in TensorBoard.
 
 - :class:`TraversabilityFigures` (heightmap family): ROC, confusion, example patches, a map.
-- :class:`TerrainClassFigures` (proprio family): the K-class confusion matrix in seed 000's
+- :class:`TerrainClassFigures` (proprio family): the K-class confusion matrix in Sarvadevabhatla's
   form and example spectrograms per class.
 - :class:`TerrainImageFigures` (terrain_image family): whole frames with the predicted
   classes and cost over them beside the true classes, predicted against measured cost.

@@ -2,7 +2,7 @@
 
 - :class:`ProprioClassificationTask`: a :data:`trav_nets.nets.NETS` net of the family (the
   spectrogram CNN) trained with cross-entropy weighted by the training split's class counts.
-- :class:`ProprioBaselineTask`: seed 000's one-vs-all AdaBoost (eq. 6-8) on its Fourier
+- :class:`ProprioBaselineTask`: Sarvadevabhatla's one-vs-all AdaBoost (eq. 6-8) on its Fourier
   features of the accelerometer axes, fitted once like the heightmap family's
   :class:`trav_nets.tasks.BaselineTask`.
 
@@ -31,7 +31,7 @@ from trav_nets.export.proprio import (
     NetScorer,
     ProprioWindowPredictor,
 )
-from trav_nets.features.vibration import SEED000_COEFFICIENTS_PER_AXIS
+from trav_nets.features.vibration import SARVADEVABHATLA_COEFFICIENTS_PER_AXIS
 from trav_nets.nets import NETS
 from trav_nets.tasks.base import GradientTrained
 from trav_nets.tasks.classification import TerrainClassificationTask
@@ -222,15 +222,15 @@ class ProprioClassificationTask(GradientTrained, _ProprioLayout):
 
 
 class ProprioBaselineTask(_ProprioLayout):
-    """Seed 000's accelerometric classifier: one-vs-all AdaBoost on Fourier features.
+    """Sarvadevabhatla's accelerometric classifier: one-vs-all AdaBoost on Fourier features.
 
     Args:
         baseline: "AdaBoost" (:class:`trav_nets.baselines.AdaBoost`).
         baseline_kwargs: its arguments (``n_rounds``, ``scheme``: "one_vs_all" is eq. 6-8,
             ``softmax_k``: k of eq. 8).
-        feature_channels: the channels whose Fourier features are used (seed 000: the three
+        feature_channels: the channels whose Fourier features are used (Sarvadevabhatla: the three
             accelerometer axes).
-        n_coefficients: Fourier bins per channel (seed 000: 89, 267 features over 3 axes).
+        n_coefficients: Fourier bins per channel (Sarvadevabhatla: 89, 267 features over 3 axes).
         classes, channels, units, rate_hz, window_samples: the layout; None: taken from the
             data module.
     """
@@ -242,7 +242,7 @@ class ProprioBaselineTask(_ProprioLayout):
         baseline: str = "AdaBoost",
         baseline_kwargs: dict[str, Any] | None = None,
         feature_channels: Sequence[str] = ("imu.ax", "imu.ay", "imu.az"),
-        n_coefficients: int = SEED000_COEFFICIENTS_PER_AXIS,
+        n_coefficients: int = SARVADEVABHATLA_COEFFICIENTS_PER_AXIS,
         classes: Sequence[str] | None = None,
         channels: Sequence[str] | None = None,
         units: Sequence[str] | None = None,
@@ -254,7 +254,7 @@ class ProprioBaselineTask(_ProprioLayout):
         if baseline != "AdaBoost":
             raise ValueError(
                 f"model.baseline={baseline!r}: the proprio family's baseline is 'AdaBoost' "
-                "(seed 000's one-vs-all scheme)"
+                "(Sarvadevabhatla's one-vs-all scheme)"
             )
         if isinstance(feature_channels, str) or not feature_channels:
             raise ValueError(
@@ -357,7 +357,7 @@ class ProprioBaselineTask(_ProprioLayout):
 
 class _AllClasses(torch.nn.Module):
     """A learner's (N, K') decision values spread onto all K classes: the columns of classes
-    it never saw in training read -1 (seed 000's confidence for "not this class")."""
+    it never saw in training read -1 (Sarvadevabhatla's confidence for "not this class")."""
 
     def __init__(self, decision: torch.nn.Module, present: torch.Tensor, n_classes: int) -> None:
         super().__init__()

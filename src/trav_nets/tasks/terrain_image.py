@@ -1,10 +1,10 @@
 """The terrain_image family's tasks: what the wheels will feel, from a ground patch.
 
 :class:`TerrainImageTask` trains a :data:`trav_nets.nets.NETS` net of the family (the fully
-convolutional patch CNN) on rectified ground patches (``data=patches``,
+convolutional patch CNN) on rectified ground patches (``data=terrain_image``,
 :class:`trav_nets.data_modules.PatchDataModule`) with two heads:
 
-- the **vibration cost** (self-supervised, seeds 000 and 001): a Huber loss on the cost
+- the **vibration cost** (self-supervised, Sarvadevabhatla and TNUD): a Huber loss on the cost
   standardised by the training split's mean and standard deviation (kept in the
   hyper-parameters, so the exported predictor returns the cost in its own units);
 - the **terrain class**, learned only when the data's ``target`` is ``class`` (labels from
@@ -23,8 +23,8 @@ Every split logs ``<split>/rmse``, ``mae`` and ``r`` (Pearson) of the cost in it
 ``f1`` and the per-class figures of :func:`trav_nets.eval.metrics.confusion_metrics`.
 
 :class:`TerrainImageBaselineTask` fits the papers' learners on their hand-made features of
-the same patches, once (not by gradient steps): seed 000's one-vs-all AdaBoost (eq. 6-8) on
-its colour and texture features for the terrain class, and seed 001's Gaussian-process
+the same patches, once (not by gradient steps): Sarvadevabhatla's one-vs-all AdaBoost (eq. 6-8) on
+its colour and texture features for the terrain class, and TNUD's Gaussian-process
 regression on SFTA features for the cost, one GP per TNUD uniformity class or one for all.
 They are evaluated like the net (same metrics, same batches) but not exported: their
 features (k-means, multi-level Otsu) do not run as a dense frame predictor.
@@ -49,7 +49,7 @@ from torchmetrics.classification import MulticlassAccuracy, MulticlassConfusionM
 from trav_nets import baselines
 from trav_nets.eval.metrics import confusion_metrics
 from trav_nets.export.terrain_image import TerrainImagePredictor
-from trav_nets.features.visual import seed000_visual_features
+from trav_nets.features.visual import sarvadevabhatla_visual_features
 from trav_nets.features.visual_contrast import tnud_is_uniform
 from trav_nets.features.visual_sfta import sfta_features
 from trav_nets.nets import NETS
@@ -268,7 +268,7 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
         cost_mean, cost_std: the standardisation of the cost; None: from the training split.
         cost_weight, class_weight: weights of the two losses.
         huber_delta: the Huber loss's delta, in standard deviations of the cost.
-        class_weights: cross-entropy weights: None (uniform, the default: seed 000's
+        class_weights: cross-entropy weights: None (uniform, the default: Sarvadevabhatla's
             AdaBoost too starts from a uniform distribution) or "auto" (N / (K n_k) of
             the training split, which on the park data called gravel concrete, a class
             rare in training; docs/vision.md section 7).
@@ -529,7 +529,7 @@ class TerrainImageTask(GradientTrained, _TerrainImageBase):
 
 #: feature name -> function of (N, 3, S, S) uint8 patches -> (N, D) (the baselines' inputs)
 PATCH_FEATURES = {
-    "seed000": lambda p: seed000_visual_features(p).double(),
+    "sarvadevabhatla": lambda p: sarvadevabhatla_visual_features(p).double(),
     "sfta": lambda p: sfta_features(p).double(),
     "sfta_fractal": lambda p: sfta_features(p, fractal_only=True).double(),
 }
@@ -544,10 +544,10 @@ class TerrainImageBaselineTask(_TerrainImageBase):
         baseline: ``"AdaBoost"`` (terrain classes; needs ``data.target=class``) or
             ``"GaussianProcess"`` (the vibration cost).
         baseline_kwargs: the learner's arguments.
-        features: name in :data:`PATCH_FEATURES` (seed 000's colour/texture vector; SFTA).
-        tnud: one learner per TNUD uniformity class of the patch (seed 001), falling back to
+        features: name in :data:`PATCH_FEATURES` (Sarvadevabhatla's colour/texture vector; SFTA).
+        tnud: one learner per TNUD uniformity class of the patch (TNUD), falling back to
             the learner of all patches for a class with fewer than ``min_per_class``.
-        tnud_threshold: seed 001's contrast-distance threshold (0.5).
+        tnud_threshold: TNUD's contrast-distance threshold (0.5).
         min_per_class: training patches a TNUD class needs for a learner of its own.
         max_train: at most this many training patches (a seeded random subset); None: all.
         seed: seed of that subset.

@@ -1,6 +1,6 @@
 """Where the wheels will cross: future wheel contacts, their pixels, and top-down patches.
 
-The self-supervised association of seeds 000 and 001: the image region seen at a frame's
+The self-supervised association of Sarvadevabhatla and TNUD: the image region seen at a frame's
 time ``t_frame`` is paired with what the robot felt when its wheels later crossed that
 ground. Pure functions on arrays (docs/architecture.md: labels do no I/O); the pose stream
 is the robot's own (``pose`` or ``odometry``), never the simulator's truth.
@@ -12,16 +12,16 @@ is the robot's own (``pose`` or ``odometry``), never the simulator's truth.
   contacts are sampled every ``step_m`` of that wheel's travelled distance up to
   ``lookahead_m``, each with the time it is crossed. Ground models (:data:`GROUND_MODELS`):
   ``pose`` puts a contact on the z = 0 plane of the base at the crossing time (heights follow
-  the recorded pose); ``flat`` (seed 000's flat ground) projects it orthogonally onto the
+  the recorded pose); ``flat`` (Sarvadevabhatla's flat ground) projects it orthogonally onto the
   z = 0 plane of the base at ``t_frame``.
 - **Projection** (:func:`project_points`) through ``K``, plumb_bob ``D`` and
   ``T_world_cam = T_world_base(t_frame) @ T_base_cam`` (:func:`camera_pose`). Points behind
   the camera, outside the image or occluded in the depth image are dropped and counted
   (:data:`PROJECTION_REASONS`).
 - **Patches.** Rectangles on the ground model along a wheel's future path:
-  :func:`ground_cell_patches` (seed 000's square grid cells, consecutive along the path of
+  :func:`ground_cell_patches` (Sarvadevabhatla's square grid cells, consecutive along the path of
   the wheels it is centred on, the left front wheel in the paper) and
-  :func:`wheel_track_patches` (seed 001's wheel-track ROIs, eq. 6: the wheel's width between
+  :func:`wheel_track_patches` (TNUD's wheel-track ROIs, eq. 6: the wheel's width between
   the bounds ``track_m / 2 -+ wheel_width_m / 2`` over a length ahead). A patch lies in the
   ground plane at its centre's crossing time (``pose``: the base's z = 0 plane then;
   ``flat``: the plane at ``t_frame``), its x axis along the robot's heading then. Its

@@ -1,4 +1,4 @@
-"""Ground patches along the wheels' future paths: seed 000's grid cells and seed 001's
+"""Ground patches along the wheels' future paths: Sarvadevabhatla's grid cells and TNUD's
 wheel-track ROIs, with their exact crossing intervals.
 """
 
@@ -36,7 +36,7 @@ class GroundPatches:
     """Ground rectangles and their association: struct of arrays, P patches.
 
     Attributes:
-        kind: ``"cell"`` (seed 000's grid cells) or ``"wheel_track"`` (seed 001's ROIs).
+        kind: ``"cell"`` (Sarvadevabhatla's grid cells) or ``"wheel_track"`` (TNUD's ROIs).
         ground: the ground model (:data:`GROUND_MODELS`).
         wheel_names: names that ``wheel`` indexes (:data:`WHEEL_NAMES`).
         frame_index: (P,) int64 frame of each patch (-1 when not given).
@@ -343,7 +343,7 @@ def ground_cell_patches(
     ground: str = "pose",
     frame_index: int = -1,
 ) -> GroundPatches:
-    """Seed 000's grid cells: squares of ``cell_m`` end to end along each wheel's path.
+    """Sarvadevabhatla's grid cells: squares of ``cell_m`` end to end along each wheel's path.
 
     The first cell's near edge is at the wheel's contact at ``t_frame``; cells follow until
     the far edge would pass ``lookahead_m``. See :func:`patches_along_path`.
@@ -379,7 +379,7 @@ def wheel_track_patches(
     ground: str = "pose",
     frame_index: int = -1,
 ) -> GroundPatches:
-    """Seed 001's wheel-track ROIs (eq. 5-6): the wheel's width over ``length_m`` ahead.
+    """TNUD's wheel-track ROIs (eq. 5-6): the wheel's width over ``length_m`` ahead.
 
     Per wheel in ``wheels`` (default: the front wheels, i.e. the left and right tracks),
     ``count`` rectangles ``robot.wheel_width_m`` wide and ``length_m`` long, end to end from
