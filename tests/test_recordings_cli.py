@@ -139,3 +139,49 @@ def test_repair_says_what_remains_wrong(tmp_path: Path, capsys):
     assert out[0] == "nothing to repair" and missing in out[2]
     (problem,) = validate_recording(rec, raise_on_error=False)
     assert missing in problem
+
+
+@pytest.mark.parametrize("value", ["5", "nan", "-0.1", "abc"])
+def test_repair_refuses_a_fraction_outside_0_1_naming_the_option(tmp_path, capsys, value):
+    """A fraction of 5 or NaN once let repair remove 599 of 600 samples with exit 0."""
+    rec = make_recording(tmp_path)
+    _nan_in_imu(rec)
+    before = _files(rec)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["repair", str(rec), "--max-removed-fraction", value])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--max-removed-fraction" in err and "expected a fraction in [0, 1]" in err
+    assert _files(rec) == before
+
+
+def test_repair_library_refuses_nan_and_says_a_reversed_stream_wants_sorting(tmp_path):
+    from trav_nets.recordings import repair_recording
+    from trav_nets.recordings.format import RecordingError
+
+    rec = make_recording(tmp_path)
+    with pytest.raises(RecordingError, match=r"max_removed_fraction=nan: expected a fraction"):
+        repair_recording(rec, max_removed_fraction=float("nan"))
+    imu = rec / "streams" / "imu.csv"
+    header, data = read_stream_csv(imu, "imu")
+    reversed_t = data[::-1, 0].copy()  # time-reversed: every step after the first goes back
+    write_stream_csv(imu, reversed_t, data[:, 1:], header[1:])
+    before = _files(rec)
+    n = data.shape[0]
+    with pytest.raises(RecordingError) as err:
+        repair_recording(rec, streams=["imu"])
+    message = str(err.value)
+    assert f"would remove {n - 1} of {n} samples" in message
+    assert f"{n - 1} of its {n - 1} time steps go backwards" in message and "sort it" in message
+    assert "nothing changed" in message and _files(rec) == before
+
+
+def test_bag_import_refuses_a_depth_tolerance_that_is_not_positive(place, capsys):
+    """``--depth-tolerance-s -1`` once dropped every frame with exit 0."""
+    for value in ("-1", "0", "inf", "nan"):
+        with pytest.raises(SystemExit) as exit_info:
+            main([a.format(p=place) for a in IMPORT] + ["--depth-tolerance-s", value])
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert "--depth-tolerance-s" in err and "expected a finite number > 0" in err
+    assert not (place / "out").exists()

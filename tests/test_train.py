@@ -304,3 +304,47 @@ def test_train_py_cli_prints_run_directory_last(tiny_data_overrides, tmp_path):
     for name in ("metrics.json", "predictor.ts", "predictor.pt2", "config.yaml"):
         assert (run / name).is_file(), name
     assert list((run / "tensorboard").rglob("events.out.tfevents.*"))
+
+
+def test_two_trainings_started_at_once_get_two_run_directories(tiny_data_overrides, tmp_path):
+    """Two train.py asking for the same run directory name (what two runs started in the same
+    second do: the name has one-second resolution) each get their own, whole, directory.
+
+    Both name the same base folder through conf/hydra/default.yaml's ``unique_dir`` resolver,
+    so the collision happens whatever the timing; before, the second run overwrote the first's
+    metrics, predictor and config with exit 0."""
+    base = tmp_path / "runs" / "train" / "same_second"
+    overrides = [f"hydra.run.dir=${{unique_dir:{base}}}", "debug=fdr", "logger=[]",
+                 "callbacks.lr_monitor=null", "export.formats=[ts]", "data.cache_dir=null",
+                 *(o for o in tiny_data_overrides if not o.startswith("data.cache_dir="))]  # fmt: skip
+    cmd = [sys.executable, str(ROOT / "train.py"), *overrides]
+    runs = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True) for _ in range(2)]  # fmt: skip
+    outs = [r.communicate(timeout=600) for r in runs]
+    for r, (_, err) in zip(runs, outs):
+        assert r.returncode == 0, err[-3000:]
+    dirs = [Path(out.strip().splitlines()[-1].removeprefix("run directory:").strip())
+            for out, _ in outs]  # fmt: skip
+    assert sorted(dirs) == [base, base.with_name(base.name + "_2")]
+    for run in dirs:  # each holds its own run, whole
+        assert (run / "metrics.json").is_file() and (run / "predictor.ts").is_file()
+        assert str(run) in (run / "config.yaml").read_text()  # its own config, not the other's
+    assert sorted(p.name for p in base.parent.iterdir()) == ["same_second", "same_second_2"]
+
+
+def test_the_run_directory_is_created_unique_by_default(tmp_path):
+    """conf/hydra/default.yaml names each run directory through ``unique_dir``, and racing
+    processes asking for one name get as many folders."""
+    import concurrent.futures
+
+    import yaml
+
+    from trav_nets.atomic import create_unique_dir
+
+    hydra_cfg = yaml.safe_load((ROOT / "conf" / "hydra" / "default.yaml").read_text())
+    assert hydra_cfg["run"]["dir"].startswith("${unique_dir:")
+    base = tmp_path / "r"
+    with concurrent.futures.ProcessPoolExecutor(4) as pool:
+        made = list(pool.map(create_unique_dir, [base] * 12))
+    assert len(set(made)) == 12 and all(p.is_dir() for p in made)
+    assert sorted(p.name for p in made) == sorted(["r", *(f"r_{k}" for k in range(2, 13))])

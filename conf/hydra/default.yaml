@@ -1,5 +1,5 @@
 run:
-  dir: ${paths.log_dir}/${task_name}/${now:%Y-%m-%d_%H-%M-%S}
+  dir: ${unique_dir:${paths.log_dir}/${task_name}/${now:%Y-%m-%d_%H-%M-%S}}
 sweep:
   dir: ${paths.log_dir}/${task_name}/multirun_${now:%Y-%m-%d_%H-%M-%S}
   subdir: ${hydra.job.num}

@@ -57,3 +57,25 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 def write_json(path: Path, obj: Any) -> None:
     """``obj`` as indented JSON (non-JSON values via ``str``), atomically."""
     write_text(path, json.dumps(obj, indent=2, default=str))
+
+
+def create_unique_dir(path: str | Path, attempts: int = 1000) -> Path:
+    """Create and return a new folder ``path``, or ``path_2``, ``path_3``... when one exists.
+
+    ``os.mkdir`` either creates the folder or fails, atomically, so two processes asking for
+    the same name (two trainings started in the same second) get two different folders and
+    neither writes into the other's.
+
+    Raises:
+        FileExistsError naming ``path`` when ``attempts`` names are all taken.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for k in range(1, attempts + 1):
+        candidate = path if k == 1 else path.with_name(f"{path.name}_{k}")
+        try:
+            candidate.mkdir()
+        except FileExistsError:
+            continue
+        return candidate
+    raise FileExistsError(f"{path}: {attempts} folders of this name exist already")

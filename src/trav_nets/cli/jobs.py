@@ -20,7 +20,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from trav_nets.configs import (
     CONFIG_PATH_ENV,
@@ -31,7 +31,14 @@ from trav_nets.configs import (
     to_plain,
     user_config_dirs,
 )
+from trav_nets.atomic import create_unique_dir
 from trav_nets.entry import report_errors
+
+# conf/hydra/default.yaml's run directory, ${unique_dir:<runs>/<task>/<time>}: created here, at
+# once, so that two jobs started in the same second get two directories (a suffix _2, _3...)
+OmegaConf.register_new_resolver(
+    "unique_dir", lambda base: str(create_unique_dir(base)), use_cache=True, replace=True
+)
 
 #: each job in a few words (the top-level command list)
 SUMMARIES = {

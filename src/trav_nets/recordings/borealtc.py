@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from trav_nets.recordings.bag.messages import load_robot_config
-from trav_nets.recordings.format import RecordingError, read_stream_csv
+from trav_nets.recordings.format import RecordingError, check_fraction, read_stream_csv
 from trav_nets.recordings.targets import check_output_folder, check_recording_target
 from trav_nets.recordings.validate import bad_rows
 from trav_nets.recordings.writer import RecordingWriter
@@ -283,6 +283,7 @@ def import_borealtc(
         column missing from its header, timestamps without a plausible unit, or (without
         repair) bad samples. Nothing is written then.
     """
+    check_fraction(max_removed_fraction, "max_removed_fraction")
     result = BorealImportResult()
     if robot is None:
         try:

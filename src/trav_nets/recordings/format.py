@@ -48,6 +48,25 @@ class RecordingError(ValueError):
         self.problems = list(problems) if problems else [message]
 
 
+def check_fraction(value: object, name: str) -> float:
+    """``value`` as a float if it is a fraction in [0, 1], else RecordingError naming ``name``.
+
+    NaN, infinities, booleans and non-numbers are refused, never clamped.
+    """
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or not 0.0 <= float(value) <= 1.0:  # NaN fails both comparisons
+        raise RecordingError(f"{name}={value!r}: expected a fraction in [0, 1]")
+    return float(value)
+
+
+def check_positive(value: object, name: str) -> float:
+    """``value`` as a float if it is a finite number > 0, else RecordingError naming ``name``."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or not 0.0 < float(value) < float("inf"):
+        raise RecordingError(f"{name}={value!r}: expected a finite number > 0")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class StreamSchema:
     """Columns (without the leading ``t``), units and frame of a standard stream."""

@@ -27,6 +27,7 @@ from trav_nets.recordings.format import (
     RGB_FORMATS,
     STANDARD_STREAMS,
     RecordingError,
+    check_fraction,
     dump_json,
     read_depth,
     read_json,
@@ -562,6 +563,17 @@ def validate_recording(
     return problems
 
 
+def _order_hint(t: np.ndarray) -> str:
+    """A hint when a stream's timestamps mostly run backwards: sorting, not removing, fixes it."""
+    steps = np.diff(t[np.isfinite(t)])
+    if steps.size and float(np.mean(steps < 0)) > 0.5:
+        return (
+            f"; {int(np.sum(steps < 0))} of its {steps.size} time steps go backwards: the "
+            "stream looks time-reversed or unsorted, sort it by time instead"
+        )
+    return ""
+
+
 def repair_recording(
     path: str | Path,
     streams: list[str] | None = None,
@@ -587,6 +599,7 @@ def repair_recording(
         {stream: {"nonfinite": n, "nonincreasing": m, "kept": k}} for each stream that had bad samples.
     """
     path = Path(path)
+    check_fraction(max_removed_fraction, "max_removed_fraction")
     label = f"recording {name or path.name!r}"
     rec_json = read_json(path / RECORDING_JSON, label)
     declared = rec_json.get("streams", {})
@@ -605,8 +618,10 @@ def repair_recording(
             continue
         if removed > max_removed_fraction * data.shape[0]:
             raise RecordingError(
-                f"{label}: stream {sname!r}: repair would remove {removed} of {data.shape[0]} samples "
-                f"(> max_removed_fraction {max_removed_fraction}); nothing changed"
+                f"{label}: stream {sname!r}: repair would remove {removed} of {data.shape[0]} "
+                f"samples ({int(nonfinite.sum())} not finite, {int(nonincreasing.sum())} not "
+                f"after the previous kept time) > max_removed_fraction {max_removed_fraction}; "
+                f"nothing changed{_order_hint(data[:, 0])}"
             )
         plans[sname] = (
             info,

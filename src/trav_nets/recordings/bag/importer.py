@@ -29,7 +29,12 @@ from trav_nets.recordings.bag.messages import (
     resolve_frames,
     resolve_topics,
 )
-from trav_nets.recordings.format import RecordingError, check_name
+from trav_nets.recordings.format import (
+    RecordingError,
+    check_fraction,
+    check_name,
+    check_positive,
+)
 from trav_nets.recordings.targets import check_output_folder, check_recording_target
 from trav_nets.recordings.writer import RecordingWriter
 
@@ -167,6 +172,8 @@ def import_bag(
 
     bag = Path(bag)
     expected = "expected a ROS 1 .bag file, a ROS 2 bag folder, or a .mcap / .db3 file"
+    check_fraction(max_removed_fraction, "max_removed_fraction")
+    check_positive(depth_tolerance_s, "depth_tolerance_s")
     if not bag.exists():
         raise RecordingError(f"bag {str(bag)!r}: not found")
     if bag.is_dir() and not (bag / "metadata.yaml").is_file():
