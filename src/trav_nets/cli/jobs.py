@@ -22,6 +22,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from trav_nets.atomic import create_unique_dir
 from trav_nets.configs import (
     CONFIG_PATH_ENV,
     check_user_config_dir,
@@ -31,7 +32,6 @@ from trav_nets.configs import (
     to_plain,
     user_config_dirs,
 )
-from trav_nets.atomic import create_unique_dir
 from trav_nets.entry import report_errors
 
 # conf/hydra/default.yaml's run directory, ${unique_dir:<runs>/<task>/<time>}: created here, at
