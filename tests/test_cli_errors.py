@@ -113,3 +113,44 @@ def test_resuming_from_a_checkpoint_outside_a_run_directory_is_refused(tmp_path)
         resumed_run_dir(stray)
     with pytest.raises(FileNotFoundError, match="no such checkpoint"):
         resumed_run_dir(tmp_path / "missing.ckpt")
+
+
+def _files(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def test_export_py_refuses_an_unknown_format_and_writes_nothing(tmp_path):
+    """``formats=[unknown]`` once exported nothing with exit status 0."""
+    run = tmp_path / "run"
+    shutil.copytree(DATA / "runs_v0.1.0" / "heightmap_cnn", run)
+    before = _files(run)
+    ckpt = run / "checkpoints" / "best_epoch000.ckpt"
+    res = _run("export.py", f"ckpt_path={ckpt}", "formats=[torchscript]",
+               f"paths.root_dir={tmp_path}", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 2
+    line = _error_line(res.stderr, "export.py")
+    assert "formats=['torchscript']: expected one or more of ['ts', 'pt2', 'onnx']" in line
+    assert _files(run) == before
+
+
+@pytest.mark.parametrize("formats", [[], ["ts", "tss"]])
+def test_train_refuses_unknown_export_formats_before_training(
+    tiny_data_overrides, tmp_path, formats
+):
+    cfg = compose_config(
+        "train", [*tiny_data_overrides, f"export.formats={formats}", "debug=fdr"], tmp_path
+    )
+    with pytest.raises(ValueError, match=r"export.formats=.*: expected one or more of"):
+        train(cfg)
+    assert not (tmp_path / "run" / "checkpoints").exists()  # refused before the fit
+
+
+def test_evaluate_py_refuses_a_checkpoint_and_a_predictor_at_once(tmp_path):
+    """``ckpt_path=A predictor_path=B`` once evaluated A and ignored B."""
+    run = DATA / "runs_v0.1.0" / "heightmap_cnn"
+    res = _run("evaluate.py", f"ckpt_path={run}", f"predictor_path={run / 'predictor.ts'}",
+               f"paths.root_dir={tmp_path}", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 2
+    line = _error_line(res.stderr, "evaluate.py")
+    assert f"ckpt_path={run} and predictor_path={run / 'predictor.ts'}" in line
+    assert "not both" in line

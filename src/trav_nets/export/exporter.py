@@ -202,6 +202,23 @@ def _write_onnx(predictor: nn.Module, path: Path, x: torch.Tensor) -> None:
     )
 
 
+#: the formats a predictor is exported in
+FORMATS = ("ts", "pt2", "onnx")
+
+
+def check_formats(formats: object, key: str = "formats") -> tuple[str, ...]:
+    """``formats`` as a tuple if it is a non-empty list of known formats, else a ValueError
+    naming ``key`` (an unknown name once gave an empty folder with exit status 0)."""
+    items = [formats] if isinstance(formats, str) else list(formats or [])
+    unknown = [f for f in items if f not in FORMATS]
+    if not items or unknown:
+        raise ValueError(
+            f"{key}={items}: expected one or more of {list(FORMATS)}"
+            + (f"; unknown: {unknown}" if unknown else "")
+        )
+    return tuple(items)
+
+
 def _write_formats(
     predictor: nn.Module, out_dir: Path, name: str, x: torch.Tensor, formats: tuple[str, ...]
 ) -> dict[str, Any]:
@@ -264,7 +281,7 @@ def export_predictor(
     x = predictor.example_inputs() if examples is None else examples.detach().to(dtype).cpu()
     # Each file is written under a temporary name, loaded back and checked; only predictors
     # within tolerance are renamed into place, so a failed export never leaves a wrong file.
-    report = _write_formats(predictor, out_dir, name, x, tuple(formats))
+    report = _write_formats(predictor, out_dir, name, x, check_formats(formats))
     for fmt, d in report["max_abs_diff"].items():
         log.info("export %s: max abs difference to eager %.3g", fmt, d)
         if not d <= tolerance:

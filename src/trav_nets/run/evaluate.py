@@ -42,6 +42,11 @@ class EvaluatedModel:
 
 def load_model(cfg: DictConfig) -> EvaluatedModel:
     """The checkpoint (``cfg.ckpt_path``) or predictor (``cfg.predictor_path``) to evaluate."""
+    if cfg.get("ckpt_path") and cfg.get("predictor_path"):
+        raise ValueError(
+            f"evaluate.py: ckpt_path={cfg.ckpt_path} and predictor_path={cfg.predictor_path}: "
+            "give one of them (a run's checkpoint or an exported predictor), not both"
+        )
     if cfg.get("ckpt_path"):
         run = load_run(cfg.ckpt_path)
         return EvaluatedModel(

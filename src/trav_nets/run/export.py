@@ -10,6 +10,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from trav_nets.export import export_predictor
+from trav_nets.export.exporter import check_formats
 from trav_nets.export.frame_scales import factors_argument
 from trav_nets.run.loading import load_run
 from trav_nets.run.meta import build_meta
@@ -24,6 +25,7 @@ def export_checkpoint(cfg: DictConfig) -> dict[str, Any]:
     the camera of ``cfg.frame_calibration`` (default: the run's recordings), written as
     ``frame_predictor`` unless ``cfg.name`` says otherwise.
     """
+    check_formats(cfg.formats, "export.py formats")
     factors = cfg.get("frame_factors")
     factors = None if factors is None else factors_argument(factors, "export.py frame_factors")
     if factors is None and cfg.get("frame_calibration"):

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from trav_nets.atomic import write_json
 from trav_nets.export import export_predictor
+from trav_nets.export.exporter import check_formats
 from trav_nets.export.frame_scales import factors_argument
 from trav_nets.run.families import check_compatible
 from trav_nets.run.loading import load_task
@@ -225,6 +226,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     """Fit, test the best checkpoint, export; returns the content of metrics.json."""
     check_compatible(cfg)
     check_trainer_config(cfg.trainer)
+    if cfg.export.enabled:  # refused now, not after the training
+        check_formats(cfg.export.formats, "export.formats")
     L.seed_everything(int(cfg.seed), workers=True)
     run_dir = _prepare_run_dir(cfg)
 
