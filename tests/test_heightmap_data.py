@@ -57,6 +57,18 @@ def test_patch_bilinear_on_plane_and_outside_flag():
     np.testing.assert_allclose(p[0, 0].numpy(), 0.2 * wx + 0.1 * wy, atol=1e-5)
 
 
+@pytest.mark.parametrize("bad", [0, 0.0, 1.5, -1, float("nan"), True, "two"])
+def test_split_worlds_refuses_counts_it_would_round(bad):
+    """``val_worlds=0`` or ``1.5`` once gave one world silently."""
+    worlds = [f"w{i}" for i in range(10)]
+    with pytest.raises(ValueError, match=r"data.val_worlds=.*: expected a fraction of the worlds"):
+        split_worlds(worlds, bad, 0.2, seed=0)
+    with pytest.raises(ValueError, match=r"data.test_worlds=.*: expected a fraction of the worlds"):
+        split_worlds(worlds, 0.2, bad, seed=0)
+    assert len(split_worlds(worlds, 2, 0.2, seed=0)["val"]) == 2  # a whole count is a count
+    assert len(split_worlds(worlds, 2.0, 0.2, seed=0)["val"]) == 2
+
+
 def test_split_worlds_counts_worlds_and_keeps_them_whole():
     worlds = [f"w{i // 2}" for i in range(40)]  # 20 worlds, 2 recordings each
     s = split_worlds(worlds, 0.15, 0.2, seed=1)

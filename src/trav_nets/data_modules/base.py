@@ -155,6 +155,21 @@ def world_of(path: Path) -> str:
     return f"recording/{path.name}"
 
 
+def _world_count(value: object, n: int, key: str) -> int:
+    """Worlds held out by ``key``: a fraction in (0, 1) of the ``n`` worlds, or a whole count
+    >= 1. Anything else (0, 1.5, NaN, a negative, a non-number) is refused, never rounded."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    f = float(value) if ok else float("nan")
+    if 0.0 < f < 1.0:
+        return int(round(f * n))
+    if f >= 1.0 and f == int(f):
+        return int(f)
+    raise ValueError(
+        f"{key}={value!r}: expected a fraction of the worlds in (0, 1) or a whole number of "
+        "worlds >= 1"
+    )
+
+
 def split_worlds(
     worlds: list[str], val_worlds: float, test_worlds: float, seed: int
 ) -> dict[str, list[int]]:
@@ -167,11 +182,8 @@ def split_worlds(
     """
     unique = list(dict.fromkeys(worlds))
     n = len(unique)
-
-    def count(f: float) -> int:
-        return int(f) if f >= 1 else int(round(f * n))
-
-    n_test, n_val = count(test_worlds), count(val_worlds)
+    n_test = _world_count(test_worlds, n, "data.test_worlds")
+    n_val = _world_count(val_worlds, n, "data.val_worlds")
     if n >= 3:
         n_test, n_val = max(n_test, 1), max(n_val, 1)
     if n_test + n_val >= n:
