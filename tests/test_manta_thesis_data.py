@@ -94,7 +94,7 @@ def test_table5_in_thesis_units_with_cross_validation(tiny_manta_thesis_recordin
     from trav_nets.eval.heightmap import evaluate_test_split, split_statistics
     from trav_nets.features.heightmap import heightmap_stats_grey
 
-    dm = _dm(tiny_manta_thesis_recordings, tmp_path, cache_dir=None, val_worlds=0, test_worlds=1)
+    dm = _dm(tiny_manta_thesis_recordings, tmp_path, cache_dir=None, val_worlds=1, test_worlds=1)
     dm.setup()
     train = dm.datasets["train"]
     got = split_statistics(dm, "train", train.patches.float(), "thesis")
