@@ -40,7 +40,7 @@ def _simulate_py(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ("recordings=abc", "simulate.py: recordings='abc': expected an integer >= 0"),
+        ("recordings=abc", "simulate.py: recordings='abc': expected a whole number >= 0"),
         ("out={afile}", "simulate.py: output folder {afile}: {afile} is a file, not a folder"),
         ("+foo=1", "simulate.py: override '+foo=1': 'foo' is not a key of simulate.yaml"),
     ],

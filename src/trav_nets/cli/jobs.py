@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from trav_nets.atomic import create_unique_dir
+from trav_nets.cli.numbers import check_config
 from trav_nets.configs import (
     CONFIG_PATH_ENV,
     check_user_config_dir,
@@ -63,13 +65,46 @@ DESCRIPTIONS = {
 
 
 def _resume_in_place(argv: list[str]) -> list[str]:
-    """``ckpt_path=<run>/checkpoints/last.ckpt`` continues in ``<run>`` (not a new directory)."""
+    """``ckpt_path=<run>/checkpoints/last.ckpt`` continues in ``<run>`` (not a new directory).
+
+    Resuming with another model or family's data is refused here, before Hydra writes into
+    the run; Hydra's record of the resumed job goes to ``<run>/.hydra/resumed-<time>/``, so
+    that the run's own ``.hydra/`` (its first command line) is kept.
+    """
     ckpts = [a.split("=", 1)[1] for a in argv if a.startswith("ckpt_path=")]
     if not ckpts or not ckpts[-1] or ckpts[-1] == "null":
         return argv
-    from trav_nets.run import resumed_run_dir  # deferred: imports Lightning
+    from trav_nets.run import check_resume, resumed_run_dir  # deferred: imports Lightning
 
-    return [*argv, f"hydra.run.dir={resumed_run_dir(ckpts[-1])}"]
+    run_dir = resumed_run_dir(ckpts[-1])
+    check_resume(run_dir, _compose("train", argv))
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    return [*argv, f"hydra.run.dir={run_dir}", f"hydra.output_subdir=.hydra/resumed-{stamp}"]
+
+
+def _compose(name: str, argv: list[str]) -> DictConfig:
+    """``name``'s config composed as the job will compose it (its overrides, the user's
+    config folders), without running it; interpolations unresolved."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    flag = _config_dir_flag(argv)
+    folders = ([flag] if flag else []) + [str(d) for d in user_config_dirs()]
+    overrides = [
+        a
+        for a in argv
+        if not a.startswith("-")
+        and a != flag
+        and (not a.startswith("hydra.") or a.startswith("hydra.searchpath="))
+    ]
+    if folders and not any(a.split("=", 1)[0].lstrip("+") == "hydra.searchpath" for a in argv):
+        overrides.append("hydra.searchpath=[" + ",".join(f"file://{d}" for d in folders) + "]")
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+            return compose(name, overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
 
 
 def _shorthand(argv: list[str]) -> list[str]:
@@ -113,6 +148,13 @@ def _search_path(argv: list[str]) -> tuple[list[str], str]:
     return [*argv, "hydra.searchpath=[" + ",".join(f"file://{d}" for d in user) + "]"], env_value
 
 
+def _job_values(cfg: DictConfig) -> dict:
+    """The job's config as plain values, interpolations resolved (a missing ``???`` kept)."""
+    values = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
+    values.pop("hydra", None)
+    return values
+
+
 def _train(cfg: DictConfig) -> None:
     from trav_nets.run import print_summary, train  # deferred: imports Lightning
 
@@ -126,6 +168,8 @@ def _evaluate(cfg: DictConfig) -> None:
     results = evaluate(cfg)
     for k, v in sorted((k, v) for k, v in results.items() if k.startswith("test/")):
         print(f"  {k:12s} {v:.4f}")
+    if results.get("source_incomplete"):
+        print(f"WARNING: {results['source_incomplete']}", file=sys.stderr)
     print(f"run directory: {cfg.paths.output_dir}")
 
 
@@ -200,6 +244,7 @@ def run_job(name: str, argv: list[str], prog: str | None = None) -> int:
     def app(cfg: DictConfig) -> None:
         with report_errors(prog):
             reject_added_keys(HydraConfig.get().overrides.task, config_dirs(), name)
+            check_config(name, _job_values(cfg))
             job(cfg)
 
     saved_argv, saved_path = sys.argv, os.environ.get(CONFIG_PATH_ENV)

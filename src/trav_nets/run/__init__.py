@@ -16,7 +16,7 @@ from trav_nets.run.export import export_checkpoint
 from trav_nets.run.families import IncompatibleConfigError, check_compatible, family_of
 from trav_nets.run.loading import LoadedRun, RunLoadError, load_run, upgrade_run_config
 from trav_nets.run.meta import build_meta
-from trav_nets.run.train import print_summary, resumed_run_dir, train
+from trav_nets.run.train import check_resume, print_summary, resumed_run_dir, train
 
 __all__ = [
     "IncompatibleConfigError",
@@ -24,6 +24,7 @@ __all__ = [
     "RunLoadError",
     "build_meta",
     "check_compatible",
+    "check_resume",
     "evaluate",
     "export_checkpoint",
     "family_of",

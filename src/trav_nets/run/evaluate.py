@@ -23,6 +23,7 @@ from trav_nets.eval import EVALUATIONS
 from trav_nets.export import PREDICTORS, load_predictor
 from trav_nets.run.families import IncompatibleConfigError
 from trav_nets.run.loading import load_run, run_config
+from trav_nets.run.status import incomplete_reason
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +39,7 @@ class EvaluatedModel:
     run_config: DictConfig | None
     task: L.LightningModule | None = None
     meta: dict[str, Any] | None = None
+    incomplete: str | None = None  # why the checkpoint's run did not complete, if it did not
 
 
 def load_model(cfg: DictConfig) -> EvaluatedModel:
@@ -56,6 +58,7 @@ def load_model(cfg: DictConfig) -> EvaluatedModel:
             run.task.build_predictor(json.dumps(run.task.predictor_meta())),
             run.config,
             task=run.task,
+            incomplete=incomplete_reason(run.run_dir),
         )
     if cfg.get("predictor_path"):
         path = Path(cfg.predictor_path)
@@ -130,6 +133,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     model = load_model(cfg)
     results: dict[str, Any] = {"source": str(cfg.get("ckpt_path") or cfg.get("predictor_path"))}
+    if model.incomplete:
+        log.warning("evaluating a checkpoint of an incomplete run: %s", model.incomplete)
+        results["source_incomplete"] = model.incomplete
     dm = _test_data(cfg, model)
     if dm is not None and model.task is not None:
         results.update(_checkpoint_metrics(model.task, dm))

@@ -19,15 +19,17 @@ from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
+from omegaconf.errors import InterpolationResolutionError
 
 from trav_nets.atomic import write_json
 from trav_nets.export import export_predictor
 from trav_nets.export.exporter import check_formats
 from trav_nets.export.frame_scales import factors_argument
 from trav_nets.run.families import check_compatible
-from trav_nets.run.loading import load_task
+from trav_nets.run.loading import load_task, upgrade_run_config
 from trav_nets.run.meta import build_meta
+from trav_nets.run.status import incomplete_until_done
 
 log = logging.getLogger(__name__)
 
@@ -188,6 +190,55 @@ def resumed_run_dir(ckpt_path: str | Path) -> Path:
     return run_dir
 
 
+#: what a resumed run shares with the run it continues: another value is another model
+RESUME_IDENTITY = (
+    "data._target_",
+    "data.target",
+    "model._target_",
+    "model.net",
+    "model.net_kwargs",
+    "model.baseline",
+    "model.baseline_kwargs",
+)
+
+
+def _value(cfg: DictConfig, key: str) -> Any:
+    """``cfg``'s value at ``key``, resolved where it can be (``${hydra:...}`` cannot be outside
+    a running job: that part is compared unresolved)."""
+    try:
+        v = OmegaConf.select(cfg, key, default=None)
+        return (
+            OmegaConf.to_container(v, resolve=True) if isinstance(v, DictConfig | ListConfig) else v
+        )
+    except (InterpolationResolutionError, ValueError):
+        v = OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
+        return (
+            OmegaConf.to_container(v, resolve=False)
+            if isinstance(v, DictConfig | ListConfig)
+            else v
+        )
+
+
+def check_resume(run_dir: Path, now: DictConfig) -> list[str]:
+    """Refuse to resume ``run_dir`` with another model or data family; the other keys that
+    changed (``data``, ``model``, ``trainer``, ``seed``), which are warned about.
+
+    Raises:
+        ValueError: naming the run, each key of :data:`RESUME_IDENTITY` that differs (run ->
+            now), and what to do instead. Nothing is written before.
+    """
+    before = upgrade_run_config(OmegaConf.load(run_dir / "config.yaml"))
+    differ = [k for k in RESUME_IDENTITY if _value(before, k) != _value(now, k)]
+    if differ:
+        lines = "; ".join(f"{k}: {_value(before, k)!r} -> {_value(now, k)!r}" for k in differ)
+        raise ValueError(
+            f"ckpt_path: resuming continues the run {run_dir}, but this command trains another "
+            f"model or on another family's data ({lines}); start a new run (without "
+            "ckpt_path), or resume with the run's own model= and data="
+        )
+    return [k for k in ("data", "model", "trainer", "seed") if _value(before, k) != _value(now, k)]
+
+
 def _prepare_run_dir(cfg: DictConfig) -> Path:
     """The run directory: a new one, or the resumed checkpoint's own (so that the best
     checkpoint so far, the loggers and the exports continue where they stopped)."""
@@ -195,9 +246,7 @@ def _prepare_run_dir(cfg: DictConfig) -> Path:
         run_dir = resumed_run_dir(cfg.ckpt_path)
         with open_dict(cfg):
             cfg.paths.output_dir = str(run_dir)
-        before = OmegaConf.load(run_dir / "config.yaml")
-        now = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-        changed = [k for k in ("data", "model", "trainer", "seed") if before.get(k) != now.get(k)]
+        changed = check_resume(run_dir, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)))
         if changed:
             log.warning("resuming %s with a changed config: %s", run_dir, ", ".join(changed))
         log.info("resuming the run directory %s", run_dir)
@@ -230,7 +279,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         check_formats(cfg.export.formats, "export.formats")
     L.seed_everything(int(cfg.seed), workers=True)
     run_dir = _prepare_run_dir(cfg)
+    trainers: list[L.Trainer] = []
+    with incomplete_until_done(run_dir, trainers):
+        return _train_in(cfg, run_dir, trainers)
 
+
+def _train_in(cfg: DictConfig, run_dir: Path, trainers: list[L.Trainer]) -> dict[str, Any]:
+    """:func:`train` once its run directory is ready; the trainer goes into ``trainers``."""
     log.info("data: %s", cfg.data._target_)
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     log.info("model: %s", cfg.model._target_)
@@ -239,6 +294,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     callbacks = _instantiate_group(cfg.get("callbacks"))
     loggers = _instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    trainers.append(trainer)
 
     best, results = _fit(cfg, task, trainer, datamodule, callbacks)
     if cfg.get("test", True):

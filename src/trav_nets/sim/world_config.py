@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from trav_nets.configs import find_config, group_names
@@ -477,6 +478,22 @@ def _check_relief_item(item: Any, key: str) -> None:
         )
     params = set(inspect.signature(GENERATORS[kind]).parameters) - {"shape", "resolution_m", "rng"}
     C.check_keys(item, params | {"type"}, key)
+    _dry_run_relief(item, key)
+
+
+#: the small grid each relief item is generated on once while its config is checked
+_DRY_RUN_SHAPE, _DRY_RUN_RESOLUTION_M = (64, 64), 0.05
+
+
+def _dry_run_relief(item: dict, key: str) -> None:
+    """Generate ``item`` on a small grid, so that its values are checked before a world is
+    (the generators check their own parameters, naming them)."""
+    params = {k: v for k, v in item.items() if k != "type"}
+    rng = np.random.default_rng(0)
+    try:
+        GENERATORS[item["type"]](_DRY_RUN_SHAPE, _DRY_RUN_RESOLUTION_M, rng, **params)
+    except WorldConfigError as e:
+        raise WorldConfigError(f"{key} ({item['type']}): {e}") from None
 
 
 def _resolve_obstacle_item(item: Any, key: str, names: set[str]) -> dict:
