@@ -221,3 +221,22 @@ def test_each_job_refuses_a_bad_number_before_writing_anything(
     changed = {k for k in after if before.get(k) != after[k] and not k.startswith("runs" + os.sep)}
     assert changed == set(), changed
     assert not (tmp_path / "data" / "heightmap").exists()
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["calibrate", "speed", "x", "--window-s", "-1"], "argument --window-s: expected a finite"),
+        (["calibrate", "speed", "x", "--min-speed", "nan"], "argument --min-speed: expected"),
+        (
+            ["spectra", "--sim", "a", "--real", "b", "--out", "c", "--segment-samples", "1.5"],
+            "argument --segment-samples: expected a whole number >= 2, got '1.5'",
+        ),
+        (["table", "paired", "a", "b", "--replicates", "0"], "argument --replicates: expected"),
+    ],
+)
+def test_command_options_are_checked_by_the_same_rules(argv, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err

@@ -19,6 +19,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from trav_nets.cli.numbers import NON_NEGATIVE, POSITIVE, argument
+
 
 class CalibrationError(ValueError):
     """A bad argument of ``calibrate``, named in the message."""
@@ -51,11 +53,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--terrain-class", default=None, help="the class to fit on (default: the only one)"
     )
     sp.add_argument("--cost", default="amplitude_distance", help="amplitude_distance or band_power")
-    sp.add_argument("--window-s", type=float, default=1.7, help="window length, s")
-    sp.add_argument("--min-speed", type=float, default=0.05, help="m/s; slower windows left out")
+    sp.add_argument("--window-s", type=argument(POSITIVE), default=1.7, help="window length, s")
+    sp.add_argument(
+        "--min-speed",
+        type=argument(NON_NEGATIVE),
+        default=0.05,
+        help="m/s; slower windows left out",
+    )
     sp.add_argument(
         "--reference-speed",
-        type=float,
+        type=argument(POSITIVE),
         default=None,
         help="m/s the cost is normalised to (default: the median speed of the windows)",
     )

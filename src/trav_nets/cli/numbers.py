@@ -20,10 +20,11 @@ rule and that every shipped value passes it, and generates bad values for each k
 
 from __future__ import annotations
 
+import argparse
 import fnmatch
 import math
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -364,3 +365,20 @@ def check_config(job: str, cfg: Mapping[str, Any]) -> None:
     except WorldConfigError as e:
         where = f"{sim_root}.world" if sim_root else "world"
         raise ConfigNumberError(f"{where}: {e}") from None
+
+
+def argument(rule: Number) -> Callable[[str], float | int]:
+    """An argparse ``type=`` that parses a command-line option by ``rule`` (argparse prints
+    ``argument --window-s: expected a finite number > 0, got '-1'``, exit 2)."""
+
+    def parse(text: str) -> float | int:
+        try:
+            value: float | int = int(text) if rule.whole else float(text)
+        except ValueError:
+            value = math.nan
+        if not rule.accepts(value):
+            raise argparse.ArgumentTypeError(f"expected {rule.expected()}, got {text!r}")
+        return value
+
+    parse.__name__ = "number"  # argparse's "invalid number value" if it ever shows the name
+    return parse

@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from trav_nets.cli.numbers import NON_NEGATIVE, POSITIVE, Number, argument
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``spectra`` command."""
@@ -25,13 +27,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     sp.add_argument("--real", type=Path, required=True, help="folder of real recordings")
     sp.add_argument("--out", type=Path, required=True, help="folder for spectra.png, tensorboard/")
     sp.add_argument(
-        "--half-width", type=float, default=0.1, help="m/s around the real median speed"
+        "--half-width",
+        type=argument(POSITIVE),
+        default=0.1,
+        help="m/s around the real median speed",
     )
     sp.add_argument(
-        "--speed-band", type=float, nargs=2, default=None, metavar=("LO", "HI"), help="m/s"
+        "--speed-band",
+        type=argument(NON_NEGATIVE),
+        nargs=2,
+        default=None,
+        metavar=("LO", "HI"),
+        help="m/s",
     )
-    sp.add_argument("--segment-samples", type=int, default=64, help="Welch segment length")
-    sp.add_argument("--window-s", type=float, default=1.7)
+    sp.add_argument(
+        "--segment-samples",
+        type=argument(Number(whole=True, lo=2)),
+        default=64,
+        help="Welch segment length",
+    )
+    sp.add_argument("--window-s", type=argument(POSITIVE), default=1.7)
     sp.set_defaults(func=_spectra)
 
 

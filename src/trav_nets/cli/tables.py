@@ -14,6 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from trav_nets.cli.numbers import COUNT, SEED, argument
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``table`` group and the ``combine`` command."""
@@ -84,8 +86,8 @@ def _register_seed_tables(table_sub: argparse._SubParsersAction) -> None:
     pp.add_argument("--method-b", default=None)
     pp.add_argument("--lighting", default="all", help="all, uniform or nonuniform")
     pp.add_argument("--purity", default="all", help="all, pure (purity 1) or mixed")
-    pp.add_argument("--replicates", type=int, default=10000)
-    pp.add_argument("--rng", type=int, default=0, help="the bootstrap's random seed")
+    pp.add_argument("--replicates", type=argument(COUNT), default=10000)
+    pp.add_argument("--rng", type=argument(SEED), default=0, help="the bootstrap's random seed")
     pp.set_defaults(func=_paired)
 
 
