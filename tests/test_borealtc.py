@@ -275,7 +275,10 @@ def test_missing_column_names_the_file_and_the_column(tmp_path: Path):
     [
         (b"time,curL,curR,velL,velR\n0.0,1,2,3,4\n0.15,1,2\n", "not a table of numbers"),
         (b"time,curL,curR,velL,velR\n0.0,1,2,3,4\n0.15,1,x,3,4\n", "not a table of numbers"),
-        (b"\xff\xfe\x00binary\x00garbage\n", "not a UTF-8 text CSV file"),
+        (
+            b"time\n0.0\n\xff\xfe\x00binary\x00garbage\n",
+            r"line 3: not UTF-8 text \(byte 0xff at offset 9",
+        ),
         (b"", "is empty"),
     ],
     ids=["short row", "text value", "binary", "empty"],

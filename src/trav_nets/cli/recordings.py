@@ -309,7 +309,10 @@ def _validate(args: argparse.Namespace) -> int:
     for s in stray:
         print(f"INVALID {s}")
     for p in paths:
-        problems = validate_recording(p, decode_frames=args.decode_frames, raise_on_error=False)
+        try:
+            problems = validate_recording(p, decode_frames=args.decode_frames, raise_on_error=False)
+        except (RecordingError, OSError) as e:  # one unreadable recording does not stop the rest
+            problems = getattr(e, "problems", None) or [str(e)]
         bad += bool(problems)
         print(f"{'ok     ' if not problems else 'INVALID'} {p}")
         for pr in problems:

@@ -180,10 +180,6 @@ def _read(path: Path, expected: list[str], kind: str) -> tuple[np.ndarray, str, 
     label = f"BorealTC import: file {path}"
     try:
         header, data = read_stream_csv(path, "BorealTC import")
-    except UnicodeDecodeError as e:
-        raise RecordingError(
-            f"{label}: not a UTF-8 text CSV file ({e.reason} at byte {e.start})"
-        ) from e
     except OSError as e:
         raise RecordingError(f"{label}: cannot be read ({e.strerror or e})") from e
     idx, extra = column_indices(header, expected, label)

@@ -173,24 +173,43 @@ def write_stream_csv(path: Path, t: np.ndarray, values: np.ndarray, columns: lis
     write_text(path, "\n".join(lines) + "\n")
 
 
+def read_text(path: Path, label: str) -> str:
+    """The text of a UTF-8 file (a leading byte-order mark is dropped).
+
+    Raises:
+        RecordingError naming ``label``, the file, and the line and byte offset of the first
+        byte that is not UTF-8 (a binary file, or text in another encoding).
+    """
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise RecordingError(
+            f"{label}: file {path} line {line}: not UTF-8 text (byte 0x{data[e.start]:02x} at "
+            f"offset {e.start}: {e.reason})"
+        ) from None
+
+
 def read_stream_csv(path: Path, label: str) -> tuple[list[str], np.ndarray]:
     """Read a stream CSV; returns (header names, (N, 1 + C) float64 array).
 
     Raises:
         RecordingError naming ``label`` (e.g. "recording 'r1': stream 'imu'") and the
-        problem when the file is missing, empty or not a rectangular table of numbers.
+        problem when the file is missing, empty, not UTF-8 text (naming the line) or not a
+        rectangular table of numbers.
     """
     if not path.is_file():
         raise RecordingError(f"{label}: file {path} is missing")
-    with open(path, encoding="utf-8") as f:
-        header = f.readline().strip()
-        if not header:
-            raise RecordingError(f"{label}: file {path} is empty (expected a header 't,...')")
-        names = header.split(",")
-        try:
-            data = np.loadtxt(f, delimiter=",", dtype=np.float64, ndmin=2)
-        except ValueError as e:
-            raise RecordingError(f"{label}: file {path} is not a table of numbers: {e}") from e
+    lines = read_text(path, label).splitlines()
+    header = lines[0].strip() if lines else ""
+    if not header:
+        raise RecordingError(f"{label}: file {path} is empty (expected a header 't,...')")
+    names = header.split(",")
+    try:
+        data = np.loadtxt(lines[1:], delimiter=",", dtype=np.float64, ndmin=2)
+    except ValueError as e:
+        raise RecordingError(f"{label}: file {path} is not a table of numbers: {e}") from e
     if data.size == 0:
         data = np.zeros((0, len(names)))
     if data.shape[1] != len(names):
@@ -252,9 +271,10 @@ def read_json(path: Path, label: str) -> Any:
     """Read a JSON file, raising RecordingError naming ``label`` and the file on failure."""
     if not path.is_file():
         raise RecordingError(f"{label}: file {path} is missing")
+    text = read_text(path, label)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
         raise RecordingError(f"{label}: file {path} is not valid JSON: {e}") from e
 
 

@@ -25,6 +25,7 @@ from trav_nets.recordings.format import (
     read_json,
     read_rgb,
     read_stream_csv,
+    read_text,
 )
 from trav_nets.recordings.validate import validate_recording
 
@@ -111,7 +112,7 @@ class FrameSequence(Sequence):
                 path = self._dir / "frames.csv"
                 if not path.is_file():
                     raise RecordingError(f"{self._label}: frames file {path} is missing")
-                lines = path.read_text(encoding="utf-8").splitlines()
+                lines = read_text(path, self._label).splitlines()
                 if not lines or lines[0].strip() != "index,t,rgb,depth":
                     raise RecordingError(
                         f"{self._label}: {path} header must be 'index,t,rgb,depth'"

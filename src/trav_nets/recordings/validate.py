@@ -33,6 +33,7 @@ from trav_nets.recordings.format import (
     read_json,
     read_rgb,
     read_stream_csv,
+    read_text,
     write_stream_csv,
     write_text,
 )
@@ -259,7 +260,11 @@ def _frame_rows(label: str, path: Path, count: int, problems: list[str]) -> list
             f"{label}: frames file frames/frames.csv is missing ({count} frames declared)"
         )
         return None
-    lines = csv.read_text(encoding="utf-8").splitlines()
+    try:
+        lines = read_text(csv, label).splitlines()
+    except RecordingError as e:
+        problems.append(str(e))
+        return None
     if not lines or lines[0].strip() != "index,t,rgb,depth":
         problems.append(f"{label}: frames/frames.csv header must be 'index,t,rgb,depth'")
         return None
