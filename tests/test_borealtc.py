@@ -28,7 +28,7 @@ def _write_run(
         rows = ["time,wx,wy,wz,ax,ay,az"]
         for i, ti in enumerate(t.tolist()):
             az = "nan" if i == nan_at else repr(9.8 + 0.01 * i)
-            rows.append(f"{ti!r},{0.1 * i!r},0.2,0.3,-1.5,2.5,{az}")
+            rows.append(f"{ti!r},{0.01 * i!r},0.2,0.3,-1.5,2.5,{az}")
         (folder / f"imu_{run}.csv").write_text("\n".join(rows) + "\n")
     rows = ["time,curL,curR,velL,velR"] + [
         f"{i / 6.5!r},{1.0 + i},2.0,0.5,{0.25 * i!r}" for i in range(n_pro)
@@ -53,7 +53,7 @@ def test_synthetic_folder(tmp_path: Path):
     assert rec.streams() == ["imu", "motors"] and not rec.has_camera
     imu = rec.stream("imu")
     # columns reordered from time,wx,wy,wz,ax,ay,az to ax,ay,az,wx,wy,wz
-    assert imu.values[7].tolist() == [-1.5, 2.5, 9.8 + 0.07, 0.1 * 7, 0.2, 0.3]
+    assert imu.values[7].tolist() == [-1.5, 2.5, 9.8 + 0.07, 0.01 * 7, 0.2, 0.3]
     assert np.array_equal(imu.t, np.arange(50) / 100)
     motors = rec.stream("motors")
     assert motors.columns == ("cur_l", "cur_r", "vel_l", "vel_r") and motors.units == (

@@ -37,7 +37,9 @@ def write(out: Path, name: str, streams: dict, meta=None, truth=None) -> Path:
     with RecordingWriter(
         out, name, robot=ROBOT, source="sim", meta=meta or {}, created_utc="2026-01-01T00:00:00Z"
     ) as w:
-        w.set_calibration(imu={"T_base_imu": np.eye(4), "rate_hz": 100.0}, gravity_m_s2=G)
+        t_imu = streams["imu"][0] if "imu" in streams else np.arange(2) / 100.0
+        rate_hz = (t_imu.size - 1) / (t_imu[-1] - t_imu[0])  # calibration says the imu's rate
+        w.set_calibration(imu={"T_base_imu": np.eye(4), "rate_hz": rate_hz}, gravity_m_s2=G)
         for s, (t, v) in streams.items():
             w.add_stream(s, t, v)
         if truth is not None:

@@ -550,7 +550,7 @@ def test_concurrent_writer_loses_cleanly(tmp_path: Path):
     w2.tmp_path = tmp_path / ".tmp-r1-other"  # as if from another process
     w2.tmp_path.mkdir()
     (w2.tmp_path / "streams").mkdir()
-    for w, scale in ((w1, 1.0), (w2, 2.0)):
+    for w, scale in ((w1, 1.0), (w2, 1.5)):  # 2x would be an implausible 2 g at rest
         w.set_calibration(imu={})
         t, v = drive_arrays()["imu"]
         w.add_stream("imu", t, scale * v)

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config
-from trav_nets.recordings.borealtc import import_borealtc
+from trav_nets.recordings.borealtc import ACCEL_UNITS, GYRO_UNITS, TIME_UNITS, import_borealtc
 from trav_nets.recordings.format import (
     RECORDING_JSON,
     RecordingError,
@@ -157,6 +157,25 @@ def _register_import(sub: argparse._SubParsersAction) -> None:
     bt.add_argument("--overwrite", action="store_true")
     bt.add_argument("--repair", action="store_true")
     bt.add_argument("--max-removed-fraction", type=_fraction_arg, default=0.01)
+    bt.add_argument(
+        "--time-unit",
+        choices=["auto", *TIME_UNITS],
+        default="auto",
+        help="unit of every file's time column; auto (default): detected per file from the "
+        "median step and the first timestamp, and a note says which",
+    )
+    bt.add_argument(
+        "--accel-unit",
+        choices=list(ACCEL_UNITS),
+        default="m/s^2",
+        help="unit of ax, ay, az (g: multiplied by 9.80665); a file in another unit is refused",
+    )
+    bt.add_argument(
+        "--gyro-unit",
+        choices=list(GYRO_UNITS),
+        default="rad/s",
+        help="unit of wx, wy, wz (deg/s: multiplied by pi/180); a file in another unit is refused",
+    )
     bt.set_defaults(func=_import_borealtc)
 
 
@@ -272,6 +291,9 @@ def _import_borealtc(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         repair=args.repair,
         max_removed_fraction=args.max_removed_fraction,
+        time_unit=args.time_unit,
+        accel_unit=args.accel_unit,
+        gyro_unit=args.gyro_unit,
     )
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)

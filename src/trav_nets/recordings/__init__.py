@@ -7,7 +7,9 @@
   ``list_recordings``, ``diff_recordings``.
 - ``validate``: ``validate_recording`` (errors name recording, stream or file, and problem)
   and ``repair_recording`` (explicit removal of bad samples, with counts); ``headers``: the
-  cheap checks of frame files from their headers (truncation, pixel format, size).
+  cheap checks of frame files from their headers (truncation, pixel format, size);
+  ``plausible``: pure checks that units and clocks are those the format declares (g vs
+  m/s^2, deg/s vs rad/s, ms vs s, mm vs m), calibration and paths make sense.
 - ``targets``: what ``overwrite`` may replace (only recordings and bags of ours), and the
   swap that keeps the old data until the new one is in place.
 - ``stats``: pure functions for gravity-removed vertical acceleration per terrain class.

@@ -25,9 +25,13 @@ Each recording is then written atomically (``RecordingWriter``: a temporary fold
 place once it validates).
 
 The unit of each file's ``time`` column (s, ms, us or ns: robots export all four) is detected
-from the median time step and the magnitude of the first timestamp (``detect_time_unit``),
-converted to seconds, and recorded in ``meta.time_units``; a file for which no unit gives a
-plausible sample rate is refused with an error naming the file and the column.
+from the median time step and the magnitude of the first timestamp (``detect_time_unit``), or
+given (``time_unit``), converted to seconds, and recorded in ``meta.time_units``; a file for
+which no unit (or not the given one) gives a plausible sample rate is refused with an error
+naming the file and the column. The IMU's units are given, not guessed (``accel_unit`` m/s^2
+or g, ``gyro_unit`` rad/s or deg/s) and converted; before anything is written the converted
+values are checked (``plausible``: median |a| near g, angular rates and speeds of a ground
+robot), and a file in another unit is refused naming the file, the columns and the option.
 """
 
 from __future__ import annotations
@@ -42,7 +46,18 @@ from typing import Any
 import numpy as np
 
 from trav_nets.recordings.bag.messages import load_robot_config
-from trav_nets.recordings.format import RecordingError, check_fraction, read_stream_csv
+from trav_nets.recordings.format import (
+    STANDARD_STREAMS,
+    RecordingError,
+    check_fraction,
+    read_stream_csv,
+)
+from trav_nets.recordings.plausible import (
+    EPOCH_RANGE_S,
+    TIME_UNITS,
+    accel_problems,
+    magnitude_problems,
+)
 from trav_nets.recordings.targets import check_output_folder, check_recording_target
 from trav_nets.recordings.validate import bad_rows
 from trav_nets.recordings.writer import RecordingWriter
@@ -61,15 +76,18 @@ HUSKY_FALLBACK = {
     "footprint_m": [0.990, 0.670],
 }
 _RUN = re.compile(r"^(imu|pro)_(\d+)\.csv$", re.IGNORECASE)
-# Seconds per unit of a CSV ``time`` column.
-TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 # Sample rates a robot's IMU or motor controller plausibly has.
 PLAUSIBLE_RATE_HZ = (1.0, 10_000.0)
 # Nominal rates of the BorealTC files: the tie-break when two units give plausible rates.
 NOMINAL_RATE_HZ = {"imu": 100.0, "pro": 6.5}
-# Unix times of 2000-01-01 and 2100-01-01: a first timestamp in this range, once converted,
-# is a wall-clock time, which tells the unit apart (the ranges of s, ms, us, ns do not overlap).
-EPOCH_RANGE_S = (946_684_800.0, 4_102_444_800.0)
+# A first timestamp that, converted, is a Unix time between 2000 and 2100
+# (``plausible.EPOCH_RANGE_S``) is a wall-clock time, which tells the unit apart (the ranges of
+# s, ms, us, ns do not overlap).
+GRAVITY_M_S2 = 9.81  # calibration.json gravity_m_s2 of the recordings
+STANDARD_GRAVITY_M_S2 = 9.80665  # one g of an accelerometer that reads in g
+# The units the IMU file may be in (``accel_unit``, ``gyro_unit``), and the factor to SI.
+ACCEL_UNITS: dict[str, float] = {"m/s^2": 1.0, "g": STANDARD_GRAVITY_M_S2}
+GYRO_UNITS: dict[str, float] = {"rad/s": 1.0, "deg/s": math.pi / 180}
 
 
 @dataclass
@@ -84,7 +102,12 @@ class BorealImportResult:
 
 @dataclass
 class _Run:
-    """One run's tables, read and checked, ready to write (internal)."""
+    """One run's tables, read and checked, ready to write (internal).
+
+    ``imu``: (N, 7) t, ax, ay, az, wx, wy, wz in s, m/s^2, rad/s; ``pro``: (M, 5) t, cur_l,
+    cur_r, vel_l, vel_r; ``units``: file name -> unit of its time column; ``imu_rate_hz``: the
+    median-step rate of the imu file.
+    """
 
     terrain: str
     run_id: str
@@ -92,6 +115,7 @@ class _Run:
     imu: np.ndarray
     pro: np.ndarray | None
     units: dict[str, str]
+    imu_rate_hz: float
     notes: list[str]
 
 
@@ -116,15 +140,7 @@ def detect_time_unit(t: np.ndarray, nominal_rate_hz: float, label: str) -> tuple
         step is not positive, or no unit gives a plausible rate.
     """
     finite = t[np.isfinite(t)]
-    if finite.size < 2:
-        raise RecordingError(
-            f"{label}: {finite.size} finite timestamp(s), need 2 to detect the time unit"
-        )
-    step = float(np.median(np.diff(finite)))
-    if not step > 0:
-        raise RecordingError(
-            f"{label}: median time step {step!r} is not positive (timestamps not increasing)"
-        )
+    step = _median_step(finite, label, "detect the time unit")
     rates = {unit: 1.0 / (step * scale) for unit, scale in TIME_UNITS.items()}
     lo, hi = PLAUSIBLE_RATE_HZ
     plausible = [unit for unit, rate in rates.items() if lo <= rate <= hi]
@@ -139,6 +155,72 @@ def detect_time_unit(t: np.ndarray, nominal_rate_hz: float, label: str) -> tuple
     ]
     unit = min(epoch or plausible, key=lambda u: abs(math.log(rates[u] / nominal_rate_hz)))
     return unit, rates[unit]
+
+
+def _median_step(finite: np.ndarray, label: str, purpose: str) -> float:
+    """The median step of (N,) finite timestamps; RecordingError naming ``label`` when there
+    are fewer than two (``purpose``: what they are needed for) or the step is not positive."""
+    if finite.size < 2:
+        raise RecordingError(f"{label}: {finite.size} finite timestamp(s), need 2 to {purpose}")
+    step = float(np.median(np.diff(finite)))
+    if not step > 0:
+        raise RecordingError(
+            f"{label}: median time step {step!r} is not positive (timestamps not increasing)"
+        )
+    return step
+
+
+def given_time_unit_rate(t: np.ndarray, unit: str, label: str) -> float:
+    """The median-step rate of timestamps ``t`` (N,) in the given ``unit``.
+
+    Raises:
+        RecordingError naming ``label`` and ``time_unit`` when the rate is not within
+        ``PLAUSIBLE_RATE_HZ`` (the unit is not the file's), or as ``detect_time_unit``.
+    """
+    step = _median_step(t[np.isfinite(t)], label, "measure the sample rate")
+    rate = 1.0 / (step * TIME_UNITS[unit])
+    lo, hi = PLAUSIBLE_RATE_HZ
+    if not lo <= rate <= hi:
+        raise RecordingError(
+            f"{label}: in {unit} (time_unit={unit!r}, --time-unit {unit}) the median step "
+            f"{step:g} is {rate:.3g} Hz, expected {lo:g} Hz to {hi:g} Hz: not the file's unit? "
+            "(time_unit='auto' detects it)"
+        )
+    return rate
+
+
+@dataclass(frozen=True)
+class CsvUnits:
+    """The units of a BorealTC-style set's CSV files (``import_borealtc``'s options).
+
+    Attributes:
+        time: a key of ``TIME_UNITS``, or "auto" (``detect_time_unit``, per file).
+        accel: a key of ``ACCEL_UNITS`` (ax, ay, az).
+        gyro: a key of ``GYRO_UNITS`` (wx, wy, wz).
+    """
+
+    time: str = "auto"
+    accel: str = "m/s^2"
+    gyro: str = "rad/s"
+
+    def check(self) -> CsvUnits:
+        """``self``, or RecordingError naming the option with an unknown unit."""
+        for name, value, known in (
+            ("time_unit", self.time, ["auto", *TIME_UNITS]),
+            ("accel_unit", self.accel, list(ACCEL_UNITS)),
+            ("gyro_unit", self.gyro, list(GYRO_UNITS)),
+        ):
+            if value not in known:
+                raise RecordingError(f"{name}={value!r}: expected one of {known}")
+        return self
+
+    def hint(self) -> str:
+        """What to say when the values of a file are not in these units."""
+        return (
+            f"\nThe IMU file's units are given, not guessed: accel_unit={self.accel!r} "
+            f"(--accel-unit, one of {list(ACCEL_UNITS)}), gyro_unit={self.gyro!r} "
+            f"(--gyro-unit, one of {list(GYRO_UNITS)})."
+        )
 
 
 def column_indices(
@@ -174,9 +256,12 @@ def column_indices(
     return idx, extra
 
 
-def _read(path: Path, expected: list[str], kind: str) -> tuple[np.ndarray, str, list[str]]:
+def _read(
+    path: Path, expected: list[str], kind: str, time_unit: str
+) -> tuple[np.ndarray, str, float, list[str]]:
     """The file's ``expected`` columns (in that order) with ``time`` in seconds, the unit
-    ``time`` was in, and the names of the columns not used."""
+    ``time`` was in (``time_unit``, or detected for "auto"), the median-step rate, and the
+    names of the columns not used."""
     label = f"BorealTC import: file {path}"
     try:
         header, data = read_stream_csv(path, "BorealTC import")
@@ -184,11 +269,30 @@ def _read(path: Path, expected: list[str], kind: str) -> tuple[np.ndarray, str, 
         raise RecordingError(f"{label}: cannot be read ({e.strerror or e})") from e
     idx, extra = column_indices(header, expected, label)
     data = data[:, idx]
-    unit, rate_hz = detect_time_unit(data[:, 0], NOMINAL_RATE_HZ[kind], f"{label}: column 'time'")
+    tl = f"{label}: column 'time'"
+    if time_unit == "auto":
+        unit, rate_hz = detect_time_unit(data[:, 0], NOMINAL_RATE_HZ[kind], tl)
+    else:
+        unit, rate_hz = time_unit, given_time_unit_rate(data[:, 0], time_unit, tl)
     logger.info("%s: column 'time' in %s (%.4g Hz), converted to seconds", path, unit, rate_hz)
     if unit != "s":
         data[:, 0] *= TIME_UNITS[unit]
-    return data, unit, extra
+    return data, unit, rate_hz, extra
+
+
+def _check_units(path: Path, stream: str, values: np.ndarray, hint: str) -> None:
+    """The finite rows of a stream's ``values`` (N, C), standard columns, in SI units: an IMU
+    reads about g, angular rates and speeds are those of a ground robot (``plausible``)."""
+    values = values[np.all(np.isfinite(values), axis=1)]
+    if values.shape[0] == 0:
+        return
+    where = f"BorealTC import: file {path}: stream {stream!r}"
+    columns = list(STANDARD_STREAMS[stream].columns)
+    problems = magnitude_problems(where, stream, columns, values)
+    if stream == "imu":
+        problems += accel_problems(where, values[:, :3], GRAVITY_M_S2)
+    if problems:
+        raise RecordingError("\n".join(problems) + (hint if stream == "imu" else ""))
 
 
 def _check_samples(run: str, path: Path, stream: str, data: np.ndarray) -> None:
@@ -262,6 +366,9 @@ def import_borealtc(
     overwrite: bool = False,
     repair: bool = False,
     max_removed_fraction: float = 0.01,
+    time_unit: str = "auto",
+    accel_unit: str = "m/s^2",
+    gyro_unit: str = "rad/s",
 ) -> BorealImportResult:
     """Write one recording per BorealTC run (every file read and checked first).
 
@@ -273,13 +380,19 @@ def import_borealtc(
             any other folder in the way is refused before anything is written).
         repair: remove NaN/inf and non-increasing samples (counted in the notes) instead of failing.
         max_removed_fraction: limit for ``repair``.
+        time_unit: the unit of every file's ``time`` column (s, ms, us, ns), or "auto" to
+            detect it per file (``detect_time_unit``).
+        accel_unit: the unit of ax, ay, az: "m/s^2" or "g" (converted with 9.80665).
+        gyro_unit: the unit of wx, wy, wz: "rad/s" or "deg/s".
 
     Raises:
         RecordingError naming the file: missing or unreadable, not a table of numbers, a
-        column missing from its header, timestamps without a plausible unit, or (without
-        repair) bad samples. Nothing is written then.
+        column missing from its header, timestamps without a plausible unit (or not in
+        ``time_unit``), values not in the given units (``plausible``), or (without repair)
+        bad samples; or naming an option with an unknown unit. Nothing is written then.
     """
     check_fraction(max_removed_fraction, "max_removed_fraction")
+    units = CsvUnits(time_unit, accel_unit, gyro_unit).check()
     result = BorealImportResult()
     if robot is None:
         try:
@@ -301,7 +414,7 @@ def import_borealtc(
             if "imu" not in files:
                 result.skipped.append(f"{_where(files['pro'])}: no imu_{run_id}.csv, run skipped")
                 continue
-            parsed.append(_parse_run(terrain, run_id, files, repair))
+            parsed.append(_parse_run(terrain, run_id, files, repair, units))
     for run in parsed:
         result.notes.extend(run.notes)
         _write_run(
@@ -351,27 +464,41 @@ def _recording_names(runs: dict[str, dict[str, dict[str, Path]]]) -> dict[tuple[
     return names
 
 
-def _parse_run(terrain: str, run_id: str, files: dict[str, Path], repair: bool) -> _Run:
-    """Read and check one run's files (nothing written)."""
+def _parse_run(
+    terrain: str, run_id: str, files: dict[str, Path], repair: bool, csv_units: CsvUnits
+) -> _Run:
+    """Read and check one run's files (nothing written); the imu table becomes t, ax, ay, az,
+    wx, wy, wz in SI units."""
     label = f"{terrain}/{run_id}"
     notes: list[str] = []
     tables: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
+    rates: dict[str, float] = {}
     for kind, expected in (("imu", IMU_COLUMNS), ("pro", PRO_COLUMNS)):
         if kind not in files:
             continue
         path = files[kind]
-        tables[kind], units[path.name], extra = _read(path, expected, kind)
+        tables[kind], units[path.name], rates[kind], extra = _read(
+            path, expected, kind, csv_units.time
+        )
         where = _where(path)
         if extra:
             notes.append(f"{where}: column(s) {extra} not used")
         if units[path.name] != "s":
             notes.append(f"{where}: column 'time' is in {units[path.name]}, converted to seconds")
+        stream = "imu" if kind == "imu" else "motors"
+        if kind == "imu":  # time,wx,wy,wz,ax,ay,az -> t,ax,ay,az,wx,wy,wz, SI units
+            imu = tables["imu"][:, [0, 4, 5, 6, 1, 2, 3]]
+            imu[:, 1:4] *= ACCEL_UNITS[csv_units.accel]
+            imu[:, 4:7] *= GYRO_UNITS[csv_units.gyro]
+            tables["imu"] = imu
+        _check_units(path, stream, tables[kind][:, 1:], csv_units.hint())
         if not repair:
-            _check_samples(label, path, "imu" if kind == "imu" else "motors", tables[kind])
+            _check_samples(label, path, stream, tables[kind])
     if "pro" not in files:
         notes.append(f"{_where(files['imu'])}: no pro_{run_id}.csv, recording has no motors stream")
-    return _Run(terrain, run_id, files, tables["imu"], tables.get("pro"), units, notes)
+    imu, pro = tables["imu"], tables.get("pro")
+    return _Run(terrain, run_id, files, imu, pro, units, rates["imu"], notes)
 
 
 def _write_run(
@@ -398,11 +525,9 @@ def _write_run(
         out_dir, name, robot=robot, source="borealtc", meta=meta, overwrite=overwrite
     )
     with w:
-        w.set_calibration(
-            camera=None, imu={"T_base_imu": np.eye(4), "rate_hz": 100.0}, gravity_m_s2=9.81
-        )
-        # the tables are time,wx,wy,wz,ax,ay,az (IMU_COLUMNS); the imu stream is ax,ay,az,wx,wy,wz
-        w.add_stream("imu", run.imu[:, 0], run.imu[:, [4, 5, 6, 1, 2, 3]], rate_hz=100.0)
+        imu = {"T_base_imu": np.eye(4), "rate_hz": run.imu_rate_hz}
+        w.set_calibration(camera=None, imu=imu, gravity_m_s2=GRAVITY_M_S2)
+        w.add_stream("imu", run.imu[:, 0], run.imu[:, 1:], rate_hz=run.imu_rate_hz)
         if run.pro is not None:
             w.add_stream("motors", run.pro[:, 0], run.pro[:, 1:5], rate_hz=None)
         label = f"BorealTC run {run.terrain}/{run.run_id}"

@@ -38,6 +38,17 @@ from trav_nets.recordings.format import (
     write_text,
 )
 from trav_nets.recordings.headers import EXPECTED_PIXELS, FrameHeaderError, read_frame_header
+from trav_nets.recordings.plausible import (
+    camera_matrix_problems,
+    gravity_problems,
+    heights_problems,
+    outside_problem,
+    recording_problems,
+    rigid_problems,
+    segment_problems,
+    time_span,
+    truth_meta_problems,
+)
 
 
 class StreamCache(Protocol):
@@ -47,6 +58,15 @@ class StreamCache(Protocol):
     path: Path
 
     def _cache_stream(self, name: str, data: np.ndarray) -> Any: ...
+
+
+# what the problems that ``repair_recording`` fixes say (importers suggest repair for them only)
+REPAIRABLE = ("sample(s) with NaN/inf values", ": timestamps not increasing at ")
+
+
+def repairable(problems: list[str]) -> bool:
+    """Whether any of ``problems`` is one that ``repair_recording`` fixes."""
+    return any(phrase in p for p in problems for phrase in REPAIRABLE)
 
 
 _RECORDING_KEYS = ("name", "source", "robot", "streams", "frames", "segments", "outcome")
@@ -103,6 +123,10 @@ def _read_stream_table(
     sl: str, info: dict, columns: list[str], path: Path, problems: list[str]
 ) -> np.ndarray | None:
     """The stream's non-empty table with the declared header, else None (problem appended)."""
+    outside = outside_problem(f"{sl}: recording.json file", path, info["file"])
+    if outside:
+        problems.extend(outside)
+        return None
     try:
         header, data = read_stream_csv(path / info["file"], sl)
     except RecordingError as e:
@@ -160,19 +184,29 @@ def _check_stream_values(
 
 def _check_matrix(
     cl: str, section: dict, key: str, shape: tuple[int, int], where: str, problems: list[str]
-) -> None:
+) -> np.ndarray | None:
+    """``section[key]`` as a finite float64 matrix of ``shape``, else None (problem appended)."""
     try:
         m = np.asarray(section[key], dtype=np.float64)
     except KeyError:
         problems.append(f"{cl}: {where}.{key} missing")
-        return
+        return None
     except (TypeError, ValueError):
         problems.append(f"{cl}: {where}.{key} is not a numeric matrix")
-        return
+        return None
     if m.shape != shape or not np.all(np.isfinite(m)):
         problems.append(
             f"{cl}: {where}.{key} must be a finite {shape[0]}x{shape[1]} matrix, got shape {m.shape}"
         )
+        return None
+    return m
+
+
+def _check_transform(cl: str, section: dict, key: str, where: str, problems: list[str]) -> None:
+    """``section[key]``: a finite 4x4 rigid transform (``plausible.rigid_problems``)."""
+    T = _check_matrix(cl, section, key, (4, 4), where, problems)
+    if T is not None:
+        problems.extend(rigid_problems(f"{cl}: {where}.{key}", T))
 
 
 def _check_calibration(
@@ -196,11 +230,11 @@ def _check_calibration(
         if not isinstance(imu, dict):
             problems.append(f"{cl}: section 'imu' missing (the recording has an imu stream)")
         else:
-            _check_matrix(cl, imu, "T_base_imu", (4, 4), "imu", problems)
-    g = cal.get("gravity_m_s2", 9.81)
-    if not isinstance(g, (int, float)) or not np.isfinite(g) or g <= 0:
-        problems.append(f"{cl}: gravity_m_s2 must be a positive number, got {g!r}")
-    count = int((rec_json.get("frames") or {}).get("count", 0) or 0)
+            _check_transform(cl, imu, "T_base_imu", "imu", problems)
+    problems.extend(gravity_problems(cl, cal.get("gravity_m_s2", 9.81)))
+    frames = rec_json.get("frames")
+    count = frames.get("count", 0) if isinstance(frames, dict) else 0
+    count = count if isinstance(count, int) and count > 0 else 0
     _check_camera(cl, cal.get("camera"), count, problems)
     return cal
 
@@ -218,8 +252,12 @@ def _check_camera(cl: str, cam: Any, count: int, problems: list[str]) -> None:
     for key in ("width", "height"):
         if not isinstance(cam.get(key), int) or cam[key] <= 0:
             problems.append(f"{cl}: camera.{key} must be a positive integer, got {cam.get(key)!r}")
-    _check_matrix(cl, cam, "K", (3, 3), "camera", problems)
-    _check_matrix(cl, cam, "T_base_cam", (4, 4), "camera", problems)
+    K = _check_matrix(cl, cam, "K", (3, 3), "camera", problems)
+    if K is not None:
+        problems.extend(
+            camera_matrix_problems(f"{cl}: camera.K", K, cam.get("width"), cam.get("height"))
+        )
+    _check_transform(cl, cam, "T_base_cam", "camera", problems)
     d = cam.get("D", [])
     if not isinstance(d, list) or not all(isinstance(v, (int, float)) for v in d):
         problems.append(f"{cl}: camera.D must be a list of numbers")
@@ -283,17 +321,20 @@ def _check_frames(
     path: Path,
     decode: bool,
     problems: list[str],
-) -> None:
+) -> np.ndarray:
+    """Check frames.csv and the frame files; returns the (F,) frame times when every row has
+    a finite time after the previous one (for the clock checks), else an empty array."""
+    none = np.zeros(0)
     formats = _frame_formats(label, rec_json.get("frames") or {}, problems)
     if formats is None:
-        return
+        return none
     count, rgb_fmt, depth_fmt = formats
     rows = _frame_rows(label, path, count, problems)
     if rows is None:
-        return
+        return none
     cam = (cal or {}).get("camera") or {}
     expect_hw = (cam.get("height"), cam.get("width"))
-    last_t = -np.inf
+    times: list[float] = []
     bad_files: list[str] = []
     for n, row in enumerate(rows):
         fl = f"{label}: frames/frames.csv row {n}"
@@ -303,10 +344,10 @@ def _check_frames(
         t, parts = parsed
         if not np.isfinite(t):
             problems.append(f"{fl}: timestamp {parts[1]} not finite")
-        elif t <= last_t:
+        elif times and t <= times[-1]:
             problems.append(f"{label}: frame timestamps not increasing at frame {n}")
         else:
-            last_t = t
+            times.append(t)
         for kind, rel, fmt in _frame_files(fl, parts, rgb_fmt, depth_fmt, problems):
             # the first frame is always decoded: sizes vs calibration
             problem = _check_frame_file(label, path, n, kind, rel, fmt, decode or n == 0, expect_hw)
@@ -317,6 +358,7 @@ def _check_frames(
             f"; ... ({len(bad_files) - 5} more)" if len(bad_files) > 5 else ""
         )
         problems.append(f"{label}: {len(bad_files)} missing or unreadable frame file(s): {shown}")
+    return np.array(times) if len(times) == len(rows) else none
 
 
 def _parse_frame_row(
@@ -362,6 +404,9 @@ def _check_frame_file(
     f = path / "frames" / rel
     if not rel:
         return f"frame {n}: {kind} file name empty"
+    outside = outside_problem(f"frame {n}: {kind} file", path, rel, path / "frames")
+    if outside:
+        return outside[0]
     if not f.is_file():
         return f"frame {n}: {kind} file frames/{rel} missing"
     try:
@@ -409,9 +454,6 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
     try:
         info = read_json(truth / "world.json", tl)
         classes = {int(k) for k in info["classes"]}
-        float(info["resolution_m"])
-        if len(info["origin_xy"]) != 2:
-            raise ValueError("origin_xy must be [x, y]")
     except RecordingError as e:
         problems.append(str(e))
         return
@@ -420,6 +462,10 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
             f"{tl}: truth/world.json needs resolution_m, origin_xy [x, y], classes {{id: name}}: {e!r}"
         )
         return
+    meta = truth_meta_problems(f"{tl}: truth/world.json", info)
+    if meta:
+        problems.extend(meta)
+        return
     try:
         with np.load(truth / "world.npz", allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -427,6 +473,12 @@ def _check_truth(label: str, path: Path, problems: list[str]) -> None:
         problems.append(f"{tl}: truth/world.npz missing or unreadable: {e}")
         return
     _check_truth_arrays(tl, arrays, classes, problems)
+    for key in ("heights", "heights_macro"):
+        a = arrays.get(key)
+        if a is not None and a.ndim == 2:
+            problems.extend(
+                heights_problems(f"{tl}: truth/world.npz {key}", a, info["resolution_m"])
+            )
 
 
 def _check_truth_arrays(
@@ -485,21 +537,35 @@ def _check_streams(
     cache: StreamCache | None,
     problems: list[str],
     assume_repaired: Collection[str] = (),
-) -> None:
+) -> dict[str, np.ndarray]:
+    """Check every declared stream; returns the (N, 1 + C) tables of those without problems
+    (those in ``assume_repaired`` without the samples a repair removes)."""
     streams = rec_json.get("streams", {})
     if not isinstance(streams, dict):
         problems.append(f"{label}: {RECORDING_JSON} streams must be an object")
         streams = {}
     if not streams:
         problems.append(f"{label}: no streams declared")
+    tables = {}
     for sname, info in streams.items():
         repaired = sname in assume_repaired
         data = _check_stream(label, sname, info, path, problems, repaired)
-        if data is not None and cache is not None and not repaired:
+        if data is None:
+            continue
+        if repaired:
+            nonfinite, nonincreasing = bad_rows(data[:, 0], data[:, 1:])
+            data = data[~(nonfinite | nonincreasing)]
+        elif cache is not None:
             cache._cache_stream(sname, data)  # open_recording(validate=True) parses once
+        if data.shape[0]:
+            tables[sname] = data
+    return tables
 
 
-def _check_segments(label: str, rec_json: dict, problems: list[str]) -> None:
+def _check_segments(
+    label: str, rec_json: dict, span: tuple[float, float] | None, problems: list[str]
+) -> None:
+    """Outcomes known; segment times finite, ordered and inside the recording's ``span``."""
     if rec_json.get("outcome", "unknown") not in OUTCOMES:
         problems.append(f"{label}: outcome {rec_json.get('outcome')!r}, expected one of {OUTCOMES}")
     for i, seg in enumerate(rec_json.get("segments") or []):
@@ -510,11 +576,7 @@ def _check_segments(label: str, rec_json: dict, problems: list[str]) -> None:
             problems.append(
                 f"{label}: segment {i} outcome {seg.get('outcome')!r}, expected one of {OUTCOMES}"
             )
-        try:
-            if not float(seg["t_start"]) <= float(seg["t_end"]):
-                problems.append(f"{label}: segment {i} t_start after t_end")
-        except (KeyError, TypeError, ValueError):
-            problems.append(f"{label}: segment {i} needs numeric t_start and t_end")
+        problems.extend(segment_problems(label, i, seg, span))
 
 
 def validate_recording(
@@ -534,7 +596,10 @@ def validate_recording(
     frame file exists and its header says it is a complete file of the declared format with
     the declared pixel format and the calibrated size (``headers.read_frame_header``; with
     ``decode_frames`` every frame is also decoded); segments and outcomes; truth arrays and
-    classes.
+    classes. Then plausibility (``plausible``): paths inside the recording; the IMU reads
+    about calibration gravity; angular rates, speeds and pose steps those of a ground robot;
+    declared rates near the measured ones; streams, frames and segments on one clock; a
+    camera matrix that projects, rigid transforms; truth resolution, origin and relief.
 
     Args:
         rec: a ``Recording`` (its parsed streams are kept in it) or a recording folder.
@@ -555,11 +620,12 @@ def validate_recording(
     problems: list[str] = []
     rec_json = _read_recording_json(label, path, problems)
     if rec_json is not None:
-        _check_streams(label, rec_json, path, cache, problems, assume_repaired)
+        tables = _check_streams(label, rec_json, path, cache, problems, assume_repaired)
         cal = _check_calibration(label, rec_json, path, problems)
-        _check_frames(label, rec_json, cal, path, decode_frames, problems)
-        _check_segments(label, rec_json, problems)
+        frame_t = _check_frames(label, rec_json, cal, path, decode_frames, problems)
+        _check_segments(label, rec_json, time_span(tables, frame_t), problems)
         _check_truth(label, path, problems)
+        problems.extend(recording_problems(label, rec_json, cal, tables, frame_t))
     if problems and raise_on_error:
         raise RecordingError(
             f"{label} is invalid ({len(problems)} problem(s)):\n  " + "\n  ".join(problems),

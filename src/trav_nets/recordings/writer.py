@@ -44,7 +44,7 @@ from trav_nets.recordings.format import (
     write_text,
 )
 from trav_nets.recordings.targets import check_recording_target
-from trav_nets.recordings.validate import repair_recording, validate_recording
+from trav_nets.recordings.validate import repair_recording, repairable, validate_recording
 
 TRUTH_ARRAYS = {
     "heights": np.float32,
@@ -622,14 +622,14 @@ class RecordingWriter:
 
     def close_import(self, what: str, repair: bool, max_removed_fraction: float) -> Path:
         """``close`` for importers: a validation failure names the import (``what``) and, without
-        ``repair``, says how to remove the bad samples."""
+        ``repair``, says how to remove the bad samples when repair would fix some."""
         try:
             return self.close(repair=repair, max_removed_fraction=max_removed_fraction)
         except RecordingError as e:
             hint = (
-                ""
-                if repair
-                else "\nImport again with repair (--repair) to remove bad samples, with a count."
+                "\nImport again with repair (--repair) to remove bad samples, with a count."
+                if not repair and repairable(e.problems)
+                else ""
             )
             raise RecordingError(f"{what}: imported data is invalid: {e}{hint}", e.problems) from e
 
