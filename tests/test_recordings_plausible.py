@@ -126,8 +126,8 @@ def test_wheel_speeds_in_degrees_and_positions_in_mm_are_refused(rec: Path):
     scale_columns(rec, "wheels", ["vel_fl", "vel_fr", "vel_rl", "vel_rr"], 180 / np.pi)
     assert_refused(
         rec,
-        "stream 'wheels': column(s) vel_fl, vel_fr, vel_rl, vel_rr: 99th percentile of |value| 28.6",
-        "expected rad/s (x robot.wheel_radius_m 0.11: m/s)",
+        "stream 'wheels': column(s) vel_fl, vel_fr, vel_rl, vel_rr: 99th percentile of |value| 260.4",
+        "expected rad/s (at most 181.8 rad/s = 20 m/s at robot.wheel_radius_m 0.11)",
         "in deg/s?",
     )
     scale_columns(rec, "pose", ["x", "y", "z"], 1000.0)

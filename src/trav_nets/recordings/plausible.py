@@ -112,7 +112,13 @@ def accel_problems(where: str, acc: np.ndarray, gravity_m_s2: float) -> list[str
 
 
 def bound_problem(
-    where: str, columns: tuple[str, ...], x: np.ndarray, unit: str, bound: float, hints: Hints
+    where: str,
+    columns: tuple[str, ...],
+    x: np.ndarray,
+    unit: str,
+    bound: float,
+    hints: Hints,
+    why: str = "for a ground robot",
 ) -> list[str]:
     """``x`` (N, k) against ``bound``: the 99th percentile of the largest |value| per sample."""
     if x.size == 0:
@@ -122,7 +128,7 @@ def bound_problem(
         return []
     return [
         f"{where}: column(s) {', '.join(columns)}: 99th percentile of |value| {p99:.4g}, "
-        f"expected {unit} (at most {bound:g} {unit} for a ground robot)"
+        f"expected {unit} (at most {bound:.4g} {unit} {why})"
         f"{unit_hint(p99, 0.0, bound, hints)}"
     ]
 
@@ -145,13 +151,10 @@ def wheel_speed_problems(
     cols = tuple(c for c in columns if c.startswith("vel_"))
     if not cols or not is_number(wheel_radius_m) or wheel_radius_m <= 0:
         return []
-    x = values[:, [columns.index(c) for c in cols]] * wheel_radius_m
-    return [
-        p.replace(
-            "expected m/s", f"expected rad/s (x robot.wheel_radius_m {wheel_radius_m:g}: m/s)"
-        )
-        for p in bound_problem(where, cols, x, "m/s", SPEED_MAX_M_S, DEG_HINTS)
-    ]
+    x = values[:, [columns.index(c) for c in cols]]
+    bound = SPEED_MAX_M_S / wheel_radius_m
+    why = f"= {SPEED_MAX_M_S:g} m/s at robot.wheel_radius_m {wheel_radius_m:g}"
+    return bound_problem(where, cols, x, "rad/s", bound, DEG_HINTS, why)
 
 
 def path_speed_problems(where: str, t: np.ndarray, xyz: np.ndarray) -> list[str]:
