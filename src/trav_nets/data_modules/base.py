@@ -119,27 +119,32 @@ def _produce(
 ) -> None:
     """Simulate the recordings of ``sim`` (a data config's ``simulate`` block)."""
     log.info("producing the recordings of %s with the %s source", recordings_dir, source)
-    common = {
+    args = simulation_arguments(sim, duration_s)
+    if source == "kinematic":
+        keep = ("recordings", "seed", "world", "robot", "driver", "progress")
+        write_kinematic_recordings(recordings_dir, **{k: args[k] for k in keep})
+        return
+    simulate_recordings(recordings_dir, **args)
+
+
+def simulation_arguments(sim: dict[str, Any], duration_s: float | None) -> dict[str, Any]:
+    """The arguments of :func:`trav_nets.sim.simulate_recordings` a data config's
+    ``simulate`` block stands for (``duration_s``: the data module's own): what
+    ``simulate.py`` must be given to make the same data set."""
+    args = {
         "recordings": int(sim["recordings"]),
         "seed": int(sim["seed"]),
         "world": sim["world"],
         "robot": sim["robot"],
         "driver": dict(sim["driver"]),
         "progress": bool(sim.get("progress", True)),
+        "camera": bool(sim.get("camera", False)),
+        "workers": int(sim.get("workers", 2)),
     }
-    if source == "kinematic":
-        write_kinematic_recordings(recordings_dir, **common)
-        return
-    extra = {k: sim[k] for k in ("lighting", "recordings_per_world") if k in sim}
+    args.update({k: sim[k] for k in ("lighting", "recordings_per_world") if k in sim})
     if duration_s is not None:
-        extra["duration_s"] = duration_s
-    simulate_recordings(
-        recordings_dir,
-        camera=bool(sim.get("camera", False)),
-        workers=int(sim.get("workers", 2)),
-        **extra,
-        **common,
-    )
+        args["duration_s"] = duration_s
+    return args
 
 
 def world_of(path: Path) -> str:
