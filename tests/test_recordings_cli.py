@@ -151,7 +151,7 @@ def test_repair_refuses_a_fraction_outside_0_1_naming_the_option(tmp_path, capsy
         main(["repair", str(rec), "--max-removed-fraction", value])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert "--max-removed-fraction" in err and "expected a fraction in [0, 1]" in err
+    assert "--max-removed-fraction" in err and "expected a finite number in [0, 1]" in err
     assert _files(rec) == before
 
 

@@ -13,13 +13,12 @@ import json
 import sys
 from pathlib import Path
 
+from trav_nets.cli.numbers import FRACTION, NON_NEGATIVE, POSITIVE, argument
 from trav_nets.recordings.bag import export_bag, import_bag, load_robot_config
 from trav_nets.recordings.borealtc import ACCEL_UNITS, GYRO_UNITS, TIME_UNITS, import_borealtc
 from trav_nets.recordings.format import (
     RECORDING_JSON,
     RecordingError,
-    check_fraction,
-    check_positive,
 )
 from trav_nets.recordings.reader import list_recordings
 from trav_nets.recordings.summary import format_summary, inspect_path
@@ -31,22 +30,6 @@ def _key_value(text: str) -> tuple[str, str]:
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     k, v = text.split("=", 1)
     return k.strip(), v.strip()
-
-
-def _fraction_arg(text: str) -> float:
-    """A fraction in [0, 1] (argparse names the option with the message)."""
-    try:
-        return check_fraction(float(text), "value")
-    except (ValueError, RecordingError):
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}") from None
-
-
-def _positive_arg(text: str) -> float:
-    """A finite number > 0 (argparse names the option with the message)."""
-    try:
-        return check_positive(float(text), "value")
-    except (ValueError, RecordingError):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}") from None
 
 
 def _robot_arg(text: str) -> str:
@@ -137,8 +120,8 @@ def _register_bag_import(bag_sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="remove NaN/inf and non-increasing samples, with a count",
     )
-    im.add_argument("--max-removed-fraction", type=_fraction_arg, default=0.01)
-    im.add_argument("--depth-tolerance-s", type=_positive_arg, default=0.02)
+    im.add_argument("--max-removed-fraction", type=argument(FRACTION), default=0.01)
+    im.add_argument("--depth-tolerance-s", type=argument(POSITIVE), default=0.02)
     im.set_defaults(func=_bag_import)
 
 
@@ -156,7 +139,7 @@ def _register_import(sub: argparse._SubParsersAction) -> None:
     bt.add_argument("out_dir", type=Path)
     bt.add_argument("--overwrite", action="store_true")
     bt.add_argument("--repair", action="store_true")
-    bt.add_argument("--max-removed-fraction", type=_fraction_arg, default=0.01)
+    bt.add_argument("--max-removed-fraction", type=argument(FRACTION), default=0.01)
     bt.add_argument(
         "--time-unit",
         choices=["auto", *TIME_UNITS],
@@ -192,7 +175,7 @@ def _register_inspect(sub: argparse._SubParsersAction) -> None:
     )
     ins.add_argument(
         "--min-speed",
-        type=float,
+        type=argument(NON_NEGATIVE),
         default=0.05,
         help="m/s; samples slower than this are not 'driving'",
     )
@@ -226,7 +209,7 @@ def _register_repair(sub: argparse._SubParsersAction) -> None:
     rep.add_argument(
         "--stream", action="append", default=None, help="stream to repair (repeatable; default all)"
     )
-    rep.add_argument("--max-removed-fraction", type=_fraction_arg, default=0.01)
+    rep.add_argument("--max-removed-fraction", type=argument(FRACTION), default=0.01)
     rep.add_argument("--dry-run", action="store_true", help="only count")
     rep.set_defaults(func=_repair)
 
