@@ -24,6 +24,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from trav_nets.export.input_range import range_entry, refuse_outside
 from trav_nets.features.heightmap import centre_heights, heightmap_stats, heightmap_stats_dense
 
 KIND = "heightmap_patch_traversability"
@@ -31,6 +32,10 @@ KIND = "heightmap_patch_traversability"
 #: heights beyond this (metres, either sign) are not terrain: the predictor rejects them
 #: (the deepest and highest points on Earth are within 11 km of sea level)
 MAX_ABS_HEIGHT_M = 20000.0
+MAX_ABS_HEIGHT_WHY = (
+    "the deepest and highest points on Earth are within 11 km of sea level: beyond, the "
+    "heights are not terrain in metres (finite but absurd heights gave NaN probabilities)"
+)
 
 
 class CNNScorer(nn.Module):
@@ -130,7 +135,7 @@ class HeightmapPatchPredictor(nn.Module):
     def _check(self, heights: torch.Tensor, name: str, square: bool) -> None:
         self._check_layout(heights, name)
         self._check_size(heights, name, square)
-        self._check_finite(heights, name)
+        self._check_finite(heights, name, square)
 
     def _check_layout(self, heights: torch.Tensor, name: str) -> None:
         if heights.dim() != 4:
@@ -177,22 +182,17 @@ class HeightmapPatchPredictor(nn.Module):
                 + ")"
             )
 
-    def _check_finite(self, heights: torch.Tensor, name: str) -> None:
+    def _check_finite(self, heights: torch.Tensor, name: str, square: bool) -> None:
         # NaN/inf fail the range test too: |NaN| <= limit is False
-        plausible = (heights.abs() <= self.max_abs_height_m).all()
         message = (
             name
             + ": contains NaN, infinite or implausible heights (beyond +-"
             + str(int(self.max_abs_height_m))
-            + " m); pass terrain heights in metres"
+            + " m); pass terrain heights in metres (meta.json input_range)"
         )
-        if torch.jit.is_scripting():
-            if not bool(plausible):
-                raise ValueError(message)
-        elif torch.compiler.is_compiling():  # torch.export: a check inside the program
-            torch._assert_async(plausible, message)
-        elif not bool(plausible):
-            raise ValueError(message)
+        first = "patch" if square else "map"
+        dims = [first, "channel", "row", "column"]
+        refuse_outside(heights, heights.abs() <= self.max_abs_height_m, message, dims)
 
     def forward(self, heights: torch.Tensor) -> torch.Tensor:
         self._check(heights, "heights", True)
@@ -223,6 +223,11 @@ class HeightmapPatchPredictor(nn.Module):
             "patch_size": s,
             "dense_stride": self.stride,
             "patch_offset_m": self.patch_offset_m,
+            "input_range": {
+                self.input_name: range_entry(
+                    -MAX_ABS_HEIGHT_M, MAX_ABS_HEIGHT_M, "m", MAX_ABS_HEIGHT_WHY
+                )
+            },
             "input": {
                 "name": self.input_name,
                 "shape": ["N", 1, s, s],

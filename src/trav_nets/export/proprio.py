@@ -10,7 +10,8 @@ Contract (docs/predictors.md)::
 
 The same module is scripted (``.ts``) and exported (``.pt2``). It checks its input and fails
 with a message naming the argument and what was expected: wrong rank, channel count, window
-length, dtype, or NaN/inf values.
+length, dtype, NaN/inf values, or a channel outside its plausible range (meta.json
+``input_range``: +-a physical bound per unit, :mod:`trav_nets.export.input_range`).
 
 Two scorers sit inside it: :class:`NetScorer` (a net of the family, e.g. the spectrogram CNN,
 which computes its spectrogram itself) and :class:`BoostScorer` (Sarvadevabhatla's one-vs-all
@@ -26,6 +27,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from trav_nets.export.input_range import check_entries, range_text, refuse_outside, unit_range
 from trav_nets.features.vibration import SARVADEVABHATLA_COEFFICIENTS_PER_AXIS
 
 KIND = "proprio"
@@ -132,6 +134,9 @@ class ProprioWindowPredictor(nn.Module):
         rate_hz: sample rate of the windows, Hz.
         window_samples: T.
         meta_json: the meta.json text stored in the artifact.
+        input_range: C meta.json ``input_range`` entries (``min``, ``max``, ``unit``, ``why``),
+            one per channel; None: +-the physical bound of each channel's unit
+            (:func:`trav_nets.export.input_range.unit_range`).
     """
 
     kind = KIND
@@ -148,12 +153,14 @@ class ProprioWindowPredictor(nn.Module):
         rate_hz: float,
         window_samples: int,
         meta_json: str = "{}",
+        input_range: Sequence[dict[str, Any]] | None = None,
     ) -> None:
         super().__init__()
         if len(channels) != len(units):
             raise ValueError(
                 f"ProprioWindowPredictor: {len(channels)} channels but {len(units)} units"
             )
+        self._set_range(channels, units, input_range)
         self.scorer = scorer
         self.classes = [str(c) for c in classes]
         self.channels = [str(c) for c in channels]
@@ -167,6 +174,31 @@ class ProprioWindowPredictor(nn.Module):
         self.rate_text = f"{self.rate_hz:g}"
         # a deployed predictor is inference only: outputs carry no autograd graph
         self.requires_grad_(False)
+
+    def _set_range(
+        self,
+        channels: Sequence[str],
+        units: Sequence[str],
+        input_range: Sequence[dict[str, Any]] | None,
+    ) -> None:
+        """The per-channel ranges: meta.json entries, (1, C, 1) bounds and their messages."""
+        entries = [unit_range(u) for u in units] if input_range is None else list(input_range)
+        if len(entries) != len(channels):
+            raise ValueError(
+                f"ProprioWindowPredictor: {len(channels)} channels but {len(entries)} "
+                "input_range entries"
+            )
+        check_entries(entries, "ProprioWindowPredictor: input_range")
+        self.range_entries = [dict(e) for e in entries]
+        low = torch.tensor([float(e["min"]) for e in entries], dtype=torch.float32)
+        high = torch.tensor([float(e["max"]) for e in entries], dtype=torch.float32)
+        self.register_buffer("range_min", low.reshape(1, -1, 1))
+        self.register_buffer("range_max", high.reshape(1, -1, 1))
+        self.range_messages = [
+            f"windows: channel {c} [{u}] outside its plausible range {range_text(e)} "
+            "(meta.json input_range); pass samples in SI units, unscaled"
+            for c, u, e in zip(channels, units, entries)
+        ]
 
     def _check(self, windows: torch.Tensor) -> None:
         if windows.dim() != 3:
@@ -204,15 +236,18 @@ class ProprioWindowPredictor(nn.Module):
                 + " samples; cut or resample the signals to the predictor's rate_hz and "
                 "window_samples"
             )
-        finite = torch.isfinite(windows).all()
         message = "windows: contains NaN or infinite values; pass finite samples in SI units"
-        if torch.jit.is_scripting():
-            if not bool(finite):
-                raise ValueError(message)
-        elif torch.compiler.is_compiling():  # torch.export: a check inside the program
-            torch._assert_async(finite, message)
-        elif not bool(finite):
-            raise ValueError(message)
+        refuse_outside(windows, torch.isfinite(windows), message, ["window", "channel", "sample"])
+        self._check_range(windows)
+
+    def _check_range(self, windows: torch.Tensor) -> None:
+        """Refuse a channel's samples outside its plausible range (meta.json input_range),
+        channel by channel (in a .pt2, one assertion per channel)."""
+        inside = (windows >= self.range_min) & (windows <= self.range_max)
+        for c in range(self.n_channels):
+            refuse_outside(
+                windows[:, c], inside[:, c], self.range_messages[c], ["window", "sample"]
+            )
 
     def forward(self, windows: torch.Tensor) -> torch.Tensor:
         self._check(windows)
@@ -237,6 +272,7 @@ class ProprioWindowPredictor(nn.Module):
             "rate_hz": self.rate_hz,
             "window_samples": t,
             "window_s": t / self.rate_hz,
+            "input_range": {n: dict(e) for n, e in zip(self.channels, self.range_entries)},
             "input": {
                 "name": self.input_name,
                 "shape": ["N", c, t],

@@ -53,9 +53,16 @@ from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from trav_nets.export.frame_scales import DEFAULT_FACTORS, FrameScales, frame_plan, read_camera
+from trav_nets.export.input_range import range_entry
 from trav_nets.nets.patch_cnn import RGB_MEAN, RGB_STD, STRIDE, check_rgb_normalisation
 
 KIND = "terrain_image"
+
+#: the ``input_range`` of frames: what a uint8 can hold, which the dtype check ensures
+RGB_RANGE_WHY = (
+    "8-bit RGB: a uint8 frame holds only 0-255, so the uint8 dtype check is the range check; "
+    "float frames, in [0, 1] or in [0, 255], are refused"
+)
 
 
 def fold_batch_norm(net: nn.Module) -> nn.Module:
@@ -368,6 +375,7 @@ class TerrainImagePredictor(nn.Module):
             "dense_stride": self.stride,
             "receptive_field_px": int(getattr(self.net, "receptive_field_px", 0)) or None,
             "frame_scales": self.frame_scales.to_json() if matched else None,
+            "input_range": {self.input_name: range_entry(0, 255, "RGB level", RGB_RANGE_WHY)},
             "methods": {
                 "forward": "frames -> (probs, cost)"
                 + (" at the calibrated frame size, distance-matched" if matched else ""),
