@@ -170,8 +170,9 @@ def test_bad_inputs_give_clear_errors(exported, case, fmt):
 def test_bad_inputs_to_the_pt2_program_fail_in_its_guards(exported, case):
     _, _, _, report = exported
     error, message = BAD_PT2[case]
+    program = torch.export.load(report["paths"]["pt2"]).module()  # not load_predictor's check
     with pytest.raises(error, match=message):
-        report["loaded"]["pt2"](BAD[case][0])
+        program(BAD[case][0])
 
 
 def test_dense_rejects_map_smaller_than_patch(exported):

@@ -272,10 +272,13 @@ def test_a_distance_matched_predictor_exports_and_refuses_other_frame_sizes(tmp_
         with torch.no_grad():
             for got, ref in zip(module(frames), want):
                 torch.testing.assert_close(got, ref, atol=1e-5, rtol=0)
-        # the .ts says what it expected; the .pt2's program guards its static frame size
-        match = "distance-matched .* 120x160" if fmt == "ts" else r"size\(\)\[2\] == 120"
+        # the .ts says what it expected, and so does load_predictor's check of a .pt2
+        match = "distance-matched .* 120x160" if fmt == "ts" else r"shape \(N, 3, 120, 160\)"
         with pytest.raises(Exception, match=match):
             module(other)
+    program = torch.export.load(report["paths"]["pt2"]).module()
+    with pytest.raises(AssertionError, match=r"size\(\)\[2\] == 120"):  # its static size
+        program(other)
     ts, _ = load_predictor(report["paths"]["ts"])
     for got, ref in zip(ts.unscaled(other), plain(other)):  # any size through unscaled
         torch.testing.assert_close(got, ref, atol=1e-5, rtol=0)

@@ -204,10 +204,11 @@ def test_bad_inputs_give_clear_errors(exported, case, fmt):
 
 @pytest.mark.parametrize("case", sorted(BAD_PT2))
 def test_bad_inputs_to_the_pt2_program_fail_in_its_guards(exported, case):
-    _, _, _, loaded = exported
+    _, _, report, _ = exported
     error, message = BAD_PT2[case]
+    program = torch.export.load(report["paths"]["pt2"]).module()  # not load_predictor's check
     with pytest.raises(error, match=message):
-        loaded["pt2"](BAD[case][0])
+        program(BAD[case][0])
 
 
 # ------------------------------------------------------------------ the baseline task

@@ -182,7 +182,7 @@ def test_ts_and_pt2_match_eager_at_other_batch_and_frame_sizes(exported, shape):
 
 
 def test_pt2_rejects_bad_frames(exported):
-    module = exported[3]["pt2"][0]
+    module = torch.export.load(exported[2]["paths"]["pt2"]).module()  # the program's own guards
     frames = example_frames(2, 64, 64)
     with pytest.raises(RuntimeError, match="dtype mismatch"):
         module(frames.float())

@@ -6,7 +6,10 @@ frames -> per-pixel terrain-class probabilities and vibration cost, read distanc
 to a camera with :mod:`trav_nets.export.frame_scales`);
 :data:`PREDICTORS` maps each meta.json ``kind`` to its class, so that loading a file can
 say what it holds. :mod:`trav_nets.export.exporter` writes any of them as TorchScript and
-``torch.export`` programs with parity checks.
+``torch.export`` programs with parity checks. Every predictor declares the plausible range
+of its input (meta.json ``input_range``) and refuses what lies outside, with the checks of
+:mod:`trav_nets.export.input_range`; :mod:`trav_nets.export.program` wraps a loaded
+``.pt2`` so that a numpy array or a wrong dtype or shape is named in words.
 """
 
 from trav_nets.export.exporter import (

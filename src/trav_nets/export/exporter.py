@@ -36,6 +36,7 @@ from torch import nn
 
 from trav_nets import __version__
 from trav_nets.export.heightmap import HeightmapPatchPredictor
+from trav_nets.export.program import CheckedProgram
 from trav_nets.export.proprio import ProprioWindowPredictor
 from trav_nets.export.terrain_image import TerrainImagePredictor
 
@@ -116,6 +117,10 @@ def _check_meta(path: str, meta: dict[str, Any]) -> None:
 def load_predictor(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
     """Load a ``.ts`` or ``.pt2`` predictor and its meta.json (no trav_nets code needed).
 
+    A ``.pt2`` comes as a :class:`trav_nets.export.program.CheckedProgram`: its input's
+    type, dtype and shape are checked against meta.json ``input`` in words (a numpy array
+    says what is expected) before the program runs.
+
     Raises:
         FileNotFoundError: no such file.
         PredictorFormatError: not a predictor, or one of an unknown kind or newer format.
@@ -137,6 +142,8 @@ def load_predictor(path: str | Path) -> tuple[nn.Module, dict[str, Any]]:
             f"{str(e).splitlines()[0][:200]}"
         ) from e
     _check_meta(path, meta)
+    if path.endswith(".pt2"):
+        module = CheckedProgram(module, meta, path)
     return module, meta
 
 
