@@ -63,6 +63,30 @@ int main(int argc, char** argv) {
 """
 
 
+PROPRIO_LOADER = r"""
+#include <torch/script.h>
+#include <iostream>
+// predictor.ts of a proprio model: forward on plausible windows (the probabilities), then on
+// the same windows scaled by 1e3 (the refusal's message, after a line "refused")
+int main(int argc, char** argv) {
+  torch::jit::Module m = torch::jit::load(argv[1]);
+  int c = std::stoi(argv[2]), t = std::stoi(argv[3]);
+  auto x = torch::zeros({2, c, t});
+  x.select(1, 0).copy_(torch::sin(torch::arange(t) * 0.3).expand({2, t}));
+  x.select(1, 2).fill_(9.81);
+  std::cout.precision(9);
+  auto p = m.forward({x}).toTensor();
+  for (int i = 0; i < p.numel(); ++i) std::cout << p.flatten()[i].item<float>() << std::endl;
+  try {
+    m.forward({x * 1000.0});
+    std::cout << "accepted" << std::endl;
+  } catch (const std::exception& e) {
+    std::cout << "refused" << std::endl << e.what() << std::endl;
+  }
+}
+"""
+
+
 def _build(tmp_path: Path, source: str, name: str) -> Path:
     """Compile ``source`` against the libtorch of the torch wheel (skips without g++ or
     headers)."""
@@ -149,3 +173,35 @@ def test_libtorch_loads_predictor(tmp_path: Path):
     got = torch.tensor([float(v) for v in lines[1:4]])
     assert torch.allclose(got, ref, atol=1e-5)
     assert lines[4:6] == ["rank", "error"]
+
+
+@pytest.mark.slow
+def test_libtorch_refuses_proprio_windows_outside_their_range(tmp_path: Path):
+    """The range check runs inside the .ts: a C++ loader gets the message, the channel,
+    the range and the value found; plausible windows give the Python module's output."""
+    from trav_nets.export.proprio import example_windows
+    from trav_nets.tasks import ProprioClassificationTask
+
+    channels, units, t = ["imu.ax", "imu.ay", "imu.az", "motors.cur_l"], ["m/s^2"] * 3 + ["A"], 170
+    torch.manual_seed(0)
+    task = ProprioClassificationTask(classes=["a", "b"], channels=channels, units=units,
+                                     rate_hz=100.0, window_samples=t)  # fmt: skip
+    task.net.fit_normalisation(example_windows(channels, units, t, 8))
+    predictor = task.eval().build_predictor()
+    path = export_predictor(predictor, tmp_path, formats=("ts",))["paths"]["ts"]
+    exe = _build(tmp_path, PROPRIO_LOADER, "proprio_loader")
+    out = subprocess.run([str(exe), path, "4", str(t)], capture_output=True, text=True,
+                         timeout=120, check=True)  # fmt: skip
+    lines = out.stdout.splitlines()
+    x = torch.zeros(2, 4, t)
+    x[:, 0] = torch.sin(torch.arange(t) * 0.3)
+    x[:, 2] = 9.81
+    with torch.no_grad():
+        ref = predictor(x).flatten()
+    assert torch.allclose(torch.tensor([float(v) for v in lines[:4]]), ref, atol=1e-5)
+    assert lines[4] == "refused"
+    message = "\n".join(lines[5:])
+    assert (
+        "windows: channel imu.az [m/s^2] outside its plausible range [-4000, 4000] m/s^2" in message
+    )
+    assert "found 9810." in message and "at window 0, sample 0" in message
