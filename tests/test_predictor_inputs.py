@@ -25,7 +25,7 @@ from trav_nets.export import (
     predictor_meta,
     read_meta,
 )
-from trav_nets.export.proprio import example_windows
+from trav_nets.export.proprio import ProprioWindowPredictor, example_windows
 from trav_nets.nets import PatchCNN, PatchCNNExperts
 from trav_nets.tasks import (
     HeightmapTraversabilityTask,
@@ -160,6 +160,27 @@ def test_the_proprio_ranges_hold_every_training_and_test_window(tmp_path):
         assert (data.windows.abs() <= bounds).all(), split  # by hand
         with torch.no_grad():
             assert predictor(data.windows).shape == (len(data.windows), 3), split
+
+
+def test_a_unit_without_a_bound_and_ranges_given_by_hand(proprio):
+    """A unit without a physical bound gets +-1e6; ranges passed to the predictor are
+    used as given, and ones that are not ranges are refused naming the entry."""
+    scorer = proprio["modules"]["eager"].scorer
+    args = (scorer, LAYOUT["classes"], CHANNELS, UNITS[:-1] + ["N"], 100.0, T)
+    contract = ProprioWindowPredictor(*args).contract()["input_range"]
+    assert _entry(-1e6, 1e6, "N").items() <= contract["motors.vel_r"].items()
+    given = [dict(min=-20.0, max=20.0, unit=u, why="by hand") for u in UNITS]
+    predictor = ProprioWindowPredictor(*args, input_range=given)
+    with pytest.raises(
+        ValueError,
+        match=re.escape("channel imu.ax [m/s^2] outside its plausible range [-20, 20] m/s^2"),
+    ):
+        predictor(_windows() * 30)
+    bad = [*given[:3], dict(given[3], min=1.0, max=-1.0), *given[4:]]
+    with pytest.raises(ValueError, match=r"input_range\[3\]: expected a finite range min < max"):
+        ProprioWindowPredictor(*args, input_range=bad)
+    with pytest.raises(ValueError, match="10 channels but 9 input_range entries"):
+        ProprioWindowPredictor(*args, input_range=given[:9])
 
 
 # ------------------------------------------------------------------ proprio: scaled windows
