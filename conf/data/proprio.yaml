@@ -3,7 +3,9 @@
 # Default data set: a simulated park (Husky, random goals, camera off), simulated into
 # default_recordings_dir when absent. Real data: python -m trav_nets import borealtc SRC OUT,
 # then data.recordings_dir=OUT. Protocols: data.split=recordings (whole recordings per split, the
-# honest one) or data.split=windows (BorealTC's 5-fold over windows, data.fold=0..4).
+# honest one), data.split=partitions (BorealTC's: 5 s partitions of each recording dealt to 5
+# folds, windows cut inside them, data.fold=0..4) or data.split=windows (non-overlapping windows
+# dealt to 5 folds at random: leakier than BorealTC's).
 defaults:
   - /world@simulate.world: park
   - /robot@simulate.robot: husky
@@ -29,12 +31,15 @@ rate_hz: null              # null: the recordings' common IMU rate (an error whe
 channels: auto             # auto: imu, plus motors when every recording has them; or a list
 min_class_share: 0.75      # simulated windows whose majority class covers less are dropped
 max_yaw_rate: null         # rad/s: windows turning faster are dropped (null: kept)
-split: recordings          # recordings | windows
-fold: 0                    # split=windows: the test fold
+split: recordings          # recordings | partitions | windows
+fold: 0                    # split=partitions|windows: the test fold
 n_folds: 5
 val_fraction: 0.15         # recordings: of each class's recordings; windows: of the training folds
 test_fraction: 0.2         # recordings: of each class's recordings
 split_seed: 0
+partition_s: 5.0           # split=partitions: BorealTC's partition of a recording
+partition_hop_s: 0.1       # split=partitions: window starts inside a partition (BorealTC's stride)
+partition_balance: true    # split=partitions: BorealTC's cut, fewer windows per partition for classes with more partitions
 test_all_recordings: false
 batch_size: 64
 num_workers: 0

@@ -22,11 +22,22 @@ Pipeline, from configured folder to batches:
      (:func:`split_by_recording`: every class gets a recording in each split where it has three or
      more, then the rest are shared out per dominant class by ``val_fraction`` and
      ``test_fraction``); no recording is in two splits.
-   - ``windows`` (BorealTC's protocol, so results compare with the paper's): 5-fold
+   - ``partitions`` (BorealTC's protocol, the one to compare with the paper's figures;
+     :mod:`trav_nets.data_modules.partitions`): every recording is cut into partitions of
+     ``partition_s`` (5 s), the partitions are dealt to ``n_folds`` folds stratified by
+     class (:func:`stratified_folds`); fold ``fold`` is the test split and ``val_fraction``
+     of each class's other partitions the validation split (BorealTC takes 10 % of the
+     training windows at random instead, which neighbour training windows). Windows of
+     ``window_s`` are cut inside each partition every ``partition_hop_s`` (0.1 s) for the
+     class with the fewest partitions, more sparsely for the others so that the classes
+     balance (``partition_balance``, BorealTC's cut), in every split alike; no window
+     crosses a partition border, so no sample is in two splits.
+   - ``windows`` (random windows to folds): non-overlapping windows dealt to 5 folds
      stratified over windows (:func:`stratified_folds`); fold ``fold`` is the test split, and
      ``val_fraction`` of the other folds' windows, stratified, the validation split
-     (:func:`windows_split`). Windows of one recording are then in several splits, which
-     inflates accuracy (neighbouring windows look alike).
+     (:func:`windows_split`). Every test window neighbours training windows of its own drive,
+     which inflates accuracy more than ``partitions`` does. ``hop_s < window_s`` is refused
+     here: overlapping windows would share samples across splits.
 
    With ``train_hop_s`` set, the training split is cut again every ``train_hop_s``
    (overlapping windows, as BorealTC trains): its windows are those of the denser cut that
@@ -54,6 +65,7 @@ import torch
 from torch.utils.data import Dataset
 
 from trav_nets.data_modules.base import RecordingDataModule
+from trav_nets.data_modules.partitions import partition_windows
 from trav_nets.data_modules.vibration import vibration_windows
 from trav_nets.recordings.format import read_json
 
@@ -61,7 +73,7 @@ log = logging.getLogger(__name__)
 
 BUILD_VERSION = 1
 SPLITS = ("train", "val", "test")
-PROTOCOLS = ("recordings", "windows")
+PROTOCOLS = ("recordings", "windows", "partitions")
 
 
 def _streams_of(path: Path) -> dict[str, Any]:
@@ -268,6 +280,41 @@ def admissible_windows(
     return ok
 
 
+def check_split_options(
+    split: str,
+    window_s: float,
+    hop_s: float | None,
+    train_hop_s: float | None,
+    partition_s: float,
+    partition_hop_s: float,
+) -> None:
+    """Refuse, naming the keys, settings that would put a sample in two splits or that the
+    protocol does not read (ValueError)."""
+    if split == "windows" and hop_s is not None and float(hop_s) < float(window_s):
+        raise ValueError(
+            f"data.hop_s={hop_s} < data.window_s={window_s} with data.split=windows: "
+            "overlapping windows dealt to different folds share samples between train and "
+            "test; use data.train_hop_s (overlapping training windows, none touching a "
+            "held-out one) or data.split=partitions (BorealTC's protocol)"
+        )
+    if split != "partitions":
+        return
+    for name, h in (("hop_s", hop_s), ("train_hop_s", train_hop_s)):
+        if h is not None:
+            raise ValueError(
+                f"data.{name}={h} with data.split=partitions: that protocol cuts its windows "
+                "inside each partition every data.partition_hop_s; leave data.hop_s and "
+                "data.train_hop_s null"
+            )
+    if not float(partition_hop_s) > 0.0:
+        raise ValueError(f"data.partition_hop_s={partition_hop_s}: expected a time > 0 s")
+    if not float(partition_s) >= float(window_s):
+        raise ValueError(
+            f"data.partition_s={partition_s} < data.window_s={window_s} with "
+            "data.split=partitions: a window must fit inside a partition"
+        )
+
+
 class WindowDataset(Dataset):
     """(window (C, T) float32, label ()) pairs; fetches whole batches via ``__getitems__``."""
 
@@ -306,11 +353,16 @@ class ProprioDataModule(RecordingDataModule):
             ``"a_vertical"``, ``"stream.column"``: ``trav_nets.data_modules.vibration``).
         min_class_share: windows whose majority class covers less are dropped (counted).
         max_yaw_rate: windows turning faster (mean |yaw rate|, rad/s) are dropped; None keeps.
-        split: ``"recordings"`` or ``"windows"`` (module docstring).
-        fold: the test fold under ``split=windows``, 0 .. n_folds - 1.
-        n_folds: folds under ``split=windows`` (BorealTC: 5).
+        split: ``"recordings"``, ``"partitions"`` or ``"windows"`` (module docstring).
+        fold: the test fold under ``split=partitions|windows``, 0 .. n_folds - 1.
+        n_folds: folds under ``split=partitions|windows`` (BorealTC: 5).
         val_fraction, test_fraction: shares of the recordings (``recordings``) or of the training
-            folds' windows (``windows``: val only) held out.
+            folds' partitions or windows (``partitions``, ``windows``: val only) held out.
+        partition_s: ``split=partitions``: length of a partition, seconds (BorealTC: 5).
+        partition_hop_s: ``split=partitions``: time between window starts inside a partition
+            (of the class with the fewest partitions when ``partition_balance``; BorealTC: 0.1).
+        partition_balance: ``split=partitions``: BorealTC's balanced cut (fewer windows per
+            partition for classes with more partitions), or every ``partition_hop_s`` for all.
         split_seed: seed of the split.
         test_all_recordings: every window in the test split (evaluating on a new folder).
         batch_size, num_workers, pin_memory: DataLoader settings.
@@ -340,6 +392,9 @@ class ProprioDataModule(RecordingDataModule):
         val_fraction: float = 0.15,
         test_fraction: float = 0.2,
         split_seed: int = 0,
+        partition_s: float = 5.0,
+        partition_hop_s: float = 0.1,
+        partition_balance: bool = True,
         test_all_recordings: bool = False,
         batch_size: int = 64,
         num_workers: int = 0,
@@ -358,21 +413,27 @@ class ProprioDataModule(RecordingDataModule):
         for name, f in (("val_fraction", val_fraction), ("test_fraction", test_fraction)):
             if not 0.0 < float(f) < 1.0:
                 raise ValueError(f"data.{name}={f}: expected a fraction in (0, 1)")
+        check_split_options(split, window_s, hop_s, train_hop_s, partition_s, partition_hop_s)
         self.save_hyperparameters(logger=False)
         self.train_data: dict[str, Any] | None = None  # the train_hop_s cut (None: not set)
         self.window_split: torch.Tensor | None = None  # (N,) 0/1/2, -1: left out
         self.class_names: list[str] = []
         self.class_map: torch.Tensor | None = None  # built class id -> kept class id (-1)
         self.left_out: dict[str, str] = {}
+        self.partitions: dict[str, Any] | None = None  # split=partitions: the built partitions
+        self.partition_split: np.ndarray | None = None  # (Np,) 0/1/2 of each partition
+        self._partition_window_split: np.ndarray | None = None  # (N,) of its windows
 
     # ------------------------------------------------------------------ building
-    def build_config(self, channels: Sequence[str], hop_s: float | None = None) -> dict[str, Any]:
-        """The settings that shape the windows (part of the cache fingerprint); ``hop_s``
-        replaces the configured one (the training cut)."""
+    def build_config(
+        self, channels: Sequence[str], hop_s: float | None = None, window_s: float | None = None
+    ) -> dict[str, Any]:
+        """The settings that shape the windows (part of the cache fingerprint); ``hop_s`` and
+        ``window_s`` replace the configured ones (the training cut, the partitions)."""
         hp = self.hparams
         hop = hp.hop_s if hop_s is None else hop_s
         return {
-            "window_s": float(hp.window_s),
+            "window_s": float(hp.window_s if window_s is None else window_s),
             "hop_s": None if hop is None else float(hop),
             "rate_hz": None if hp.rate_hz is None else float(hp.rate_hz),
             "channels": list(channels),
@@ -385,12 +446,37 @@ class ProprioDataModule(RecordingDataModule):
 
     def load(self, paths: list[Path]) -> dict[str, Any]:
         """The windows of ``paths`` (cached), and the denser training cut of
-        ``train_hop_s`` into ``self.train_data`` when it is set."""
+        ``train_hop_s`` into ``self.train_data`` when it is set; under ``split=partitions``
+        the windows cut inside the partitions (:meth:`_partition_windows`)."""
         channels = resolve_channels(paths, self.hparams.channels)
+        if self.hparams.split == "partitions" and not self.hparams.test_all_recordings:
+            return self._partition_windows(paths, channels)
         data = self._built(paths, self.build_config(channels))
         train_hop = self.hparams.get("train_hop_s")
         if train_hop is not None and not self.hparams.test_all_recordings:
             self.train_data = self._built(paths, self.build_config(channels, float(train_hop)))
+        return data
+
+    def _partition_windows(self, paths: list[Path], channels: list[str]) -> dict[str, Any]:
+        """``split=partitions``: the partitions of ``paths`` (cached), dealt to folds, and the
+        windows cut inside them (:mod:`trav_nets.data_modules.partitions`); keeps the
+        partitions and their split in ``self.partitions`` and ``self.partition_split``."""
+        hp = self.hparams
+        part_s = float(hp.partition_s)
+        parts = self._built(paths, self.build_config(channels, hop_s=part_s, window_s=part_s))
+        rate = float(parts["rate_hz"])
+        self.partitions = parts
+        self.partition_split = windows_split(
+            parts["labels"].numpy(), int(hp.n_folds), int(hp.fold), float(hp.val_fraction),
+            int(hp.split_seed),
+        )  # fmt: skip
+        data, self._partition_window_split = partition_windows(
+            parts,
+            self.partition_split,
+            max(2, int(round(float(hp.window_s) * rate))),
+            max(1, int(round(float(hp.partition_hop_s) * rate))),
+            bool(hp.partition_balance),
+        )
         return data
 
     def _built(self, paths: list[Path], config: dict[str, Any]) -> dict[str, Any]:
@@ -404,6 +490,8 @@ class ProprioDataModule(RecordingDataModule):
         n = labels.shape[0]
         if self.hparams.test_all_recordings:
             return torch.full((n,), 2, dtype=torch.int64)
+        if self.hparams.split == "partitions":
+            return torch.from_numpy(self._partition_window_split)
         if self.hparams.split == "windows":
             s = windows_split(
                 labels,
@@ -439,6 +527,13 @@ class ProprioDataModule(RecordingDataModule):
                 f"windows in {len(recs)} recording(s) ({shown}), none in the "
                 f"{'/'.join(missing)} split; split=recordings needs a recording of the class in each "
                 "of train, val and test (3 at least)"
+            )
+        if self.hparams.split == "partitions":
+            n_parts = int(data["partition"][mine].unique().numel())
+            return (
+                f"{n_parts} partition(s) of {data['partition_s']:g} s, none in the "
+                f"{'/'.join(missing)} split; split=partitions needs partitions of it in every "
+                "fold and in val"
             )
         return (
             f"{int(mine.sum())} window(s), none in the {'/'.join(missing)} split; "
@@ -589,7 +684,20 @@ class ProprioDataModule(RecordingDataModule):
             out["dropped_windows"] = dict(self.data["dropped"])
             out["channels"] = list(self.data["channels"])
             out["train_hop_s"] = self.hparams.get("train_hop_s")
+            if self.partition_split is not None and "partition" in self.data:
+                out["partitions"] = self._partition_summary()
+                out["dropped_partitions"] = out.pop("dropped_windows")  # cut before windows
         return out
+
+    def _partition_summary(self) -> dict[str, Any]:
+        """``split=partitions``: partitions per split, their length, and the cut per class."""
+        counts = np.bincount(self.partition_split, minlength=len(SPLITS))
+        return {
+            "partition_s": float(self.data["partition_s"]),
+            **{name: int(counts[s]) for s, name in enumerate(SPLITS)},
+            "windows_per_partition": dict(self.data["windows_per_partition"]),
+            "hop_samples_per_class": dict(self.data["hop_samples_per_class"]),
+        }
 
     def predictor_meta(self) -> dict[str, Any]:
         """Fields of meta.json that describe the training labels."""
