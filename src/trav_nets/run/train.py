@@ -336,9 +336,10 @@ def print_summary(results: dict[str, Any], run_dir: Path) -> None:
     tests = {k: v for k, v in results.items() if k.startswith("test/")}
     if tests:
         protocol = results.get("data", {}).get("protocol")
-        held_out = (
-            "held-out windows (split=windows)" if protocol == "windows" else "held-out recordings"
-        )
+        held_out = {
+            "windows": "held-out windows (split=windows)",
+            "partitions": "held-out partitions (split=partitions)",
+        }.get(protocol, "held-out recordings")
         print(f"test metrics ({held_out}):")
         for k, v in sorted(tests.items()):
             print(f"  {k:12s} {v:.4f}")
