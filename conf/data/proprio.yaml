@@ -34,7 +34,7 @@ max_yaw_rate: null         # rad/s: windows turning faster are dropped (null: ke
 split: recordings          # recordings | partitions | windows
 fold: 0                    # split=partitions|windows: the test fold
 n_folds: 5
-val_fraction: 0.15         # recordings: of each class's recordings; windows: of the training folds
+val_fraction: 0.15         # recordings: of each class's recordings; partitions, windows: of the training folds' partitions or windows
 test_fraction: 0.2         # recordings: of each class's recordings
 split_seed: 0
 partition_s: 5.0           # split=partitions: BorealTC's partition of a recording

@@ -217,6 +217,8 @@ TRAIN_RULES: tuple[tuple[str, Rule], ...] = (
     ("data.min_class_share", FRACTION),
     ("data.border_paste_p", FRACTION),
     ("data.border_paste_max", Number(lo=0.0, hi=0.5, hi_open=True)),
+    ("data.partition_s", POSITIVE),  # split=partitions (BorealTC: 5 s)
+    ("data.partition_hop_s", POSITIVE),  # never null, unlike the other hops
     ("data.*hop_s", Number(lo=0.0, lo_open=True, nullable=True)),
     ("data.*_m", POSITIVE),
     ("data.*_m_s", POSITIVE),

@@ -235,8 +235,9 @@ def stratified_folds(labels: np.ndarray, n_folds: int, seed: int) -> np.ndarray:
 def windows_split(
     labels: np.ndarray, n_folds: int, fold: int, val_fraction: float, seed: int
 ) -> np.ndarray:
-    """(N,) int64 split of each window under BorealTC's protocol: fold ``fold`` of
-    :func:`stratified_folds` is test (2); of the other folds' windows, ``val_fraction`` of
+    """(N,) int64 split of each window (``split=windows``) or partition
+    (``split=partitions``): fold ``fold`` of :func:`stratified_folds` is test (2); of the
+    other folds' items, ``val_fraction`` of
     each class (rounded, at least one when the class has two or more) is val (1), the rest
     train (0)."""
     labels = np.asarray(labels)
@@ -286,7 +287,7 @@ def check_split_options(
     hop_s: float | None,
     train_hop_s: float | None,
     partition_s: float,
-    partition_hop_s: float,
+    partition_hop_s: float | None,
 ) -> None:
     """Refuse, naming the keys, settings that would put a sample in two splits or that the
     protocol does not read (ValueError)."""
@@ -306,7 +307,7 @@ def check_split_options(
                 "inside each partition every data.partition_hop_s; leave data.hop_s and "
                 "data.train_hop_s null"
             )
-    if not float(partition_hop_s) > 0.0:
+    if partition_hop_s is None or not float(partition_hop_s) > 0.0:
         raise ValueError(f"data.partition_hop_s={partition_hop_s}: expected a time > 0 s")
     if not float(partition_s) >= float(window_s):
         raise ValueError(
