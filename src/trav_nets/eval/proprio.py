@@ -10,10 +10,11 @@ probabilities):
 - the confusion matrix in Sarvadevabhatla's form (Tables 3-4): rows = true class, in percent of the
   row;
 
-and, as a reference row, scikit-learn's ``SVC`` (RBF kernel, features standardised) fitted on
-the training split's Sarvadevabhatla Fourier features of the accelerometer axes (BorealTC's SVM
-baseline is an SVM on hand-made features too). Without scikit-learn, without those channels
-or without a training split the row is left out and the reason is written instead.
+and, as a reference row, our scikit-learn ``SVC`` (RBF kernel, ``C=1``, features standardised)
+fitted on the training split's Sarvadevabhatla Fourier features of the accelerometer axes. It is
+not BorealTC's SVM (a degree-4 polynomial kernel, ``C = 100``, on statistical moments of every
+channel: docs/proprioception.md). Without scikit-learn, without those channels or without a
+training split the row is left out and the reason is written instead.
 
 Everything goes to ``out``: ``table.md`` / ``table.json`` (per-model figures),
 ``confusion.md`` (the matrices), ``confusion.png``; the markdown is also printed.
