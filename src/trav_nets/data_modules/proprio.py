@@ -237,9 +237,8 @@ def windows_split(
 ) -> np.ndarray:
     """(N,) int64 split of each window (``split=windows``) or partition
     (``split=partitions``): fold ``fold`` of :func:`stratified_folds` is test (2); of the
-    other folds' items, ``val_fraction`` of
-    each class (rounded, at least one when the class has two or more) is val (1), the rest
-    train (0)."""
+    other folds' items, ``val_fraction`` of each class (rounded, at least one when the class
+    has two or more) is val (1), the rest train (0)."""
     labels = np.asarray(labels)
     folds = stratified_folds(labels, n_folds, seed)
     split = np.where(folds == fold, 2, 0).astype(np.int64)
