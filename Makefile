@@ -16,12 +16,15 @@ $(STAMP): pyproject.toml setup.py
 train: $(STAMP)
 	if [ -f train.py ]; then $(PY) train.py $(ARGS); else $(PY) simulate.py $(ARGS); fi
 
+# two pytest workers, one a core (TEST_WORKERS=0: in one process)
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
 	$(VENV)/bin/lint-imports
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) $(ARGS)
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q -m "" $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "" $(ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/lint-imports

@@ -5,6 +5,7 @@ Plain helpers (compose_config, paths, tiny world configs) live in ``helpers.py``
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -25,6 +26,13 @@ from helpers import (
 )
 from trav_nets.configs import load_group
 from trav_nets.sim import simulate_recordings, write_kinematic_recordings
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Under pytest-xdist (``make test`` runs two workers on the two cores), torch in each
+    worker on one intra-op thread: two workers of two threads each would only contend."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        torch.set_num_threads(1)
 
 
 @pytest.fixture
