@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
@@ -168,3 +169,15 @@ class StopAfterEpochs(Callback):
     def on_train_epoch_end(self, trainer: Any, pl_module: Any) -> None:
         if trainer.current_epoch + 1 >= self.epochs:
             trainer.should_stop = True
+
+
+def wait_for_last_checkpoint(proc: Any, root: Path, min_epoch: int, timeout_s: float = 300) -> Path:
+    """The first ``root/runs/train/*/checkpoints/last.ckpt`` of epoch >= ``min_epoch`` that
+    the training ``proc`` (a ``subprocess.Popen``) writes; fails if it ends before."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        found = list(root.glob("runs/train/*/checkpoints/last.ckpt"))
+        if found and torch.load(found[0], weights_only=False)["epoch"] >= min_epoch:
+            return found[0]
+        time.sleep(0.02)
+    raise AssertionError(f"the training ended (or {timeout_s} s passed) before a checkpoint")

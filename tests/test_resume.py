@@ -5,13 +5,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
 
-from helpers import ROOT, TINY_DATA_OVERRIDES
+from helpers import ROOT, TINY_DATA_OVERRIDES, wait_for_last_checkpoint
 from trav_nets.export import example_patches, load_predictor
 
 EPOCHS = 4
@@ -77,15 +76,7 @@ def test_sigkill_mid_epoch_then_resume_equals_uninterrupted(tiny_recordings, tmp
         stderr=subprocess.DEVNULL,
         env=env,
     )
-    deadline = time.monotonic() + 300
-    last = None
-    while time.monotonic() < deadline and proc.poll() is None:
-        found = list(root.glob("runs/train/*/checkpoints/last.ckpt"))
-        if found and torch.load(found[0], weights_only=False)["epoch"] >= 1:
-            last = found[0]
-            break
-        time.sleep(0.02)
-    assert last is not None and proc.poll() is None, "run ended before it could be killed"
+    last = wait_for_last_checkpoint(proc, root, min_epoch=1)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=60)
     killed_at = torch.load(last, weights_only=False)["epoch"]

@@ -10,14 +10,12 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-import torch
 from omegaconf import OmegaConf
 
-from helpers import ROOT, TINY_DATA_OVERRIDES
+from helpers import ROOT, TINY_DATA_OVERRIDES, wait_for_last_checkpoint
 from trav_nets.run import check_resume
 from trav_nets.run.status import INCOMPLETE_JSON, SIGTERM_EXIT_STATUS, incomplete_reason, run_status
 
@@ -56,14 +54,7 @@ def _files(root: Path) -> dict[str, tuple[int, int]]:
 def _sigterm_once_a_checkpoint_exists(cmd: list[str], root: Path) -> tuple[int, Path]:
     """Start a training, send it SIGTERM once its first last.ckpt is written; (status, run)."""
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline, last = time.monotonic() + 300, None
-    while time.monotonic() < deadline and proc.poll() is None:
-        found = list(root.glob("runs/train/*/checkpoints/last.ckpt"))
-        if found and torch.load(found[0], weights_only=False)["epoch"] >= 0:
-            last = found[0]
-            break
-        time.sleep(0.02)
-    assert last is not None and proc.poll() is None, "the training ended before SIGTERM"
+    last = wait_for_last_checkpoint(proc, root, min_epoch=0)
     proc.send_signal(signal.SIGTERM)
     return proc.wait(timeout=120), last.parent.parent
 

@@ -10,11 +10,12 @@ probabilities):
 - the confusion matrix in Sarvadevabhatla's form (Tables 3-4): rows = true class, in percent of the
   row;
 
-and, as a reference row, our scikit-learn ``SVC`` (RBF kernel, ``C=1``, features standardised)
-fitted on the training split's Sarvadevabhatla Fourier features of the accelerometer axes. It is
-not BorealTC's SVM (a degree-4 polynomial kernel, ``C = 100``, on statistical moments of every
-channel: docs/proprioception.md). Without scikit-learn, without those channels or without a
-training split the row is left out and the reason is written instead.
+and two reference rows fitted on the training split: our scikit-learn ``SVC`` (RBF kernel,
+``C=1``, features standardised) on Sarvadevabhatla's Fourier features of the accelerometer axes
+(:func:`svc_reference`), and BorealTC's SVM (a degree-4 polynomial kernel, ``C = 100``, on four
+statistical moments of every channel, in an error-correcting output code:
+:func:`borealtc_svm_reference`). Without scikit-learn, without the accelerometer channels (the
+SVC) or without a training split a row is left out and the reason is written instead.
 
 Everything goes to ``out``: ``table.md`` / ``table.json`` (per-model figures),
 ``confusion.md`` (the matrices), ``confusion.png``; the markdown is also printed.
@@ -35,12 +36,35 @@ from trav_nets.atomic import write_json, write_text
 from trav_nets.eval.figures import class_confusion_figure
 from trav_nets.eval.heightmap import predict_batched
 from trav_nets.eval.metrics import confusion_counts, confusion_percent, multiclass_metrics
-from trav_nets.features import fourier_features
+from trav_nets.features import fourier_features, moment_features
 
 log = logging.getLogger(__name__)
 
 #: the accelerometer channels whose Fourier features the SVC reference uses (Sarvadevabhatla)
 ACCELEROMETER = ("imu.ax", "imu.ay", "imu.az")
+
+
+def _reference_inputs(
+    train: tuple[torch.Tensor, torch.Tensor], max_train: int, seed: int, what: str
+) -> tuple[Any, np.ndarray | None, str]:
+    """(subset of the training windows, their labels, "") for a reference row, or
+    (None, None, why not); ``max_train`` windows at most (a random subset)."""
+    x, y = train
+    if len(y) == 0:
+        return None, None, f"no {what} reference: no training split (data.test_all_recordings)"
+    if int(torch.as_tensor(y).unique().numel()) < 2:
+        return None, None, f"no {what} reference: the training split holds one class"
+    rng = np.random.default_rng(seed)
+    keep = np.sort(rng.permutation(len(y))[:max_train]) if len(y) > max_train else slice(None)
+    return keep, np.asarray(y)[keep], ""
+
+
+def _standardised(model: Any) -> Any:
+    """``model`` after a ``StandardScaler`` (scikit-learn, imported by the caller's check)."""
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return make_pipeline(StandardScaler(), model)
 
 
 def svc_reference(
@@ -66,28 +90,66 @@ def svc_reference(
     missing = [c for c in ACCELEROMETER if c not in channels]
     if missing:
         return None, f"no SVC reference: the windows lack the accelerometer channels {missing}"
-    x, y = train
-    if len(y) == 0:
-        return None, "no SVC reference: no training split (data.test_all_recordings)"
-    if int(torch.as_tensor(y).unique().numel()) < 2:
-        return None, "no SVC reference: the training split holds one class"
+    keep, y, why = _reference_inputs(train, max_train, seed, "SVC")
+    if keep is None:
+        return None, why
     try:  # scikit-learn is an optional (dev) dependency
-        from sklearn.pipeline import make_pipeline
-        from sklearn.preprocessing import StandardScaler
         from sklearn.svm import SVC
     except ImportError:
         return None, "no SVC reference: scikit-learn is not installed"
     idx = [list(channels).index(c) for c in ACCELEROMETER]
-    rng = np.random.default_rng(seed)
-    keep = np.sort(rng.permutation(len(y))[:max_train]) if len(y) > max_train else slice(None)
-    f_train = fourier_features(x[keep][:, idx].double()).numpy()
+    f_train = fourier_features(train[0][keep][:, idx].double()).numpy()
     f_test = fourier_features(test[:, idx].double()).numpy()
-    model = make_pipeline(StandardScaler(), SVC(kernel="rbf", random_state=seed))
-    model.fit(f_train, np.asarray(y)[keep])
-    n = f_train.shape[0]
+    model = _standardised(SVC(kernel="rbf", random_state=seed))
+    model.fit(f_train, y)
     return model.predict(f_test).astype(np.int64), (
         f"SVC (RBF, standardised) on Sarvadevabhatla's Fourier features of {list(ACCELEROMETER)} "
-        f"({f_train.shape[1]} features), fitted on {n} training windows"
+        f"({f_train.shape[1]} features), fitted on {len(y)} training windows"
+    )
+
+
+def borealtc_svm_reference(
+    train: tuple[torch.Tensor, torch.Tensor],
+    test: torch.Tensor,
+    max_train: int = 5000,
+    seed: int = 0,
+) -> tuple[np.ndarray | None, str]:
+    """Test predictions of BorealTC's SVM, and what was done (or why not).
+
+    As BorealTC's ``support_vector_machine`` (``utils/models.py``, with ``cnn_train.py``'s
+    settings): the four statistical moments of every channel (:func:`moment_features`),
+    standardised, into an error-correcting output code (scikit-learn's
+    ``OutputCodeClassifier``, code size 1.5) of SVCs with a polynomial kernel of degree 4,
+    ``gamma="auto"`` and ``C = 100``. Ours differs in two ways: the moments are taken on our
+    common resampled rate (BorealTC takes the motors' at their own, lower rate), and the code
+    book is drawn with ``seed`` (BorealTC's is unseeded).
+
+    Args:
+        train: (windows (N, C, T), labels (N,)) of the training split.
+        test: (M, C, T) test windows.
+        max_train: training windows used at most (a random subset).
+        seed: seed of that subset, of the code book and of the SVCs.
+
+    Returns:
+        ((M,) int64 predicted class ids, description) or (None, reason).
+    """
+    keep, y, why = _reference_inputs(train, max_train, seed, "BorealTC SVM")
+    if keep is None:
+        return None, why
+    try:  # scikit-learn is an optional (dev) dependency
+        from sklearn.multiclass import OutputCodeClassifier
+        from sklearn.svm import SVC
+    except ImportError:
+        return None, "no BorealTC SVM reference: scikit-learn is not installed"
+    f_train = moment_features(train[0][keep].double()).numpy()
+    f_test = moment_features(test.double()).numpy()
+    svm = SVC(kernel="poly", degree=4, gamma="auto", C=100.0, random_state=seed)
+    model = _standardised(OutputCodeClassifier(svm, random_state=seed))
+    model.fit(f_train, y)
+    return model.predict(f_test).astype(np.int64), (
+        f"BorealTC's SVM (4 moments of each of the {test.shape[1]} channels, standardised; "
+        f"error-correcting output code of polynomial-kernel SVCs, degree 4, C = 100), fitted on "
+        f"{len(y)} training windows"
     )
 
 
@@ -120,6 +182,23 @@ def confusion_markdown(matrices: Mapping[str, torch.Tensor], classes: Sequence[s
             cells = " | ".join("-" if not np.isfinite(v) else f"{v:.2f}" for v in pct[i].tolist())
             lines.append(f"| {name if i == 0 else ''} | {c} | {cells} |")
     return "\n".join(lines) + "\n"
+
+
+def _references(
+    datamodule: Any, test: Any, layout: Mapping[str, Any], options: Mapping[str, Any]
+) -> list[tuple[str, str, tuple[np.ndarray | None, str]]]:
+    """(row name, results key, (predictions or None, note)) of each reference row: our SVC and
+    BorealTC's SVM, fitted on the training split (``compare=false``: none, with that note)."""
+    rows = (("SVC (RBF) reference", "svc"), ("BorealTC SVM reference", "borealtc_svm"))
+    if not options.get("compare", True):
+        off = ("no SVC reference: compare=false", "no BorealTC SVM reference: compare=false")
+        return [(*row, (None, why)) for row, why in zip(rows, off, strict=True)]
+    train = (datamodule.datasets["train"].windows, datamodule.datasets["train"].labels)
+    n, seed = int(options.get("compare_max_train", 5000)), int(options.get("seed", 0))
+    return [
+        (*rows[0], svc_reference(train, test.windows, layout["channels"], n, seed)),
+        (*rows[1], borealtc_svm_reference(train, test.windows, n, seed)),
+    ]
 
 
 def evaluate_proprio(
@@ -165,25 +244,18 @@ def evaluate_proprio(
     figures = {name: multiclass_metrics(p, test.labels, classes)}
     matrices = {name: confusion_counts(p.argmax(1), test.labels, k)}
     results.update({f"test/{key}": v for key, v in figures[name].items()})
-    note = "no SVC reference: compare=false"
-    if options.get("compare", True):
-        train = datamodule.datasets["train"]
-        pred, note = svc_reference(
-            (train.windows, train.labels),
-            test.windows,
-            layout["channels"],
-            int(options.get("compare_max_train", 5000)),
-            int(options.get("seed", 0)),
-        )
+    notes = []
+    for row, key, (pred, note) in _references(datamodule, test, layout, options):
         if pred is not None:
             onehot = torch.nn.functional.one_hot(torch.from_numpy(pred), k).float()
-            figures["SVC (RBF) reference"] = multiclass_metrics(onehot, test.labels, classes)
-            matrices["SVC (RBF) reference"] = confusion_counts(
-                torch.from_numpy(pred), test.labels, k
+            figures[row] = multiclass_metrics(onehot, test.labels, classes)
+            matrices[row] = confusion_counts(torch.from_numpy(pred), test.labels, k)
+            results.update(
+                {f"reference/{key}/{m}": v for m, v in figures[row].items() if m != "auc"}
             )
-            ref = figures["SVC (RBF) reference"]
-            results.update({f"reference/svc/{key}": v for key, v in ref.items() if key != "auc"})
-    results["reference/svc/note"] = note
+        results[f"reference/{key}/note"] = note
+        notes.append(note)
+    note = "\n".join(notes)
     protocol = datamodule.summary().get("protocol")
     text = (
         f"# {name}: terrain classes on the test split ({len(test)} windows, protocol "

@@ -50,6 +50,8 @@ How the papers' features are read here:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -132,6 +134,38 @@ def fourier_features(
     spec = torch.fft.rfft(windows, n=n_fft, dim=-1)[..., :n_coefficients].abs()
     w = _one_sided_weights(n_coefficients, n_fft, spec.dtype, spec.device)
     return (spec * (w / t)).flatten(1)
+
+
+def moment_features(windows: torch.Tensor) -> torch.Tensor:
+    """BorealTC's SVM features: four statistical moments of every channel of a window.
+
+    Per channel of T samples: the mean, the standard deviation (of the population, divided by
+    T), the skewness with its small-sample correction ``g1 sqrt(T (T - 1)) / (T - 2)`` and
+    Pearson's kurtosis ``m4 / m2^2`` (3 for a Gaussian, not the excess); a constant channel's
+    skewness and kurtosis are 0, as BorealTC sets them. (scipy.stats' ``skew(bias=False)`` and
+    ``kurtosis(fisher=False)``, which BorealTC calls; ``tests/test_features_vibration.py``
+    compares with them.)
+
+    Args:
+        windows: (N, C, T) float, T >= 3.
+
+    Returns:
+        (N, 4 C), moment-major as BorealTC orders them: the C means, then the C standard
+        deviations, the C skewnesses, the C kurtoses.
+    """
+    _check_windows(windows, "moment_features", min_samples=3)
+    x = windows.double()
+    t = x.shape[-1]
+    mean = x.mean(-1)
+    d = x - mean[..., None]
+    m2, m3, m4 = (d**2).mean(-1), (d**3).mean(-1), (d**4).mean(-1)
+    flat = m2 <= 1e-12 * (1.0 + mean**2)  # constant up to rounding
+    safe = torch.where(flat, torch.ones_like(m2), m2)
+    skew = m3 / safe**1.5 * math.sqrt(t * (t - 1)) / (t - 2)
+    kurt = m4 / safe**2
+    zero = torch.zeros_like(m2)
+    moments = [mean, m2.sqrt(), torch.where(flat, zero, skew), torch.where(flat, zero, kurt)]
+    return torch.cat(moments, dim=1).to(windows.dtype)
 
 
 def fourier_frequencies_hz(
