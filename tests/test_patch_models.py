@@ -528,8 +528,15 @@ def test_the_patch_class_experiment_trains_on_cell_labels_with_a_margin_exports_
     if experiment == "terrain_image_class_experts":  # both experts in the one exported predictor
         assert meta["experts"] == [{}, {"local_norm_px": 16.0}]
         assert meta["receptive_field_px"] == 71 + 96
-    assert 0.0 <= results["test/acc"] <= 1.0
     ecfg = compose_config("evaluate", [f"ckpt_path={run}", "frames=0", "compare=false"],
                           tmp_path / "eval")  # fmt: skip
     out = evaluate(ecfg)
-    assert 0.0 <= out["test/class/acc"] <= 1.0
+    # the checkpoint's class metrics, re-tested by evaluate.py, are the training run's (its
+    # cost metrics, test/mae, test/rmse, test/r, are recomputed by the evaluation from the
+    # predictor and differ by about 0.2 %: not yet explained, issue 32)
+    cost = ("test/mae", "test/rmse", "test/r")
+    tested = sorted(k for k in results if k.startswith("test/") and not k.startswith(cost))
+    diff = {k: (results[k], out.get(k)) for k in tested if out.get(k) != pytest.approx(results[k], abs=1e-6)}  # fmt: skip
+    assert len(tested) >= 5 and not diff, diff
+    # and the exported predictor's per-patch classes score what the checkpoint's do
+    assert out["test/class/acc"] == pytest.approx(results["test/acc"], abs=1e-6)
