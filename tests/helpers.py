@@ -181,3 +181,13 @@ def wait_for_last_checkpoint(proc: Any, root: Path, min_epoch: int, timeout_s: f
             return found[0]
         time.sleep(0.02)
     raise AssertionError(f"the training ended (or {timeout_s} s passed) before a checkpoint")
+
+
+def file_states(root: Path) -> dict[str, tuple[int, int]]:
+    """(size, mtime_ns) of every file under ``root``, by relative path: what a test compares
+    before and after a command that must write nothing there."""
+    return {
+        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in root.rglob("*")
+        if p.is_file()
+    }

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from omegaconf import OmegaConf
 
-from helpers import EXPERIMENTS, compose_config
+from helpers import EXPERIMENTS, compose_config, file_states
 from trav_nets.cli import main
 from trav_nets.cli.numbers import (
     ConfigNumberError,
@@ -180,15 +180,6 @@ def test_every_bad_key_is_listed_at_once():
     ]
 
 
-def _tree(root: Path) -> dict[str, tuple[int, int]]:
-    """(size, mtime_ns) of every file under ``root``."""
-    return {
-        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-        for p in root.rglob("*")
-        if p.is_file()
-    }
-
-
 @pytest.mark.parametrize(
     "job,argv,message",
     [
@@ -209,7 +200,7 @@ def test_each_job_refuses_a_bad_number_before_writing_anything(
 ):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "keep.txt").write_text("a file of the user's")
-    before = _tree(tmp_path)
+    before = file_states(tmp_path)
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("TRAV_NETS_TRACEBACK", raising=False)
     code = main([job, *argv, f"paths.root_dir={tmp_path}"])
@@ -217,7 +208,7 @@ def test_each_job_refuses_a_bad_number_before_writing_anything(
     assert code == 2, err[-2000:]
     line = next(x for x in err.splitlines() if x.startswith(f"trav-nets {job}: "))
     assert message in line, line
-    after = _tree(tmp_path)
+    after = file_states(tmp_path)
     changed = {k for k in after if before.get(k) != after[k] and not k.startswith("runs" + os.sep)}
     assert changed == set(), changed
     assert not (tmp_path / "data" / "heightmap").exists()

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from helpers import ROOT, TINY_DATA_OVERRIDES, wait_for_last_checkpoint
+from helpers import ROOT, TINY_DATA_OVERRIDES, file_states, wait_for_last_checkpoint
 from trav_nets.run import check_resume
 from trav_nets.run.status import INCOMPLETE_JSON, SIGTERM_EXIT_STATUS, incomplete_reason, run_status
 
@@ -41,14 +41,6 @@ def _train_args(tmp_path: Path, recordings: Path) -> list[str]:
 
 def _run(cmd: list[str]) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
-
-
-def _files(root: Path) -> dict[str, tuple[int, int]]:
-    return {
-        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-        for p in root.rglob("*")
-        if p.is_file()
-    }
 
 
 def _sigterm_once_a_checkpoint_exists(cmd: list[str], root: Path) -> tuple[int, Path]:
@@ -93,7 +85,7 @@ def test_sigterm_exits_143_the_run_says_incomplete_evaluate_warns_and_resume_com
     assert incomplete_reason(run) is None
 
     # principle 7: the finished run resumed with another model: refused, nothing written
-    before = _files(run)
+    before = file_states(run)
     other = _run(
         _cmd(
             "train.py",
@@ -110,7 +102,7 @@ def test_sigterm_exits_143_the_run_says_incomplete_evaluate_warns_and_resume_com
         "model._target_: 'trav_nets.tasks.HeightmapTraversabilityTask' -> "
         "'trav_nets.tasks.BaselineTask'" in line
     )
-    assert _files(run) == before
+    assert file_states(run) == before
 
 
 def test_a_run_whose_process_is_gone_is_reported_ended_while_running(tmp_path):

@@ -97,8 +97,8 @@ def _compose(name: str, argv: list[str]) -> DictConfig:
         and a != flag
         and (not a.startswith("hydra.") or a.startswith("hydra.searchpath="))
     ]
-    if folders and not any(a.split("=", 1)[0].lstrip("+") == "hydra.searchpath" for a in argv):
-        overrides.append("hydra.searchpath=[" + ",".join(f"file://{d}" for d in folders) + "]")
+    if folders and not _sets_searchpath(argv):
+        overrides.append(_searchpath_override(folders))
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(str(conf_dir()), version_base="1.3"):
@@ -143,9 +143,19 @@ def _search_path(argv: list[str]) -> tuple[list[str], str]:
         env_value = os.pathsep.join([str(folder), *user])
     else:
         env_value = os.pathsep.join(user)
-    if not user or any(a.split("=", 1)[0].lstrip("+") == "hydra.searchpath" for a in argv):
+    if not user or _sets_searchpath(argv):
         return argv, env_value
-    return [*argv, "hydra.searchpath=[" + ",".join(f"file://{d}" for d in user) + "]"], env_value
+    return [*argv, _searchpath_override(user)], env_value
+
+
+def _sets_searchpath(argv: list[str]) -> bool:
+    """Whether the command line sets ``hydra.searchpath`` itself."""
+    return any(a.split("=", 1)[0].lstrip("+") == "hydra.searchpath" for a in argv)
+
+
+def _searchpath_override(folders: list[str]) -> str:
+    """``hydra.searchpath=[file://<folder>,...]``: Hydra searches ``folders`` too."""
+    return "hydra.searchpath=[" + ",".join(f"file://{d}" for d in folders) + "]"
 
 
 def _job_values(cfg: DictConfig) -> dict:

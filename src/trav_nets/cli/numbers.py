@@ -382,5 +382,4 @@ def argument(rule: Number) -> Callable[[str], float | int]:
             raise argparse.ArgumentTypeError(f"expected {rule.expected()}, got {text!r}")
         return value
 
-    parse.__name__ = "number"  # argparse's "invalid number value" if it ever shows the name
     return parse
