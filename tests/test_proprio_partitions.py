@@ -53,8 +53,6 @@ def test_partition_cut_against_a_hand_count():
     n, stride = partition_cut(np.array([20, 50, 33]), 500, 170, 10)
     assert n.tolist() == [33, 13, 20]
     assert stride.tolist() == [10, 330 // 13, 330 // 20]
-    n, stride = partition_cut(np.array([20, 50, 0]), 500, 170, 10, balance=False)
-    assert n.tolist() == [34, 34, 34] and stride.tolist() == [10, 10, 10]
     with pytest.raises(ValueError, match="do not fit"):
         partition_cut(np.array([3]), 100, 170, 10)
 
@@ -120,9 +118,6 @@ def test_windows_are_cut_inside_their_partitions_every_hop(recordings):
     np.testing.assert_array_equal(
         data["windows"][i].numpy(), parts["windows"][p, :, off : off + WINDOW].numpy()
     )
-    # without balance: every 25 samples for every class, (200 - 100) // 25 + 1 windows
-    flat = _dm(recordings, fold=1, partition_balance=False)
-    assert set(flat.data["windows_per_partition"].values()) == {5}
 
 
 @pytest.mark.parametrize("seed", [0, 5])

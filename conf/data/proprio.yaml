@@ -39,7 +39,6 @@ test_fraction: 0.2         # recordings: of each class's recordings
 split_seed: 0
 partition_s: 5.0           # split=partitions: BorealTC's partition of a recording
 partition_hop_s: 0.1       # split=partitions: window starts inside a partition (BorealTC's stride)
-partition_balance: true    # split=partitions: BorealTC's cut, fewer windows per partition for classes with more partitions
 test_all_recordings: false
 batch_size: 64
 num_workers: 0

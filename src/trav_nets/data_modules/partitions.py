@@ -37,14 +37,10 @@ def partition_cut(
     partition_samples: int,
     window_samples: int,
     hop_samples: int,
-    balance: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Windows per partition and the samples between their starts, per class.
-
-    Without ``balance``: every ``hop_samples``, all windows that fit,
-    ``(P - W) // H + 1`` per partition. With ``balance`` (BorealTC's cut, module docstring):
-    the class with the fewest partitions gets ``m = (P - W) // H`` windows every ``H``
-    samples; class ``c`` gets ``n_c = floor(m n_min / count_c)`` (at least one) spaced
+    """Windows per partition and the samples between their starts, per class: BorealTC's
+    balanced cut (module docstring). The class with the fewest partitions gets
+    ``m = (P - W) // H`` windows every ``H`` samples; class ``c`` gets ``n_c = floor(m n_min / count_c)`` (at least one) spaced
     ``(P - W) // n_c`` samples apart.
 
     Args:
@@ -52,7 +48,6 @@ def partition_cut(
         partition_samples: P, samples per partition.
         window_samples: W, samples per window (at most P).
         hop_samples: H, samples between window starts of the rarest class (at least 1).
-        balance: BorealTC's balanced cut, or every ``H`` for every class.
 
     Returns:
         ((K,) int64 windows per partition, (K,) int64 samples between window starts).
@@ -64,7 +59,7 @@ def partition_cut(
             f"partition_cut: {window_samples}-sample windows every {hop_samples} samples do "
             f"not fit in {partition_samples}-sample partitions"
         )
-    if not balance or not (counts > 0).any():
+    if not (counts > 0).any():
         n = np.full(counts.shape, span // hop_samples + 1, dtype=np.int64)
         return n, np.full(counts.shape, hop_samples, dtype=np.int64)
     m = span // hop_samples
@@ -79,7 +74,6 @@ def partition_windows(
     part_split: np.ndarray,
     window_samples: int,
     hop_samples: int,
-    balance: bool = True,
 ) -> tuple[dict[str, Any], np.ndarray]:
     """The windows cut inside partitions (:func:`partition_cut`), with their split.
 
@@ -89,7 +83,7 @@ def partition_windows(
             yaw_rate_rad_s (Np,), and the shared fields (channels, units, class_names,
             recordings, motion_sources, rate_hz, dropped).
         part_split: (Np,) split of each partition (0 train, 1 val, 2 test).
-        window_samples, hop_samples, balance: as :func:`partition_cut`.
+        window_samples, hop_samples: as :func:`partition_cut`.
 
     Returns:
         (data, split): ``data`` has the keys of a built dataset for the (N, C, W) windows,
@@ -104,7 +98,6 @@ def partition_windows(
         int(parts["windows"].shape[-1]),
         window_samples,
         hop_samples,
-        balance,
     )
     part = np.repeat(np.arange(labels.size), n[labels])
     offset = np.concatenate(

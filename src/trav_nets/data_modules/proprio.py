@@ -30,7 +30,7 @@ Pipeline, from configured folder to batches:
      training windows at random instead, which neighbour training windows). Windows of
      ``window_s`` are cut inside each partition every ``partition_hop_s`` (0.1 s) for the
      class with the fewest partitions, more sparsely for the others so that the classes
-     balance (``partition_balance``, BorealTC's cut), in every split alike; no window
+     balance (BorealTC's cut), in every split alike; no window
      crosses a partition border, so no sample is in two splits.
    - ``windows`` (random windows to folds): non-overlapping windows dealt to 5 folds
      stratified over windows (:func:`stratified_folds`); fold ``fold`` is the test split, and
@@ -360,9 +360,7 @@ class ProprioDataModule(RecordingDataModule):
             folds' partitions or windows (``partitions``, ``windows``: val only) held out.
         partition_s: ``split=partitions``: length of a partition, seconds (BorealTC: 5).
         partition_hop_s: ``split=partitions``: time between window starts inside a partition
-            (of the class with the fewest partitions when ``partition_balance``; BorealTC: 0.1).
-        partition_balance: ``split=partitions``: BorealTC's balanced cut (fewer windows per
-            partition for classes with more partitions), or every ``partition_hop_s`` for all.
+            of the class with the fewest partitions (BorealTC: 0.1), the others' spaced out.
         split_seed: seed of the split.
         test_all_recordings: every window in the test split (evaluating on a new folder).
         batch_size, num_workers, pin_memory: DataLoader settings.
@@ -394,7 +392,6 @@ class ProprioDataModule(RecordingDataModule):
         split_seed: int = 0,
         partition_s: float = 5.0,
         partition_hop_s: float = 0.1,
-        partition_balance: bool = True,
         test_all_recordings: bool = False,
         batch_size: int = 64,
         num_workers: int = 0,
@@ -475,7 +472,6 @@ class ProprioDataModule(RecordingDataModule):
             self.partition_split,
             max(2, int(round(float(hp.window_s) * rate))),
             max(1, int(round(float(hp.partition_hop_s) * rate))),
-            bool(hp.partition_balance),
         )
         return data
 
